@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(qcar VERSION 0.1.0 LANGUAGES C CXX)
+
+# qcar: 1/4-car active-suspension rig simulation and DDS co-simulation.
+# One library per top-level folder; see docs/architecture.md for the graph.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(CTest)
+
+# Every dependency comes from Debian 12's packages (see build.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6 REQUIRED)
+find_package(toml11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# Where binaries look for shipped data (parameter file, QoS profiles).
+set(QCAR_DATA_DIR "${CMAKE_BINARY_DIR}/share/qcar")
+file(MAKE_DIRECTORY "${QCAR_DATA_DIR}")
+
+add_subdirectory(config)
+add_subdirectory(plant)
+add_subdirectory(road)
+add_subdirectory(controller)
+add_subdirectory(recorder)
+add_subdirectory(idl)
+add_subdirectory(diagnose)
+add_subdirectory(sim)
+add_subdirectory(bench)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

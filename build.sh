@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Installs what is missing (Debian 12 packages), configures and builds qcar.
+# Idempotent: a second run installs nothing and rebuilds only what changed.
+#   ./build.sh            release build in ./build
+#   QCAR_PRESET=dev ./build.sh
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PACKAGES=(
+  build-essential cmake pkg-config git
+  libeigen3-dev libsundials-dev libfastrtps-dev libfastcdr-dev fastddsgen
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
+  libceres-dev libzstd-dev
+  gnuplot-nox
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "build.sh: installing ${missing[*]}" >&2
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+preset="${QCAR_PRESET:-release}"
+cmake --preset "$preset" >/dev/null
+cmake --build --preset "$preset" -j "$(nproc)"

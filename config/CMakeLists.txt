@@ -1,0 +1,28 @@
+# qcar::config - the parameter set (symbol table) and its TOML loader.
+# The reference file is compiled in, so binaries work without ../shared.
+set(QCAR_REFERENCE_TOML "${CMAKE_CURRENT_SOURCE_DIR}/rig-parameters.toml")
+set(QCAR_REFERENCE_CPP "${CMAKE_CURRENT_BINARY_DIR}/reference_toml.cpp")
+add_custom_command(
+  OUTPUT "${QCAR_REFERENCE_CPP}"
+  COMMAND ${CMAKE_COMMAND} -DIN=${QCAR_REFERENCE_TOML} -DOUT=${QCAR_REFERENCE_CPP}
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/embed.cmake"
+  DEPENDS "${QCAR_REFERENCE_TOML}" "${CMAKE_CURRENT_SOURCE_DIR}/embed.cmake"
+  COMMENT "Embedding config/rig-parameters.toml")
+
+add_library(qcar_config
+  src/load.cpp
+  src/write.cpp
+  "${QCAR_REFERENCE_CPP}")
+add_library(qcar::config ALIAS qcar_config)
+target_include_directories(qcar_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(qcar_config PRIVATE toml11::toml11 fmt::fmt)
+set_target_properties(qcar_config PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+configure_file(rig-parameters.toml "${QCAR_DATA_DIR}/rig-parameters.toml" COPYONLY)
+
+if(BUILD_TESTING)
+  add_executable(config_test test/config_test.cpp)
+  target_link_libraries(config_test PRIVATE qcar::config GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(config_test)
+endif()

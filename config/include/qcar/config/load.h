@@ -1,0 +1,50 @@
+#pragma once
+// Loading and validating qcar parameter files (TOML).
+//
+// A file must have every key of the reference set (config/rig-parameters.toml)
+// with the right type and a physical value; qcar's own optional sections
+// ([model], [simulation], [effects]) and optional keys fall back to the
+// documented defaults. Unknown keys, missing keys, wrong types and
+// non-physical values throw ConfigError naming the file and the key.
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include "qcar/config/params.h"
+
+namespace qcar::config {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Parameter presets: the NOTATION-table reference set, or that set with the
+/// [paper_design] values substituted (kt, V and the input gain B[3]).
+enum class Preset { Table, PaperDesign };
+
+Preset preset_from_string(const std::string& s);  // "table" | "paper-design"
+
+/// The reference set shipped with qcar (compiled into the binary from
+/// config/rig-parameters.toml, so it works without any file on disk).
+Params reference_params();
+
+/// Loads and validates a parameter file.
+Params load_params_file(const std::string& path);
+
+/// Parses and validates TOML text; `origin` names it in error messages.
+Params parse_params(std::string_view toml_text, const std::string& origin);
+
+/// `params` with the [paper_design] substitutions applied when preset is
+/// PaperDesign (kt and V replaced; the linear model then uses input_gain).
+Params apply_preset(Params params, Preset preset);
+
+/// Writes `params` as a TOML file in the reference layout (all sections,
+/// including [effects]); load_params_file reads it back unchanged.
+std::string to_toml(const Params& params);
+
+/// The reference file text compiled into the binary.
+std::string_view reference_toml_text();
+
+}  // namespace qcar::config

@@ -1,0 +1,1 @@
+# diagnose: filled in by its owner

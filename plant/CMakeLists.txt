@@ -1,0 +1,1 @@
+# plant: filled in by its owner

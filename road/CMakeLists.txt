@@ -1,0 +1,1 @@
+# road: filled in by its owner
