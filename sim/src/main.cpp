@@ -1,0 +1,34 @@
+// qcar: one executable, one subcommand per job. Parses arguments, runs,
+// maps exceptions to exit codes (2 = bad input, 1 = failure), stops on
+// SIGINT/SIGTERM through the commands that run for long.
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "qcar/sim/cli.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"qcar - 1/4-car active-suspension rig: simulation, PA design, DDS co-simulation"};
+  app.require_subcommand(1);
+  app.set_help_all_flag("--help-all", "Help for every subcommand");
+
+  qcar::sim::add_design_command(app);
+  qcar::sim::add_simulate_command(app);
+  qcar::sim::add_paper_command(app);
+  // Commands of the other libraries register here (one line each).
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const qcar::sim::UsageError& e) {
+    std::fprintf(stderr, "qcar: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qcar: error: %s\n", e.what());
+    return 1;
+  }
+  return qcar::sim::exit_code();
+}
