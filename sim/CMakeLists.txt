@@ -1,1 +1,28 @@
-# sim: filled in by its owner
+# qcar::sim - closed-loop and open-loop runs in one process, the paper's
+# comparisons; and the `qcar` executable (thin main + one file per subcommand).
+add_library(qcar_sim
+  src/loop.cpp
+  src/closed_loop.cpp
+  src/open_loop.cpp
+  src/paper.cpp
+  src/cli_util.cpp)
+add_library(qcar::sim ALIAS qcar_sim)
+target_include_directories(qcar_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(qcar_sim
+  PUBLIC qcar::config qcar::plant qcar::road qcar::controller qcar::recorder nlohmann_json::nlohmann_json
+  PRIVATE fmt::fmt Eigen3::Eigen)
+
+add_executable(qcar
+  src/main.cpp
+  src/cmd_simulate.cpp
+  src/cmd_paper.cpp
+  src/cmd_design.cpp)
+target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
+set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+
+if(BUILD_TESTING)
+  add_executable(sim_test test/sim_test.cpp)
+  target_link_libraries(sim_test PRIVATE qcar::sim GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 60)
+endif()

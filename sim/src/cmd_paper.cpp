@@ -1,0 +1,38 @@
+// qcar paper: the paper's comparisons side by side with its printed values.
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+
+#include "qcar/sim/cli.h"
+#include "qcar/sim/cli_util.h"
+#include "qcar/sim/paper.h"
+
+namespace qcar::sim {
+
+void add_paper_command(CLI::App& app) {
+  struct Options {
+    bool json = false;
+    std::string params;
+    std::string iso_class = "E";
+    std::uint64_t seed = 1;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand("paper", "Reproduce the paper's appendix, Tables III-IV and section 9");
+  sub->add_flag("--json", opt->json, "print the comparison as JSON");
+  sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
+  sub->add_option("--iso-class", opt->iso_class, "ISO 8608 class of section 9's road (default E, 'very poor')")
+      ->check(CLI::IsMember({"A", "B", "C", "D", "E"}));
+  sub->add_option("--seed", opt->seed, "random-road seed");
+  sub->callback([opt] {
+    const config::Params p = load_cli_params(opt->params, "table");
+    PaperOptions po;
+    po.iso_class = opt->iso_class[0];
+    po.seed = opt->seed;
+    const auto report = reproduce_paper(p, po);
+    if (opt->json) std::cout << report.dump(2) << "\n";
+    else std::cout << render_paper_text(report);
+  });
+}
+
+}  // namespace qcar::sim
