@@ -1,0 +1,259 @@
+// The DDS helper layer: profiles, participants, checked entity creation.
+#include "qcar/idl/dds.h"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <ctime>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
+#include <fastdds/dds/core/status/DeadlineMissedStatus.hpp>
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+
+namespace qcar::idl {
+
+namespace dds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+std::atomic<bool> g_stop{false};
+
+namespace {
+
+void check(ReturnCode_t rc, const std::string& what) {
+  if (rc != ReturnCode_t::RETCODE_OK)
+    throw DdsError(what + " failed (Fast DDS return code " + std::to_string(rc()) + ")");
+}
+
+std::string exe_dir() {
+  std::error_code ec;
+  auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string{} : p.parent_path().string();
+}
+
+void on_stop_signal(int) { g_stop.store(true); }
+
+}  // namespace
+
+Transport transport_from_string(const std::string& s) {
+  if (s == "shm") return Transport::Shm;
+  if (s == "udp") return Transport::Udp;
+  if (s == "datasharing") return Transport::DataSharing;
+  throw std::invalid_argument("unknown transport '" + s + "' (expected shm, udp or datasharing)");
+}
+
+std::string to_string(Transport t) {
+  switch (t) {
+    case Transport::Shm: return "shm";
+    case Transport::Udp: return "udp";
+    case Transport::DataSharing: return "datasharing";
+  }
+  return "?";
+}
+
+std::string profile_set(Timing t) {
+  switch (t) {
+    case Timing::Lockstep: return "lockstep";
+    case Timing::Realtime: return "realtime";
+    case Timing::RealtimeReliable: return "realtime_reliable";
+  }
+  return "?";
+}
+
+std::string participant_profile(Transport t) { return "qcar.participant." + to_string(t); }
+
+std::string endpoint_profile(const std::string& set, const std::string& topic_key, bool writer, Transport transport) {
+  std::string p = set + "." + topic_key + (writer ? ".w" : ".r");
+  if (transport == Transport::DataSharing) p += ".ds";
+  return p;
+}
+
+std::string find_profiles_file(const std::string& flag) {
+  namespace fs = std::filesystem;
+  if (!flag.empty()) {
+    if (!fs::exists(flag)) throw DdsError("profiles file '" + flag + "' (from --profiles) does not exist");
+    return flag;
+  }
+  if (const char* env = std::getenv("QCAR_PROFILES"); env && *env) {
+    if (!fs::exists(env)) throw DdsError(std::string("profiles file '") + env + "' (from $QCAR_PROFILES) does not exist");
+    return env;
+  }
+  std::vector<std::string> tried;
+  const std::string dir = exe_dir();
+  if (!dir.empty()) {
+    tried.push_back(dir + "/../share/qcar/qcar_profiles.xml");
+    tried.push_back(dir + "/qcar_profiles.xml");
+  }
+#ifdef QCAR_DATA_DIR
+  tried.push_back(std::string(QCAR_DATA_DIR) + "/qcar_profiles.xml");
+#endif
+  for (const auto& p : tried)
+    if (fs::exists(p)) return fs::weakly_canonical(p).string();
+  std::string msg = "no QoS profiles file found (give --profiles FILE or set QCAR_PROFILES); tried:";
+  for (const auto& p : tried) msg += " " + p;
+  throw DdsError(msg);
+}
+
+void load_profiles(const std::string& path) {
+  static std::mutex m;
+  static std::set<std::string> loaded;
+  std::lock_guard<std::mutex> lock(m);
+  if (loaded.count(path)) return;
+  check(dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path),
+        "load_profiles(): loading QoS profiles file '" + path + "'");
+  loaded.insert(path);
+}
+
+std::int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+std::int64_t source_ns(const dds::SampleInfo& info) {
+  return static_cast<std::int64_t>(info.source_timestamp.seconds()) * 1000000000LL +
+         static_cast<std::int64_t>(info.source_timestamp.nanosec());
+}
+
+std::int64_t reception_ns(const dds::SampleInfo& info) {
+  return static_cast<std::int64_t>(info.reception_timestamp.seconds()) * 1000000000LL +
+         static_cast<std::int64_t>(info.reception_timestamp.nanosec());
+}
+
+Participant::Participant(int domain, Transport transport, const std::string& name)
+    : transport_(transport), name_(name) {
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  const std::string profile = participant_profile(transport);
+  dds::DomainParticipantQos pqos;
+  check(factory->get_participant_qos_from_profile(profile, pqos),
+        "Participant '" + name + "': participant profile '" + profile + "' (is the profiles file loaded?)");
+  pqos.name(name);
+  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos);
+  if (!participant_)
+    throw DdsError("Participant '" + name + "': create_participant(domain " + std::to_string(domain) +
+                   ", profile " + profile + ") returned nullptr");
+  publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  if (!publisher_) throw DdsError("Participant '" + name + "': create_publisher() returned nullptr");
+  subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  if (!subscriber_) throw DdsError("Participant '" + name + "': create_subscriber() returned nullptr");
+}
+
+Participant::~Participant() {
+  // Best effort in a destructor: report, never throw.
+  if (!participant_) return;
+  for (auto* w : writers_) publisher_->delete_datawriter(w);
+  for (auto* r : readers_) subscriber_->delete_datareader(r);
+  participant_->delete_publisher(publisher_);
+  participant_->delete_subscriber(subscriber_);
+  for (auto* t : topics_) participant_->delete_topic(t);
+  const auto rc = dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  if (rc != ReturnCode_t::RETCODE_OK)
+    std::fprintf(stderr, "qcar: warning: delete_participant('%s') returned %u\n", name_.c_str(), rc());
+}
+
+dds::Topic* Participant::topic_impl(const std::string& name, dds::TypeSupport type) {
+  const std::string type_name = type.get_type_name();
+  if (!participant_->find_type(type_name).empty()) {
+    // registered already
+  } else {
+    check(type.register_type(participant_), "Participant '" + name_ + "': register_type(" + type_name + ")");
+  }
+  for (auto* t : topics_)
+    if (t->get_name() == name) {
+      if (t->get_type_name() != type_name)
+        throw DdsError("Participant '" + name_ + "': topic " + name + " exists with type " + t->get_type_name() +
+                       ", not " + type_name);
+      return t;
+    }
+  auto* t = participant_->create_topic(name, type_name, dds::TOPIC_QOS_DEFAULT);
+  if (!t) throw DdsError("Participant '" + name_ + "': create_topic(" + name + ", " + type_name + ") returned nullptr");
+  topics_.push_back(t);
+  return t;
+}
+
+namespace {
+eprosima::fastrtps::Duration_t to_duration(double s) {
+  const auto sec = static_cast<std::int32_t>(s);
+  const auto ns = static_cast<std::uint32_t>((s - sec) * 1e9 + 0.5);
+  return eprosima::fastrtps::Duration_t(sec, ns);
+}
+}  // namespace
+
+dds::DataWriter* Participant::writer_impl(dds::Topic* t, const std::string& profile,
+                                          std::optional<std::uint32_t> strength, std::optional<double> deadline_s) {
+  dds::DataWriterQos q;
+  check(publisher_->get_datawriter_qos_from_profile(profile, q),
+        "Participant '" + name_ + "': data writer profile '" + profile + "' for topic " + t->get_name());
+  if (strength) q.ownership_strength().value = *strength;
+  if (deadline_s && q.deadline().period != eprosima::fastrtps::c_TimeInfinite) q.deadline().period = to_duration(*deadline_s);
+  auto* w = publisher_->create_datawriter(t, q);
+  if (!w)
+    throw DdsError("Participant '" + name_ + "': create_datawriter(topic " + t->get_name() + ", profile " + profile +
+                   ") returned nullptr");
+  writers_.push_back(w);
+  return w;
+}
+
+dds::DataReader* Participant::reader_impl(dds::Topic* t, const std::string& profile, std::optional<double> deadline_s) {
+  dds::DataReaderQos q;
+  check(subscriber_->get_datareader_qos_from_profile(profile, q),
+        "Participant '" + name_ + "': data reader profile '" + profile + "' for topic " + t->get_name());
+  if (deadline_s && q.deadline().period != eprosima::fastrtps::c_TimeInfinite) q.deadline().period = to_duration(*deadline_s);
+  auto* r = subscriber_->create_datareader(t, q);
+  if (!r)
+    throw DdsError("Participant '" + name_ + "': create_datareader(topic " + t->get_name() + ", profile " + profile +
+                   ") returned nullptr");
+  readers_.push_back(r);
+  return r;
+}
+
+int writer_matched(dds::DataWriter* w, const std::string& topic) {
+  dds::PublicationMatchedStatus st;
+  check(w->get_publication_matched_status(st), "DataWriter::get_publication_matched_status() on topic " + topic);
+  return st.current_count;
+}
+
+int reader_matched(dds::DataReader* r, const std::string& topic) {
+  dds::SubscriptionMatchedStatus st;
+  check(r->get_subscription_matched_status(st), "DataReader::get_subscription_matched_status() on topic " + topic);
+  return st.current_count;
+}
+
+int reader_alive_writers(dds::DataReader* r, const std::string& topic) {
+  dds::LivelinessChangedStatus st;
+  check(r->get_liveliness_changed_status(st), "DataReader::get_liveliness_changed_status() on topic " + topic);
+  return st.alive_count;
+}
+
+int reader_deadline_misses(dds::DataReader* r, const std::string& topic) {
+  dds::RequestedDeadlineMissedStatus st;
+  check(r->get_requested_deadline_missed_status(st),
+        "DataReader::get_requested_deadline_missed_status() on topic " + topic);
+  return st.total_count;
+}
+
+bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    if (pred()) return true;
+    if (g_stop.load() || std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+void install_stop_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+int private_domain(int offset) { return 1 + static_cast<int>((getpid() + offset) % 200); }
+
+}  // namespace qcar::idl

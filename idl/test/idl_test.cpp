@@ -1,0 +1,135 @@
+// The DDS helper layer in one process, on a private domain: profiles load,
+// entities come from profile names, samples go through bit for bit, bad
+// profile names and bad samples are refused with errors naming them.
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "qcar/idl/dds.h"
+#include "qcar/idl/validate.h"
+
+namespace qi = qcar::idl;
+namespace msg = qcar::msg;
+
+namespace {
+
+class DdsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { qi::load_profiles(QCAR_PROFILES_FILE); }
+};
+
+template <class T>
+bool take_within(qi::Reader<T>& r, T& out, int ms) {
+  for (int i = 0; i < ms; ++i) {
+    if (r.take(out)) return true;
+    r.wait(std::chrono::milliseconds(1));
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST_F(DdsTest, MeasurementRoundTripsBitForBitInEveryProfileSet) {
+  for (const char* set : {"lockstep", "realtime", "realtime_reliable"}) {
+    for (auto tr : {qi::Transport::Shm, qi::Transport::DataSharing}) {
+      const int domain = qi::private_domain(17);
+      qi::Participant a(domain, tr, "idl_test_a");
+      qi::Participant b(domain, tr, "idl_test_b");
+      auto w = a.writer<msg::Measurement, msg::MeasurementPubSubType>(
+          qi::topic::measurement, qi::endpoint_profile(set, "measurement", true, tr));
+      auto r = b.reader<msg::Measurement, msg::MeasurementPubSubType>(
+          qi::topic::measurement, qi::endpoint_profile(set, "measurement", false, tr));
+      ASSERT_TRUE(w.wait_matched(1, std::chrono::seconds(5))) << set;
+      ASSERT_TRUE(r.wait_matched(1, std::chrono::seconds(5))) << set;
+      msg::Measurement m;
+      m.seq(42);
+      m.t(0.042);
+      m.xb(std::nextafter(1e-3, 1.0));
+      m.p1(5.123456789012345e6);
+      m.ab(-0.1);
+      msg::Measurement got;
+      bool ok = false;
+      for (int i = 0; i < 50 && !ok; ++i) {  // best effort: resend until one arrives
+        w.write(m);
+        ok = take_within(r, got, 20);
+      }
+      ASSERT_TRUE(ok) << set << " " << qi::to_string(tr);
+      EXPECT_EQ(got.seq(), 42u);
+      EXPECT_EQ(got.xb(), m.xb());
+      EXPECT_EQ(got.p1(), m.p1());
+      EXPECT_EQ(got.ab(), m.ab());
+    }
+  }
+}
+
+TEST_F(DdsTest, StrongerCommandWriterOwnsTheInstance) {
+  const int domain = qi::private_domain(23);
+  const auto tr = qi::Transport::Shm;
+  qi::Participant p(domain, tr, "idl_test_plant");
+  qi::Participant weak(domain, tr, "idl_test_weak");
+  qi::Participant strong(domain, tr, "idl_test_strong");
+  auto r = p.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+      qi::topic::command, qi::endpoint_profile("lockstep", "command", false, tr));
+  auto w1 = weak.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+      qi::topic::command, qi::endpoint_profile("lockstep", "command", true, tr), 10u);
+  auto w2 = strong.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+      qi::topic::command, qi::endpoint_profile("lockstep", "command", true, tr), 20u);
+  ASSERT_TRUE(r.wait_matched(2, std::chrono::seconds(5)));
+  ASSERT_TRUE(w1.wait_matched(1, std::chrono::seconds(5)));
+  ASSERT_TRUE(w2.wait_matched(1, std::chrono::seconds(5)));
+  msg::ActuatorCommand c;
+  c.controller(2);
+  c.seq(1);
+  w2.write(c);
+  msg::ActuatorCommand got;
+  ASSERT_TRUE(take_within(r, got, 2000));
+  EXPECT_EQ(got.controller(), 2u);
+  c.controller(1);
+  c.seq(2);
+  w1.write(c);  // the weaker writer: filtered out by EXCLUSIVE ownership
+  c.controller(2);
+  c.seq(3);
+  w2.write(c);
+  ASSERT_TRUE(take_within(r, got, 2000));
+  EXPECT_EQ(got.controller(), 2u);
+  EXPECT_EQ(got.seq(), 3u);
+  EXPECT_FALSE(r.take(got));
+}
+
+TEST_F(DdsTest, UnknownProfileIsRefusedNamingIt) {
+  qi::Participant p(qi::private_domain(29), qi::Transport::Shm, "idl_test_bad");
+  try {
+    p.writer<msg::Measurement, msg::MeasurementPubSubType>(qi::topic::measurement, "nosuch.measurement.w");
+    FAIL() << "no exception";
+  } catch (const qi::DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("nosuch.measurement.w"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(qi::topic::measurement), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(DdsTest, TopicWithAnotherTypeIsRefused) {
+  qi::Participant p(qi::private_domain(31), qi::Transport::Shm, "idl_test_type");
+  p.topic<msg::MeasurementPubSubType>(qi::topic::measurement);
+  EXPECT_THROW(p.topic<msg::RoadSamplePubSubType>(qi::topic::measurement), qi::DdsError);
+}
+
+TEST(Validate, RefusesNonFiniteAndOutOfRangeValues) {
+  msg::Measurement m;
+  EXPECT_EQ(qi::invalid_reason(m), "");
+  m.fhyd(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_NE(qi::invalid_reason(m).find("fhyd"), std::string::npos);
+  msg::ActuatorCommand c;
+  c.ua(9.0);
+  EXPECT_NE(qi::invalid_reason(c, 8.0).find("ua"), std::string::npos);
+  c.ua(-8.0);
+  EXPECT_EQ(qi::invalid_reason(c, 8.0), "");
+  msg::RoadSample s;
+  s.vr(std::numeric_limits<double>::infinity());
+  EXPECT_NE(qi::invalid_reason(s).find("vr"), std::string::npos);
+}
+
+TEST(Profiles, MissingFileIsRefused) {
+  EXPECT_THROW(qi::find_profiles_file("/nonexistent/qcar_profiles.xml"), qi::DdsError);
+}
