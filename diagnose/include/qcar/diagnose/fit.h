@@ -1,0 +1,72 @@
+#pragma once
+// Grey-box fitting of candidate effects with Ceres Solver.
+//
+// The residual is measured - simulated over the training rows, each channel
+// divided by its noise floor, the simulation being the ODE model itself
+// (plant::Rig) driven by the measured inputs. Derivatives are forward
+// differences in the scaled variable z (catalogue.h); the k + 1 simulations
+// of one Jacobian run in parallel on `threads` threads. Bounds on z keep
+// every parameter physical.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "qcar/config/params.h"
+#include "qcar/diagnose/catalogue.h"
+#include "qcar/diagnose/replay.h"
+
+namespace qcar::diagnose {
+
+/// A combination of candidates fitted together: parameters concatenated.
+struct Extension {
+  std::vector<const Candidate*> effects;
+  std::vector<ParamSpec> specs() const;
+  /// base with every effect applied at values(z).
+  config::Params apply(const config::Params& base, const std::vector<double>& z) const;
+  std::vector<double> values(const std::vector<double>& z) const;
+  std::vector<std::string> names() const;
+};
+
+/// What the fit compares against.
+struct FitData {
+  const ReplayInput* input = nullptr;
+  std::vector<Channel> channels;
+  std::vector<const std::vector<double>*> measured;  ///< per channel
+  std::vector<double> sigma;                         ///< noise floor per channel
+  std::size_t train_rows = 0;
+};
+
+struct FitOptions {
+  int threads = 2;
+  int max_iterations = 15;
+  double fd_step = 3e-3;          ///< forward-difference step in z
+  double function_tolerance = 1e-5;
+  double parameter_tolerance = 1e-4;
+  /// Integrator tolerance while fitting (coarser than the final evaluation);
+  /// 0 keeps the parameter set's.
+  double rtol = 1e-5;
+};
+
+struct FitResult {
+  std::vector<double> z;
+  std::vector<double> values;
+  double train_cost = 0;     ///< sum of squared normalised residuals over the training rows
+  int iterations = 0;
+  long simulations = 0;
+  bool ok = false;           ///< false if every simulation failed
+  std::string message;
+};
+
+/// Sum of squared normalised residuals of a trace over rows [begin, end), per channel.
+std::vector<double> weighted_ssr(const Trace& tr, const FitData& d, std::size_t begin, std::size_t end);
+
+/// Scans `starts` (each a full z vector; empty = only z0), then runs
+/// Levenberg-Marquardt from the best start.
+FitResult fit_extension(const config::Params& base, const Extension& ext, const FitData& data,
+                        const std::vector<std::vector<double>>& starts, const FitOptions& opt);
+
+/// Runs fn(i) for i in [0, n) on up to `threads` threads.
+void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& fn);
+
+}  // namespace qcar::diagnose

@@ -1,0 +1,506 @@
+// The diagnosis pipeline (see diagnose.h).
+#include "qcar/diagnose/diagnose.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include <fmt/format.h>
+
+namespace qcar::diagnose {
+
+std::string to_string(Verdict v) {
+  switch (v) {
+    case Verdict::Explained: return "explained";
+    case Verdict::NothingMissing: return "nothing_missing";
+    case Verdict::Unexplained: return "unexplained";
+  }
+  return "?";
+}
+
+plant::Mode resolve_mode(const recorder::MeasuredData& m, const std::optional<std::string>& requested) {
+  std::optional<plant::Mode> file_mode;
+  if (m.mode) {
+    try {
+      file_mode = plant::mode_from_string(*m.mode);
+    } catch (const std::exception&) {
+      throw InputError(fmt::format("{}: metadata 'mode: {}' is not passive or active", m.origin, *m.mode));
+    }
+  }
+  plant::Mode mode;
+  if (requested) {
+    try {
+      mode = plant::mode_from_string(*requested);
+    } catch (const std::exception&) {
+      throw InputError(fmt::format("--mode '{}' is not passive or active", *requested));
+    }
+    if (file_mode && *file_mode != mode)
+      throw InputError(fmt::format("{}: --mode {} does not match the file's 'mode: {}'", m.origin, *requested,
+                                   *m.mode));
+  } else if (file_mode) {
+    mode = *file_mode;
+  } else {
+    throw InputError(fmt::format("{}: the file has no 'mode:' metadata; give --mode passive|active", m.origin));
+  }
+  if (mode == plant::Mode::Active && !m.has("ua"))
+    throw InputError(fmt::format("{}: mode active needs a 'ua' column (the servovalve command)", m.origin));
+  return mode;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::vector<double> residual(const std::vector<double>& m, const std::vector<double>& s, std::size_t b,
+                             std::size_t e) {
+  std::vector<double> r(e - b);
+  for (std::size_t i = b; i < e; ++i) r[i - b] = m[i] - s[i];
+  return r;
+}
+
+std::vector<double> increments(const std::vector<double>& u, std::size_t b, std::size_t e) {
+  std::vector<double> d(e - b, 0.0);
+  for (std::size_t i = std::max<std::size_t>(b, 1); i < e; ++i) d[i - b] = u[i] - u[i - 1];
+  return d;
+}
+
+struct Context {
+  const recorder::MeasuredData* m;
+  ReplayInput input;
+  FitData data;
+  Segment seg;
+  Options opt;
+  long sims = 0;
+};
+
+std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
+  std::vector<ChannelSummary> out;
+  const std::size_t n = cx.seg.rows, h0 = cx.seg.heldout_begin;
+  for (std::size_t c = 0; c < cx.data.channels.size(); ++c) {
+    ChannelSummary s;
+    s.channel = cx.data.channels[c];
+    s.noise_floor = cx.data.sigma[c];
+    const auto& m = *cx.data.measured[c];
+    const auto& sim = tr.at(s.channel);
+    const auto r_all = residual(m, sim, 0, n);
+    s.rms_train = rms(r_all, 0, cx.seg.train_rows);
+    s.rms_heldout = rms(r_all, h0, n);
+    s.ratio = s.rms_heldout / s.noise_floor;
+    const std::vector<double> r_h(r_all.begin() + static_cast<long>(h0), r_all.end());
+    s.whiteness = ljung_box(r_h, std::min<int>(cx.opt.lags, static_cast<int>(r_h.size()) / 4));
+    auto xc = cross_correlation(r_h, increments(cx.input.xr, h0, n), cx.opt.lags);
+    if (cx.input.mode == plant::Mode::Active) {
+      const auto xu = cross_correlation(r_h, increments(cx.input.ua, h0, n), cx.opt.lags);
+      if (xu.max_abs > xc.max_abs) xc = xu;
+    }
+    s.input_xcorr = xc;
+    constexpr int kWindows = 10;
+    for (int w = 0; w < kWindows; ++w) {
+      const std::size_t b = n * static_cast<std::size_t>(w) / kWindows, e = n * static_cast<std::size_t>(w + 1) / kWindows;
+      s.window_ratio.push_back(rms(r_all, b, e) / s.noise_floor);
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+bool at_floor(const std::vector<ChannelSummary>& s, const Options& o) {
+  for (const auto& c : s)
+    if (c.ratio > o.floor_ratio || c.whiteness.structured_fraction > o.max_structured) return false;
+  return true;
+}
+
+double total(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+
+// The operating regions of the baseline record.
+std::vector<Concentration> regions(const Context& cx, const Trace& tr, const config::Params& p) {
+  const std::size_t n = cx.seg.rows;
+  std::vector<double> r2(n, 0.0);
+  for (std::size_t c = 0; c < cx.data.channels.size(); ++c) {
+    const auto& m = *cx.data.measured[c];
+    const auto& s = tr.at(cx.data.channels[c]);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = (m[i] - s[i]) / cx.data.sigma[c];
+      r2[i] += r * r / static_cast<double>(cx.data.channels.size());
+    }
+  }
+  std::vector<double> r(n);
+  for (std::size_t i = 0; i < n; ++i) r[i] = std::sqrt(r2[i]);
+  std::vector<Concentration> out;
+  auto add = [&](const std::string& name, const std::vector<char>& mask) {
+    const auto k = std::count(mask.begin(), mask.end(), 1);
+    if (k == 0 || static_cast<std::size_t>(k) == n) return;
+    out.push_back(concentration(name, r, mask, 1.0));
+  };
+  const auto& xb = cx.m->col("xb");
+  const auto& xw = cx.m->col("xw");
+  const double rms_vb = rms(tr.vb);
+  std::vector<char> mask(n);
+  for (std::size_t i = 0; i < n; ++i) mask[i] = std::abs(tr.vb[i]) < 0.2 * rms_vb;
+  add("body-velocity reversals", mask);
+  double max_travel = 0;
+  for (std::size_t i = 0; i < n; ++i) max_travel = std::max(max_travel, std::abs(xw[i] - xb[i]));
+  for (std::size_t i = 0; i < n; ++i) mask[i] = std::abs(xw[i] - xb[i]) > 0.5 * max_travel;
+  add("large suspension travel", mask);
+  for (std::size_t i = 0; i < n; ++i) mask[i] = tr.vw[i] - tr.vb[i] > 0;
+  add("compression strokes", mask);
+  const double static_load = (p.passive.body_mass + p.passive.wheel_mass) * p.model.gravity;
+  const auto& xw_sim = tr.at(Channel::Xw);
+  for (std::size_t i = 0; i < n; ++i)
+    mask[i] = p.passive.tyre_stiffness * (cx.input.xr[i] - xw_sim[i]) < -0.5 * static_load;
+  add("tyre unloading", mask);
+  if (cx.input.mode == plant::Mode::Active) {
+    const double rms_xs = rms(tr.xs);
+    for (std::size_t i = 0; i < n; ++i) mask[i] = std::abs(tr.xs[i]) < 0.2 * rms_xs;
+    add("spool reversals", mask);
+    std::vector<double> dv(n);
+    for (std::size_t i = 0; i < n; ++i) dv[i] = tr.vb[i] - tr.vw[i];
+    const double rms_dv = rms(dv);
+    for (std::size_t i = 0; i < n; ++i) mask[i] = std::abs(dv[i]) < 0.2 * rms_dv;
+    add("actuator-velocity reversals", mask);
+  }
+  return out;
+}
+
+std::string fmt_value(double v, const std::string& unit) {
+  if (unit == "m") {
+    if (std::abs(v) < 1e-3) return fmt::format("{:.3g} um", v * 1e6);
+    return fmt::format("{:.3g} mm", v * 1e3);
+  }
+  if (unit == "s") {
+    if (std::abs(v) < 1) return fmt::format("{:.3g} ms", v * 1e3);
+    return fmt::format("{:.3g} s", v);
+  }
+  if (unit == "m/s") return fmt::format("{:.3g} mm/s", v * 1e3);
+  if (unit == "-") return fmt::format("{:.4g}", v);
+  return fmt::format("{:.3g} {}", v, unit);
+}
+
+const Concentration* region(const std::vector<Concentration>& rs, const std::string& name) {
+  for (const auto& r : rs)
+    if (r.region == name) return &r;
+  return nullptr;
+}
+
+std::string region_words(const std::vector<Concentration>& rs, const std::string& name) {
+  const Concentration* r = region(rs, name);
+  if (r == nullptr) return {};
+  return fmt::format("{:.0f} % of the residual's excess power lies at {} ({:.0f} % of the samples, "
+                     "power ratio {:.2g} inside/outside)",
+                     100 * r->share_of_excess, name, 100 * r->fraction_of_samples, r->power_ratio);
+}
+
+std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, const std::vector<Concentration>& rs) {
+  std::string where;
+  if (c.name == "body_friction") where = region_words(rs, "body-velocity reversals");
+  else if (c.name == "damper_asymmetry") where = region_words(rs, "compression strokes");
+  else if (c.name == "spring_nonlinearity") where = region_words(rs, "large suspension travel");
+  else if (c.name == "tyre_liftoff") where = region_words(rs, "tyre unloading");
+  else if (c.name == "servovalve_lag" || c.name == "valve_deadband") where = region_words(rs, "spool reversals");
+  else if (c.name == "actuator_friction") where = region_words(rs, "actuator-velocity reversals");
+  std::string fitted;
+  if (c.name == "body_friction" && c.params.size() == 4) {
+    fitted = fmt::format("fitted Coulomb level {:.3g} N, breakaway {:.3g} N, Stribeck speed {}, viscous {:.3g} N s/m",
+                         c.params[0].value, c.params[0].value + c.params[1].value,
+                         fmt_value(c.params[2].value, "m/s"), c.params[3].value);
+  } else if (c.params.empty()) {
+    fitted = "switched on (no parameter)";
+  } else {
+    std::vector<std::string> parts;
+    for (const auto& p : c.params)
+      parts.push_back(fmt::format("{} {} (baseline {})", p.name, fmt_value(p.value, p.unit), fmt_value(p.baseline, p.unit)));
+    fitted = "fitted " + fmt::format("{}", fmt::join(parts, ", "));
+  }
+  std::vector<std::string> g;
+  for (std::size_t i = 0; i < ch.size(); ++i) {
+    const double b = c.rms_before[i], a = c.rms_after[i];
+    g.push_back(fmt::format("{} {} -> {} ({:+.1f} %)", to_string(ch[i]), fmt_value(b, unit_of(ch[i])),
+                            fmt_value(a, unit_of(ch[i])), b > 0 ? 100 * (a - b) / b : 0.0));
+  }
+  std::string s = fitted + "; held-out RMS " + fmt::format("{}", fmt::join(g, ", "));
+  s += fmt::format("; likelihood ratio {:.4g} vs critical {:.3g} (chi2, {} dof), BIC change {:.4g}", c.lr, c.critical,
+                   c.dof, c.delta_bic);
+  if (!where.empty()) s = "baseline residual: " + where + "; " + s;
+  return s;
+}
+
+// Fits `ext` (the last effect new) against the model so far and judges it.
+CandidateReport judge(Context& cx, const config::Params& base, const Extension& ext,
+                      const std::vector<std::vector<double>>& starts, double S_prev, double bic_prev,
+                      const std::vector<double>& rms_prev, int round) {
+  const auto t0 = Clock::now();
+  const Candidate* last = ext.effects.back();
+  CandidateReport r;
+  r.name = last->name;
+  r.description = last->description;
+  r.round = round;
+  r.dof = last->dof();
+  const FitResult fr = fit_extension(base, ext, cx.data, starts, cx.opt.fit);
+  r.simulations = fr.simulations;
+  r.iterations = fr.iterations;
+  r.z = fr.z;
+  r.heldout_cost_before = S_prev;
+  r.rms_before = rms_prev;
+  if (!fr.ok) {
+    r.heldout_cost = S_prev;
+    r.rms_after = rms_prev;
+    r.evidence = "not fitted: " + fr.message;
+    r.seconds = seconds_since(t0);
+    return r;
+  }
+  // Parameters of the new effect (the last ones in z).
+  const auto specs = ext.specs();
+  const std::size_t off = specs.size() - last->params.size();
+  for (std::size_t j = 0; j < last->params.size(); ++j)
+    r.params.push_back({last->params[j].name, last->params[j].unit, fr.values[off + j], last->params[j].x0});
+  r.train_cost = fr.train_cost;
+  Trace tr;
+  try {
+    tr = replay(ext.apply(base, fr.z), cx.input);
+    ++r.simulations;
+  } catch (const std::exception& e) {
+    r.heldout_cost = S_prev;
+    r.rms_after = rms_prev;
+    r.evidence = std::string("held-out simulation failed: ") + e.what();
+    r.seconds = seconds_since(t0);
+    return r;
+  }
+  const auto ssr = weighted_ssr(tr, cx.data, cx.seg.heldout_begin, cx.seg.rows);
+  r.heldout_cost = total(ssr);
+  const double nh = static_cast<double>(cx.seg.rows - cx.seg.heldout_begin);
+  for (std::size_t c = 0; c < ssr.size(); ++c) r.rms_after.push_back(std::sqrt(ssr[c] / nh) * cx.data.sigma[c]);
+  r.gain_pct = 100 * (1 - std::sqrt(r.heldout_cost / S_prev));
+  r.lr = S_prev - r.heldout_cost;
+  r.critical = chi2_isf(cx.opt.alpha, r.dof);
+  r.p_value = r.lr > 0 ? chi2_sf(r.lr, r.dof) : 1.0;
+  const double n_train = static_cast<double>(cx.seg.train_rows * cx.data.channels.size());
+  r.bic = r.train_cost + static_cast<double>(specs.size()) * std::log(n_train);
+  r.delta_bic = r.bic - bic_prev;
+  r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0;
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+}  // namespace
+
+Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const config::Params& baseline,
+                     const Options& opt) {
+  const auto t_start = Clock::now();
+  auto progress = [&](const std::string& s) {
+    if (opt.progress) opt.progress(fmt::format("[{:6.1f} s] {}", seconds_since(t_start), s));
+  };
+  if (!(opt.train_fraction > 0.2 && opt.train_fraction < 0.9))
+    throw InputError(fmt::format("train fraction {} is outside (0.2, 0.9)", opt.train_fraction));
+  Context cx;
+  cx.m = &m;
+  cx.opt = opt;
+  cx.input = make_replay_input(m, mode);
+  const std::size_t n = cx.input.t.size();
+  const double h = m.step();
+  const double duration = cx.input.t.back() - cx.input.t.front();
+  constexpr std::size_t kMinRows = 500;
+  constexpr double kMinDuration = 2.0;  // [s] one held-out second sees at least one body period
+  if (n < kMinRows || duration < kMinDuration)
+    throw InputError(fmt::format("{}: {} rows over {:.3g} s are too short to split into a training and a "
+                                 "held-out segment (need at least {} rows and {} s)",
+                                 m.origin, n, duration, kMinRows, kMinDuration));
+  cx.seg.rows = n;
+  cx.seg.train_rows = static_cast<std::size_t>(std::floor(opt.train_fraction * static_cast<double>(n)));
+  cx.seg.heldout_begin = cx.seg.train_rows;
+  cx.seg.train_end_s = cx.input.t[cx.seg.train_rows - 1];
+  cx.seg.heldout_begin_s = cx.input.t[cx.seg.heldout_begin];
+  cx.seg.heldout_end_s = cx.input.t.back();
+
+  Result res;
+  res.mode = mode;
+  res.input = m.origin;
+  res.baseline_params = baseline;
+  res.segment = cx.seg;
+  res.channels = compared_channels(m, mode);
+  cx.data.input = &cx.input;
+  cx.data.channels = res.channels;
+  cx.data.train_rows = cx.seg.train_rows;
+  for (Channel c : res.channels) cx.data.measured.push_back(&measured_channel(m, c));
+
+  progress(fmt::format("{}: {} rows at {:.4g} Hz, mode {}, {} channels; baseline simulation", m.origin, n, 1 / h,
+                       plant::to_string(mode), res.channels.size()));
+  Trace base_tr = replay(baseline, cx.input, std::nullopt, true);
+  ++cx.sims;
+  for (std::size_t c = 0; c < res.channels.size(); ++c) {
+    const auto& meas = *cx.data.measured[c];
+    const auto r = residual(meas, base_tr.at(res.channels[c]), 0, n);
+    double s = noise_floor(meas, &r);
+    if (!(s > 0)) {
+      // A noise-free channel: floor at the print resolution of its values.
+      double scale = 0;
+      for (double v : meas) scale = std::max(scale, std::abs(v));
+      s = std::max(scale, 1e-300) * 1e-9;
+    }
+    cx.data.sigma.push_back(s);
+  }
+  res.baseline = summarise(cx, base_tr);
+  res.regions = regions(cx, base_tr, baseline);
+  const double S0 = total(weighted_ssr(base_tr, cx.data, cx.seg.heldout_begin, n));
+  const double n_train = static_cast<double>(cx.seg.train_rows * cx.data.channels.size());
+  const double bic0 = total(weighted_ssr(base_tr, cx.data, 0, cx.seg.train_rows));
+  std::vector<double> rms0;
+  for (const auto& s : res.baseline) rms0.push_back(s.rms_heldout);
+  for (const auto& s : res.baseline)
+    progress(fmt::format("baseline {}: held-out RMS {:.4g} {} = {:.3g} x noise floor {:.4g}, Ljung-Box p {:.3g}",
+                         to_string(s.channel), s.rms_heldout, unit_of(s.channel), s.ratio, s.noise_floor,
+                         s.whiteness.p_value));
+
+  DataScales sc;
+  sc.step = h;
+  {
+    const auto& xb = m.col("xb");
+    const auto& xw = m.col("xw");
+    for (std::size_t i = 0; i < n; ++i) sc.max_travel = std::max(sc.max_travel, std::abs(xw[i] - xb[i]));
+    if (mode == plant::Mode::Active) {
+      for (double u : cx.input.ua) sc.max_ua = std::max(sc.max_ua, std::abs(u));
+      const auto& f = m.has("fhyd") ? m.col("fhyd") : base_tr.at(Channel::Fhyd);
+      for (double v : f) sc.max_fhyd = std::max(sc.max_fhyd, std::abs(v));
+    }
+  }
+  auto cat = catalogue(baseline, mode, sc);
+  if (!opt.only.empty())
+    std::erase_if(cat, [&](const Candidate& c) { return std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end(); });
+
+  // Round 1: every candidate alone.
+  std::vector<CandidateReport> round1;
+  for (std::size_t i = 0; i < cat.size(); ++i) {
+    Extension ext;
+    ext.effects = {&cat[i]};
+    auto r = judge(cx, baseline, ext, cat[i].starts, S0, bic0 + 0.0, rms0, 1);
+    cx.sims += r.simulations;
+    r.evidence = evidence(r, res.channels, res.regions);
+    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s)", i + 1,
+                         cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "", r.simulations,
+                         r.seconds));
+    round1.push_back(std::move(r));
+  }
+  std::vector<std::size_t> order(cat.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return round1[a].heldout_cost < round1[b].heldout_cost; });
+  for (std::size_t i : order) res.candidates.push_back(round1[i]);
+
+  // Forward selection.
+  Extension chosen;
+  std::vector<double> z_chosen;
+  double S_cur = S0, bic_cur = bic0;
+  std::vector<double> rms_cur = rms0;
+  std::vector<char> used(cat.size(), 0);
+  if (!order.empty() && round1[order[0]].significant) {
+    const std::size_t b = order[0];
+    chosen.effects = {&cat[b]};
+    z_chosen = round1[b].z;
+    used[b] = 1;
+    S_cur = round1[b].heldout_cost;
+    bic_cur = round1[b].bic;
+    rms_cur = round1[b].rms_after;
+    res.causes.push_back(round1[b]);
+    progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[b].name, round1[b].gain_pct));
+    for (int round = 2; round <= opt.max_effects; ++round) {
+      std::vector<std::size_t> next;
+      for (std::size_t i : order)
+        if (!used[i] && round1[i].gain_pct > 0 && static_cast<int>(next.size()) < opt.round2_candidates) next.push_back(i);
+      if (next.empty()) break;
+      std::vector<CandidateReport> trial(next.size());
+      for (std::size_t k = 0; k < next.size(); ++k) {
+        const std::size_t i = next[k];
+        Extension ext = chosen;
+        ext.effects.push_back(&cat[i]);
+        std::vector<std::vector<double>> starts;
+        std::vector<double> s1 = z_chosen;
+        s1.insert(s1.end(), round1[i].z.begin(), round1[i].z.end());
+        starts.push_back(s1);
+        trial[k] = judge(cx, baseline, ext, starts, S_cur, bic_cur, rms_cur, round);
+        cx.sims += trial[k].simulations;
+        progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat[i].name,
+                             trial[k].gain_pct, trial[k].lr, trial[k].significant ? " significant" : ""));
+      }
+      std::size_t best = 0;
+      for (std::size_t k = 1; k < trial.size(); ++k)
+        if (trial[k].heldout_cost < trial[best].heldout_cost) best = k;
+      if (!trial[best].significant) break;
+      const std::size_t i = next[best];
+      chosen.effects.push_back(&cat[i]);
+      z_chosen = trial[best].z;
+      used[i] = 1;
+      S_cur = trial[best].heldout_cost;
+      bic_cur = trial[best].bic;
+      rms_cur = trial[best].rms_after;
+      trial[best].evidence = evidence(trial[best], res.channels, res.regions);
+      // The earlier effects were refitted jointly: update their parameters.
+      std::size_t off = 0;
+      const auto vals = chosen.values(z_chosen);
+      for (auto& cause : res.causes) {
+        for (auto& p : cause.params) p.value = vals[off++];
+        cause.evidence = evidence(cause, res.channels, res.regions);
+      }
+      res.causes.push_back(trial[best]);
+      progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[i].name, trial[best].gain_pct));
+    }
+  }
+
+  // Extended model and verdict.
+  res.extended_params = chosen.effects.empty() ? baseline : chosen.apply(baseline, z_chosen);
+  res.extended_effects = chosen.names();
+  if (!chosen.effects.empty()) {
+    res.extended_params.source = fmt::format("qcar diagnose {} (extended: {})", m.origin,
+                                             fmt::join(res.extended_effects, ", "));
+    res.extended_trace = replay(res.extended_params, cx.input, std::nullopt, true);
+    ++cx.sims;
+  } else {
+    res.extended_trace = base_tr;
+  }
+  res.extended = summarise(cx, res.extended_trace);
+  res.baseline_heldout_cost = S0;
+  res.extended_heldout_cost = total(weighted_ssr(res.extended_trace, cx.data, cx.seg.heldout_begin, n));
+  auto describe = [&](const std::vector<ChannelSummary>& s) {
+    std::vector<std::string> parts;
+    for (const auto& c : s)
+      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g}",
+                                  to_string(c.channel), c.ratio, c.whiteness.structured_fraction, c.whiteness.p_value));
+    return fmt::format("{}", fmt::join(parts, "; "));
+  };
+  if (res.causes.empty()) {
+    if (at_floor(res.baseline, opt)) {
+      res.verdict = Verdict::NothingMissing;
+      res.summary = "nothing is missing: the baseline residual is white and at the noise floor (" +
+                    describe(res.baseline) + "), and no candidate effect improves the held-out fit significantly";
+    } else {
+      res.verdict = Verdict::Unexplained;
+      res.summary = "unexplained: the baseline residual is structured or above the noise floor (" +
+                    describe(res.baseline) + ") but no candidate effect of the catalogue improves the held-out fit "
+                    "significantly";
+      res.remaining = describe(res.baseline);
+    }
+  } else {
+    const bool ok = at_floor(res.extended, opt);
+    res.verdict = ok ? Verdict::Explained : Verdict::Unexplained;
+    res.summary = fmt::format("{}: {} (held-out normalised RMS gain {:.1f} %); extended model: {}",
+                              ok ? "explained" : "unexplained",
+                              fmt::join(res.extended_effects, " + "),
+                              100 * (1 - std::sqrt(res.extended_heldout_cost / S0)), describe(res.extended));
+    if (!ok)
+      res.remaining = "the extended model still leaves a structured residual or one above the noise floor: " +
+                      describe(res.extended);
+  }
+  res.t = cx.input.t;
+  for (const auto* v : cx.data.measured) res.measured.push_back(*v);
+  res.baseline_trace = std::move(base_tr);
+  res.simulations = cx.sims;
+  res.seconds = seconds_since(t_start);
+  progress(fmt::format("verdict {} after {} simulations", to_string(res.verdict), res.simulations));
+  (void)n_train;
+  return res;
+}
+
+}  // namespace qcar::diagnose

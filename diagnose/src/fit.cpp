@@ -1,0 +1,228 @@
+// Grey-box fitting with Ceres (see fit.h).
+#include "qcar/diagnose/fit.h"
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+namespace qcar::diagnose {
+
+std::vector<ParamSpec> Extension::specs() const {
+  std::vector<ParamSpec> s;
+  for (const Candidate* c : effects) s.insert(s.end(), c->params.begin(), c->params.end());
+  return s;
+}
+
+std::vector<double> Extension::values(const std::vector<double>& z) const {
+  const auto s = specs();
+  std::vector<double> v(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) v[i] = s[i].value(z[i]);
+  return v;
+}
+
+config::Params Extension::apply(const config::Params& base, const std::vector<double>& z) const {
+  config::Params p = base;
+  std::size_t off = 0;
+  for (const Candidate* c : effects) {
+    std::vector<double> v;
+    for (std::size_t i = 0; i < c->params.size(); ++i) v.push_back(c->params[i].value(z[off + i]));
+    off += c->params.size();
+    c->apply(p, v);
+  }
+  return p;
+}
+
+std::vector<std::string> Extension::names() const {
+  std::vector<std::string> n;
+  for (const Candidate* c : effects) n.push_back(c->name);
+  return n;
+}
+
+void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& fn) {
+  const std::size_t workers = std::min<std::size_t>(n, static_cast<std::size_t>(std::max(threads, 1)));
+  if (workers <= 1) {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> errors(workers);
+  std::vector<std::thread> pool;
+  for (std::size_t w = 0; w < workers; ++w)
+    pool.emplace_back([&, w] {
+      try {
+        for (std::size_t i = next++; i < n; i = next++) fn(i);
+      } catch (...) {
+        errors[w] = std::current_exception();
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+std::vector<double> weighted_ssr(const Trace& tr, const FitData& d, std::size_t begin, std::size_t end) {
+  std::vector<double> s(d.channels.size(), 0.0);
+  end = std::min(end, tr.rows);
+  for (std::size_t c = 0; c < d.channels.size(); ++c) {
+    const auto& sim = tr.at(d.channels[c]);
+    const auto& m = *d.measured[c];
+    const double inv = 1.0 / d.sigma[c];
+    double acc = 0;
+    for (std::size_t i = begin; i < end; ++i) {
+      const double r = (m[i] - sim[i]) * inv;
+      acc += r * r;
+    }
+    s[c] = acc;
+  }
+  return s;
+}
+
+namespace {
+
+class SimulationCost : public ceres::CostFunction {
+ public:
+  SimulationCost(const config::Params& base, const Extension& ext, const FitData& data, const FitOptions& opt,
+                 std::atomic<long>& sims)
+      : base_(base), ext_(ext), data_(data), opt_(opt), sims_(sims), specs_(ext.specs()) {
+    set_num_residuals(static_cast<int>(data.channels.size() * data.train_rows));
+    mutable_parameter_block_sizes()->push_back(static_cast<int>(specs_.size()));
+  }
+
+  /// Normalised residuals at z; false if the simulation failed.
+  bool residuals(const std::vector<double>& z, double* out) const {
+    ++sims_;
+    Trace tr;
+    try {
+      tr = replay(ext_.apply(base_, z), *data_.input, data_.train_rows);
+    } catch (const std::exception&) {
+      return false;
+    }
+    std::size_t k = 0;
+    for (std::size_t c = 0; c < data_.channels.size(); ++c) {
+      const auto& sim = tr.at(data_.channels[c]);
+      const auto& m = *data_.measured[c];
+      const double inv = 1.0 / data_.sigma[c];
+      for (std::size_t i = 0; i < data_.train_rows; ++i) out[k++] = (m[i] - sim[i]) * inv;
+    }
+    for (std::size_t i = 0; i < k; ++i)
+      if (!std::isfinite(out[i])) return false;
+    return true;
+  }
+
+  bool Evaluate(double const* const* parameters, double* res, double** jacobians) const override {
+    const std::size_t np = specs_.size();
+    const std::vector<double> z(parameters[0], parameters[0] + np);
+    if (jacobians == nullptr || jacobians[0] == nullptr) return residuals(z, res);
+    const std::size_t nr = static_cast<std::size_t>(num_residuals());
+    std::vector<std::vector<double>> cols(np, std::vector<double>(nr));
+    std::vector<double> steps(np);
+    std::vector<char> ok(np + 1, 0);
+    parallel_for(np + 1, opt_.threads, [&](std::size_t j) {
+      if (j == np) {
+        ok[j] = residuals(z, res);
+        return;
+      }
+      std::vector<double> zp = z;
+      // Step away from an upper bound.
+      double h = opt_.fd_step;
+      if (zp[j] + h > specs_[j].z_hi) h = -h;
+      zp[j] += h;
+      steps[j] = h;
+      ok[j] = residuals(zp, cols[j].data());
+    });
+    for (char o : ok)
+      if (!o) return false;
+    double* J = jacobians[0];
+    for (std::size_t i = 0; i < nr; ++i)
+      for (std::size_t j = 0; j < np; ++j) J[i * np + j] = (cols[j][i] - res[i]) / steps[j];
+    return true;
+  }
+
+ private:
+  const config::Params& base_;
+  const Extension& ext_;
+  const FitData& data_;
+  const FitOptions& opt_;
+  std::atomic<long>& sims_;
+  std::vector<ParamSpec> specs_;
+};
+
+}  // namespace
+
+FitResult fit_extension(const config::Params& base_in, const Extension& ext, const FitData& data,
+                        const std::vector<std::vector<double>>& starts_in, const FitOptions& opt) {
+  config::Params base = base_in;
+  if (opt.rtol > 0) base.simulation.rtol = std::max(base.simulation.rtol, opt.rtol);
+  const auto specs = ext.specs();
+  const std::size_t np = specs.size();
+  std::atomic<long> sims{0};
+  SimulationCost cost(base, ext, data, opt, sims);
+  const std::size_t nr = static_cast<std::size_t>(cost.num_residuals());
+
+  std::vector<std::vector<double>> starts = starts_in;
+  if (starts.empty()) starts.push_back(std::vector<double>(np, 0.0));
+  for (auto& s : starts) {
+    if (s.size() != np) throw std::invalid_argument("fit_extension(): a start has the wrong size");
+    for (std::size_t j = 0; j < np; ++j) s[j] = std::clamp(s[j], specs[j].z_lo, specs[j].z_hi);
+  }
+  // Scan the starts (in parallel), keep the best.
+  std::vector<double> start_cost(starts.size(), std::numeric_limits<double>::infinity());
+  parallel_for(starts.size(), opt.threads, [&](std::size_t i) {
+    std::vector<double> r(nr);
+    if (!cost.residuals(starts[i], r.data())) return;
+    double s = 0;
+    for (double v : r) s += v * v;
+    start_cost[i] = s;
+  });
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < starts.size(); ++i)
+    if (start_cost[i] < start_cost[best]) best = i;
+
+  FitResult fr;
+  fr.z = starts[best];
+  if (!std::isfinite(start_cost[best])) {
+    fr.message = "every start failed to simulate";
+    fr.simulations = sims;
+    return fr;
+  }
+  fr.ok = true;
+  fr.train_cost = start_cost[best];
+  if (np > 0) {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    std::vector<double> z = fr.z;
+    problem.AddResidualBlock(&cost, nullptr, z.data());
+    for (std::size_t j = 0; j < np; ++j) {
+      problem.SetParameterLowerBound(z.data(), static_cast<int>(j), specs[j].z_lo);
+      problem.SetParameterUpperBound(z.data(), static_cast<int>(j), specs[j].z_hi);
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = opt.max_iterations;
+    so.function_tolerance = opt.function_tolerance;
+    so.parameter_tolerance = opt.parameter_tolerance;
+    so.gradient_tolerance = 1e-10;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    fr.iterations = static_cast<int>(summary.iterations.size());
+    // Ceres' cost is half the sum of squares.
+    if (summary.IsSolutionUsable() && 2 * summary.final_cost <= fr.train_cost) {
+      fr.z = z;
+      fr.train_cost = 2 * summary.final_cost;
+    }
+    fr.message = summary.BriefReport();
+  }
+  fr.values = ext.values(fr.z);
+  fr.simulations = sims;
+  return fr;
+}
+
+}  // namespace qcar::diagnose
