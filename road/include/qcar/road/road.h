@@ -66,4 +66,20 @@ double iso_psd(const config::IsoRoad& iso, char road_class, double omega);
 /// The demand Xrd(t) of the step profile [m] (before the filter).
 double step_demand(const config::StepRoad& step, double t);
 
+/// The tones of an ISO 8608 road (eqs. 4 and 6): Xr(t) = sum_n A_n sin(n w0 t - phi_n).
+struct IsoTones {
+  double d_omega = 0;            ///< dOmega [rad/m]
+  double v = 0;                  ///< speed [m/s]
+  double w0 = 0;                 ///< v dOmega [rad/s]
+  std::vector<double> amplitude; ///< A_1..A_N [m]
+  std::vector<double> phase;     ///< phi_1..phi_N [rad], uniform in [0, 2 pi)
+  /// Closed-form mean square of Xr: sum A_n^2 / 2 [m^2].
+  double mean_square() const;
+};
+
+/// The tones the ISO road source of `spec` sums (spec.kind must be Iso).
+/// Phases: phi_n = 2 pi u_n, u_n = (x_n >> 11) 2^-53, x_n the n-th draw of
+/// std::mt19937_64(seed) - portable, no std::uniform_real_distribution.
+IsoTones iso_tones(const RoadSpec& spec, const config::IsoRoad& iso);
+
 }  // namespace qcar::road
