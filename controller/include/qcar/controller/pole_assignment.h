@@ -36,7 +36,25 @@ struct PaDesign {
   std::array<double, 5> K1{};               ///< eq. 54
   std::array<std::complex<double>, 5> closed_loop_poles{};  ///< eig(A - BK)
   bool paper_design_set = false;            ///< designed on the [paper_design] values
+  /// Smallest / largest singular value of the row- and column-equilibrated
+  /// Mc: the numerical rank test (rank = count above 1e-10 of the largest).
+  double controllability_sv_ratio = 0;
 };
+
+/// Step II: |sI - A| = a0 + a1 s + ... + s^5, ascending (eq. 42), from the
+/// sums of the principal minors of A (a_{5-k} = (-1)^k E_k).
+std::array<double, 6> characteristic_polynomial(const Eigen::Matrix<double, 5, 5>& A);
+
+/// Step IV: mu1,2 = -sigma +- j wd, mu3..5 = -factor sigma (eqs. 45-47),
+/// wn = 2 pi natural_frequency [Hz -> rad/s].
+std::array<std::complex<double>, 5> desired_poles(const config::PoleAssignment& pa);
+
+/// Steps I-VI on a given (A, B) and desired poles (closed under conjugation),
+/// with K1 = N^-1 K K2 (eq. 54), K2 = diag(transducer_gains).
+/// Throws std::runtime_error if (A, B) is not controllable.
+PaDesign design_pole_assignment(const Eigen::Matrix<double, 5, 5>& A, const Eigen::Matrix<double, 5, 1>& B,
+                                const std::array<std::complex<double>, 5>& poles,
+                                const std::array<double, 5>& transducer_gains, double ad_gain);
 
 /// Designs on the linear model of `params` as given (apply a preset first).
 /// Throws std::runtime_error if (A, B) is not controllable.
