@@ -320,6 +320,7 @@ Params from_toml(const toml::value& root, const std::string& origin) {
     }
     p.effects.valve_deadband = s.non_negative_or("valve_deadband", 0.0);
     p.effects.actuator_coulomb = s.non_negative_or("actuator_coulomb", 0.0);
+    p.effects.actuator_coulomb_velocity = s.positive_or("actuator_coulomb_velocity", 1e-3);
     s.finish();
   }
 

@@ -118,7 +118,8 @@ std::string to_toml(const Params& p) {
     << "sensor_gain = [" << num(e.sensor_gain[0]) << ", " << num(e.sensor_gain[1]) << ", "
     << num(e.sensor_gain[2]) << "]\n"
     << "valve_deadband = " << num(e.valve_deadband) << "\n"
-    << "actuator_coulomb = " << num(e.actuator_coulomb) << "\n";
+    << "actuator_coulomb = " << num(e.actuator_coulomb) << "\n"
+    << "actuator_coulomb_velocity = " << num(e.actuator_coulomb_velocity) << "\n";
   return o.str();
 }
 

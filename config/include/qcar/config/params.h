@@ -157,6 +157,7 @@ struct Effects {
   std::array<double, 3> sensor_gain;      ///< scale of measured [xr, xb, xw] (1 = none)
   double valve_deadband;                  ///< [V] |ua| below it moves no spool
   double actuator_coulomb;                ///< [N] Coulomb friction on Xb' - Xw' in the actuator
+  double actuator_coulomb_velocity;       ///< [m/s] velocity scale of its smooth sign, tanh(v / scale)
 };
 
 struct Params {

@@ -1,0 +1,106 @@
+#pragma once
+// The rig's equations as a first-order system y' = f(t, y), for an
+// integrator (qcar::plant::Rig drives it with CVODE) or for analysis.
+//
+// Passive rig (eqs. 7-8), y = [Xb, Xb', Xw, pw]:
+//   Xw'  = (pw + bt Xr) / Mw                      (convention 8: momentum form)
+//   Fsusp = c [ks d + ks3 d^3 + bd(dv) dv],  d = Xw - Xb, dv = Xw' - Xb'
+//          c = cos^2(theta) only with [model] passive_unit_angle_applied;
+//          bd(dv) = damper_compression_coefficient for dv > 0 when set (effect)
+//   Mb Xb'' = Fsusp - Ffric                       (eq. 7)
+//   pw'  = -Fsusp + Ft - bt Xw',  Ft = kt (Xr - Xw) (eq. 8)
+//          tyre_liftoff effect: Ft >= -(Mb + Mw) g
+//
+// Active rig (eqs. 15-25), y = [xs, P1, P2, Xb, Xb', Xw, pw]:
+//   u    = db(clamp(G P ua, +-voltage_limit))     db: valve_deadband effect
+//   xs'  = (ka u - xs) / tau_a                    (eq. 15)
+//   Q1, Q2 by spool direction                     (eqs. 16-17, signed sqrt, tank 0)
+//   (V/be) P1' = Q1 - Ac cq (Xb' - Xw') - (P1 - P2)/Ria   (eq. 21)
+//   (V/be) P2' = Ac cq (Xb' - Xw') + (P1 - P2)/Ria - Q2   (eq. 22)
+//   Fhyd = Ac (P1 - P2)                                    (eq. 23)
+//   Fsusp = Fhyd cos(a') - cv Bva (Xb' - Xw') - Fc tanh((Xb' - Xw')/vc)  (eq. 24)
+//   Mb Xb'' = Fsusp - Ffric;  pw' = -Fsusp + Ft - bt Xw'   (eqs. 24-25)
+//   a' = alpha, or with [model] delta_alpha_geometry
+//        a' = atan(L sin a / (L cos a + (Xb - Xw))), L = linkage_length;
+//   cq = cos(a') only with cos_on_volume_rate, cv = cos(a') only with cos_on_viscous;
+//   Fc, vc: actuator_coulomb effect.
+//
+// Friction Ffric (friction.h) has two phases (Phase): slipping in a
+// direction, and stuck with Xb' held at 0 (then Xb' = Xb'' = 0). The root
+// function locates the end of the current phase.
+
+#include <vector>
+
+#include "qcar/config/params.h"
+#include "qcar/plant/input.h"
+#include "qcar/plant/rig.h"
+
+namespace qcar::plant {
+
+/// Inputs over one interval.
+struct RigInputs {
+  Hermite xr;  ///< road displacement [m]
+  Hermite ua;  ///< command ea [V] (the valve sees G P ea, limited)
+};
+
+/// Body-bearing friction phase.
+struct Phase {
+  bool stuck = false;
+  int direction = 1;  ///< slipping direction sign(Xb') while not stuck
+};
+
+/// Algebraic quantities at (t, y).
+struct RigOutputs {
+  double fhyd = 0;       ///< Ac (P1 - P2) [N]
+  double fsusp = 0;      ///< suspension (unit or actuator) force on the body [N]
+  double ffric = 0;      ///< bearing friction [N]
+  double f_applied = 0;  ///< eq. 9 top line: force the stuck bearing must hold [N]
+  double ab = 0, aw = 0; ///< accelerations [m/s^2]
+  double vw = 0;         ///< wheel velocity [m/s]
+  double ua = 0;         ///< valve voltage after the limit [V]
+};
+
+class RigModel {
+ public:
+  RigModel(const config::Params& p, Mode mode);
+
+  Mode mode() const { return mode_; }
+  int size() const { return mode_ == Mode::Active ? 7 : 4; }
+  /// Index of Xb in y (Xb', Xw, pw follow).
+  int body_index() const { return mode_ == Mode::Active ? 3 : 0; }
+  bool has_friction() const;
+
+  /// Static equilibrium with the road at xr0 (null point P1 = P2 = Psa/2).
+  std::vector<double> equilibrium(double xr0) const;
+  /// Per-state absolute tolerances, each equivalent to atol_position of displacement.
+  std::vector<double> abs_tolerances() const;
+
+  void rhs(double t, const double* y, const RigInputs& in, const Phase& ph, double* ydot) const;
+  /// Exact Jacobian df/dy (forward-mode differentiation of rhs), column-major n x n.
+  void jacobian(double t, const double* y, const RigInputs& in, const Phase& ph, double* J) const;
+  RigOutputs outputs(double t, const double* y, const RigInputs& in, const Phase& ph) const;
+
+  /// Root function of the phase: s Xb' while slipping (falls through 0 when
+  /// the body stops), |F_applied| - breakaway while stuck (rises through 0 at breakaway).
+  double root(double t, const double* y, const RigInputs& in, const Phase& ph) const;
+  /// CVODE root direction for the phase (-1 slipping, +1 stuck).
+  static int root_direction(const Phase& ph) { return ph.stuck ? 1 : -1; }
+
+
+ private:
+  template <class T>
+  struct Aux;
+  template <class T>
+  void eval(double t, const T* y, const RigInputs& in, const Phase& ph, T* ydot, Aux<T>* aux) const;
+
+  config::Params p_;
+  Mode mode_;
+  // Derived constants (all from p_).
+  double Mb_, Mw_, ks_, ks3_, bd_, bd_comp_, kt_, bt_, F_lift_;
+  double tan_theta_;
+  double a0_, L_;
+  double Ac_, V_, be_, Ria_, Psa_, Kfa_, ka_, tau_, GP_, ulim_, db_, Bva_, Fac_, vac_;
+  double sqrt_floor_;
+};
+
+}  // namespace qcar::plant

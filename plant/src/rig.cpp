@@ -1,0 +1,356 @@
+// Rig: the RigModel integrated with CVODE (BDF, Newton, dense direct solver,
+// exact Jacobian), with stick/slip events of the body bearings located by
+// CVODE's root finding.
+
+#include "qcar/plant/rig.h"
+
+#include <cvode/cvode.h>
+#include <fmt/format.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <stdexcept>
+
+#include "qcar/plant/friction.h"
+#include "qcar/plant/rig_model.h"
+
+namespace qcar::plant {
+
+std::string to_string(Mode m) { return m == Mode::Active ? "active" : "passive"; }
+
+Mode mode_from_string(const std::string& s) {
+  if (s == "passive") return Mode::Passive;
+  if (s == "active") return Mode::Active;
+  throw std::invalid_argument("mode_from_string(): unknown mode '" + s +
+                              "' (expected passive or active)");
+}
+
+namespace {
+
+// RAII owners of the SUNDIALS objects.
+struct ContextDeleter {
+  void operator()(SUNContext c) const { SUNContext_Free(&c); }
+};
+struct CvodeDeleter {
+  void operator()(void* m) const { CVodeFree(&m); }
+};
+struct VectorDeleter {
+  void operator()(N_Vector v) const { N_VDestroy(v); }
+};
+struct MatrixDeleter {
+  void operator()(SUNMatrix m) const { SUNMatDestroy(m); }
+};
+struct SolverDeleter {
+  void operator()(SUNLinearSolver s) const { SUNLinSolFree(s); }
+};
+using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
+using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
+using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
+using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
+using SolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, SolverDeleter>;
+
+/// A displacement sample for the sensor_delay history (Hermite in between).
+struct Sample {
+  double t, xr, vr, xb, vb, xw, vw;
+};
+
+double hermite(double t, double t0, double t1, double y0, double d0, double y1, double d1) {
+  return Hermite{t0, t1, y0, y1, d0, d1}.value(t);
+}
+
+}  // namespace
+
+struct Rig::Impl {
+  config::Params params;
+  Mode mode;
+  RigModel model;
+  int n;
+
+  // Declaration order = reverse destruction order: cvode_mem goes first.
+  ContextPtr ctx;
+  VectorPtr y;
+  VectorPtr atol;
+  MatrixPtr A;
+  SolverPtr LS;
+  CvodePtr mem;
+
+  RigInputs in;
+  Phase phase;
+  State state;
+  IntegratorStats base;  ///< counters of finished CVODE runs (before a ReInit)
+  long events = 0;
+  std::deque<Sample> history;
+  std::string last_error;
+
+  Impl(const config::Params& p, Mode m) : params(p), mode(m), model(p, m), n(model.size()) {}
+
+  void check(int flag, const char* what) const {
+    if (flag < 0)
+      throw std::runtime_error(fmt::format("Rig({}): {} failed: {}{}", to_string(mode), what,
+                                           CVodeGetReturnFlagName(flag),
+                                           last_error.empty() ? "" : " - " + last_error));
+  }
+
+  double* ydata() const { return N_VGetArrayPointer(y.get()); }
+
+  // CVODE callbacks: never throw; non-finite values are a recoverable error.
+  static int rhs_cb(sunrealtype t, N_Vector yv, N_Vector ydot, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    const double* yy = N_VGetArrayPointer(yv);
+    double* f = N_VGetArrayPointer(ydot);
+    self->model.rhs(t, yy, self->in, self->phase, f);
+    for (int i = 0; i < self->n; ++i)
+      if (!std::isfinite(f[i])) return 1;
+    return 0;
+  }
+  static int jac_cb(sunrealtype t, N_Vector yv, N_Vector /*fy*/, SUNMatrix J, void* user,
+                    N_Vector, N_Vector, N_Vector) {
+    auto* self = static_cast<Impl*>(user);
+    double* Jd = SUNDenseMatrix_Data(J);  // column-major, leading dimension n
+    self->model.jacobian(t, N_VGetArrayPointer(yv), self->in, self->phase, Jd);
+    for (int i = 0; i < self->n * self->n; ++i)
+      if (!std::isfinite(Jd[i])) return 1;
+    return 0;
+  }
+  static int root_cb(sunrealtype t, N_Vector yv, sunrealtype* g, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    g[0] = self->model.root(t, N_VGetArrayPointer(yv), self->in, self->phase);
+    return std::isfinite(g[0]) ? 0 : -1;
+  }
+  static void err_cb(int code, const char* module, const char* function, char* msg, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    if (code < 0) self->last_error = fmt::format("{}::{}: {}", module, function, msg);
+  }
+
+  void setup() {
+    SUNContext c = nullptr;
+    if (SUNContext_Create(nullptr, &c) != 0 || c == nullptr)
+      throw std::runtime_error("Rig(): SUNContext_Create failed");
+    ctx.reset(c);
+    y.reset(N_VNew_Serial(n, ctx.get()));
+    atol.reset(N_VNew_Serial(n, ctx.get()));
+    if (!y || !atol) throw std::runtime_error("Rig(): N_VNew_Serial failed");
+    const auto eq = model.equilibrium(0.0);
+    const auto at = model.abs_tolerances();
+    std::copy(eq.begin(), eq.end(), ydata());
+    std::copy(at.begin(), at.end(), N_VGetArrayPointer(atol.get()));
+
+    mem.reset(CVodeCreate(CV_BDF, ctx.get()));
+    if (!mem) throw std::runtime_error("Rig(): CVodeCreate(CV_BDF) failed");
+    check(CVodeSetErrHandlerFn(mem.get(), &Impl::err_cb, this), "CVodeSetErrHandlerFn");
+    check(CVodeInit(mem.get(), &Impl::rhs_cb, 0.0, y.get()), "CVodeInit");
+    check(CVodeSetUserData(mem.get(), this), "CVodeSetUserData");
+    check(CVodeSVtolerances(mem.get(), params.simulation.rtol, atol.get()), "CVodeSVtolerances");
+    A.reset(SUNDenseMatrix(n, n, ctx.get()));
+    if (!A) throw std::runtime_error("Rig(): SUNDenseMatrix failed");
+    LS.reset(SUNLinSol_Dense(y.get(), A.get(), ctx.get()));
+    if (!LS) throw std::runtime_error("Rig(): SUNLinSol_Dense failed");
+    check(CVodeSetLinearSolver(mem.get(), LS.get(), A.get()), "CVodeSetLinearSolver");
+    check(CVodeSetJacFn(mem.get(), &Impl::jac_cb), "CVodeSetJacFn");
+    check(CVodeSetMaxNumSteps(mem.get(), 200000), "CVodeSetMaxNumSteps");
+    if (params.simulation.max_step > 0)
+      check(CVodeSetMaxStep(mem.get(), params.simulation.max_step), "CVodeSetMaxStep");
+    if (model.has_friction()) {
+      check(CVodeRootInit(mem.get(), 1, &Impl::root_cb), "CVodeRootInit");
+      check(CVodeSetNoInactiveRootWarn(mem.get()), "CVodeSetNoInactiveRootWarn");
+    }
+  }
+
+  /// Adds the counters of the current CVODE run to `base` (before a ReInit).
+  void bank_counters() {
+    const auto s = current_counters();
+    base.steps += s.steps;
+    base.rhs_evals += s.rhs_evals;
+    base.jac_evals += s.jac_evals;
+  }
+  IntegratorStats current_counters() const {
+    IntegratorStats s;
+    check(CVodeGetNumSteps(mem.get(), &s.steps), "CVodeGetNumSteps");
+    check(CVodeGetNumRhsEvals(mem.get(), &s.rhs_evals), "CVodeGetNumRhsEvals");
+    check(CVodeGetNumJacEvals(mem.get(), &s.jac_evals), "CVodeGetNumJacEvals");
+    return s;
+  }
+
+  void restart(double t) {
+    bank_counters();
+    check(CVodeReInit(mem.get(), t, y.get()), "CVodeReInit");
+    if (model.has_friction()) {
+      int dir = RigModel::root_direction(phase);
+      check(CVodeSetRootDirection(mem.get(), &dir), "CVodeSetRootDirection");
+    }
+  }
+
+  /// A stick/slip transition located at t: switch the phase and restart.
+  void on_event(double t) {
+    double* yy = ydata();
+    const int vb = model.body_index() + 1;
+    const auto o = model.outputs(t, yy, in, phase);
+    const auto& fr = params.friction;
+    if (phase.stuck) {
+      // Breakaway: slip in the direction of the applied force.
+      phase.stuck = false;
+      phase.direction = o.f_applied >= 0 ? 1 : -1;
+    } else if (friction::holds(fr, o.f_applied)) {
+      phase.stuck = true;  // the body stops and the bearing holds it
+    } else {
+      // Velocity reversal without sticking.
+      phase.direction = o.f_applied > 0 ? 1 : (o.f_applied < 0 ? -1 : -phase.direction);
+    }
+    yy[vb] = 0.0;  // the event is at Xb' = 0 (within the root tolerance)
+    ++events;
+    restart(t);
+  }
+
+  void fill_state(double t) {
+    const double* yy = ydata();
+    const int b = model.body_index();
+    const auto o = model.outputs(t, yy, in, phase);
+    State& s = state;
+    s.t = t;
+    s.xb = yy[b + 0];
+    s.vb = yy[b + 1];
+    s.xw = yy[b + 2];
+    s.vw = o.vw;
+    s.xr = in.xr.value(t);
+    if (mode == Mode::Active) {
+      s.xs = yy[0];
+      s.p1 = yy[1];
+      s.p2 = yy[2];
+      s.ua = o.ua;
+    } else {
+      s.xs = s.p1 = s.p2 = s.ua = 0.0;
+    }
+    s.fhyd = o.fhyd;
+    s.fsusp = o.fsusp;
+    s.ffric = o.ffric;
+    s.ab = o.ab;
+    s.aw = o.aw;
+    s.stuck = phase.stuck;
+  }
+
+  void record(double vr) {
+    history.push_back({state.t, state.xr, vr, state.xb, state.vb, state.xw, state.vw});
+    // Keep what the delayed sensors can still ask for.
+    const double keep_from = state.t - params.effects.sensor_delay;
+    while (history.size() >= 2 && history[1].t <= keep_from) history.pop_front();
+  }
+
+  void reset(double t0, double xr0) {
+    const auto eq = model.equilibrium(xr0);
+    std::copy(eq.begin(), eq.end(), ydata());
+    in.xr = Hermite::hold(t0, t0, xr0);
+    in.ua = Hermite::hold(t0, t0, 0.0);
+    phase = Phase{};
+    if (model.has_friction()) {
+      const auto o = model.outputs(t0, ydata(), in, phase);
+      phase.stuck = friction::holds(params.friction, o.f_applied);  // at rest: held
+    }
+    check(CVodeReInit(mem.get(), t0, y.get()), "CVodeReInit");
+    if (model.has_friction()) {
+      int dir = RigModel::root_direction(phase);
+      check(CVodeSetRootDirection(mem.get(), &dir), "CVodeSetRootDirection");
+    }
+    base = IntegratorStats{};
+    events = 0;
+    last_error.clear();
+    fill_state(t0);
+    history.clear();
+    record(0.0);
+  }
+
+  void advance(const Hermite& xr, const Hermite& ua) {
+    const double t0 = state.t;
+    const double t1 = xr.t1;
+    if (!(t1 > t0))
+      throw std::invalid_argument(fmt::format(
+          "Rig::advance(): end time {} s must be after the current time {} s", t1, t0));
+    if (mode == Mode::Active && ua.t1 != t1)
+      throw std::invalid_argument(fmt::format(
+          "Rig::advance(): ua interval ends at {} s, road interval at {} s", ua.t1, t1));
+    in.xr = xr;
+    in.ua = ua;
+    double t = t0;
+    while (t < t1) {
+      // The input changes at t1 (next control period): never step past it.
+      check(CVodeSetStopTime(mem.get(), t1), "CVodeSetStopTime");
+      last_error.clear();
+      const int flag = CVode(mem.get(), t1, y.get(), &t, CV_NORMAL);
+      if (flag < 0)
+        throw std::runtime_error(fmt::format(
+            "Rig::advance({}): CVode failed at t = {:.9g} s integrating to {:.9g} s: {}{}",
+            to_string(mode), t, t1, CVodeGetReturnFlagName(flag),
+            last_error.empty() ? "" : " - " + last_error));
+      if (flag == CV_ROOT_RETURN) on_event(t);
+    }
+    fill_state(t1);
+    record(xr.slope(t1));
+  }
+
+  Sensors sensors() const {
+    Sensors m;
+    const State& s = state;
+    m.t = s.t;
+    double xr = s.xr, xb = s.xb, xw = s.xw;
+    const double d = params.effects.sensor_delay;
+    if (d > 0) {
+      // sensor_delay effect: displacements as they were at t - d.
+      const double td = s.t - d;
+      if (td <= history.front().t) {
+        xr = history.front().xr;
+        xb = history.front().xb;
+        xw = history.front().xw;
+      } else {
+        auto it = std::lower_bound(history.begin(), history.end(), td,
+                                   [](const Sample& a, double tt) { return a.t < tt; });
+        const Sample& h1 = *it;
+        const Sample& h0 = *(it - 1);
+        xr = hermite(td, h0.t, h1.t, h0.xr, h0.vr, h1.xr, h1.vr);
+        xb = hermite(td, h0.t, h1.t, h0.xb, h0.vb, h1.xb, h1.vb);
+        xw = hermite(td, h0.t, h1.t, h0.xw, h0.vw, h1.xw, h1.vw);
+      }
+    }
+    const auto& g = params.effects.sensor_gain;  // sensor_gain effect
+    m.xr = g[0] * xr;
+    m.xb = g[1] * xb;
+    m.xw = g[2] * xw;
+    m.vb = s.vb;
+    m.vw = s.vw;
+    m.fhyd = s.fhyd;
+    m.p1 = s.p1;
+    m.p2 = s.p2;
+    m.ab = s.ab;
+    m.xs = s.xs;
+    return m;
+  }
+};
+
+Rig::Rig(const config::Params& params, Mode mode) : impl_(std::make_unique<Impl>(params, mode)) {
+  impl_->setup();
+  impl_->reset(0.0, 0.0);
+}
+Rig::~Rig() = default;
+Rig::Rig(Rig&&) noexcept = default;
+Rig& Rig::operator=(Rig&&) noexcept = default;
+
+void Rig::reset(double t0, double xr0) { impl_->reset(t0, xr0); }
+void Rig::advance(const Hermite& xr, const Hermite& ua) { impl_->advance(xr, ua); }
+const State& Rig::state() const { return impl_->state; }
+Sensors Rig::sensors() const { return impl_->sensors(); }
+Mode Rig::mode() const { return impl_->mode; }
+const config::Params& Rig::params() const { return impl_->params; }
+
+IntegratorStats Rig::stats() const {
+  IntegratorStats s = impl_->current_counters();
+  s.steps += impl_->base.steps;
+  s.rhs_evals += impl_->base.rhs_evals;
+  s.jac_evals += impl_->base.jac_evals;
+  s.root_events = impl_->events;
+  return s;
+}
+
+}  // namespace qcar::plant
