@@ -18,7 +18,7 @@ void write_file_atomically(const std::string& path, std::string_view bytes, cons
   const fs::path target(path);
   if (path.empty()) throw std::runtime_error(fmt::format("{}: empty output path", who));
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp.XXXXXX")).string();
+  std::string tmpl = (dir / fmt::format(".{}.tmp.XXXXXX", target.filename().string())).string();
   const int fd = ::mkstemp(tmpl.data());
   if (fd < 0)
     throw std::runtime_error(fmt::format("{}: cannot create a temporary file in '{}': {}", who,
