@@ -99,7 +99,7 @@ std::array<double, 6> characteristic_polynomial(const Mat5& A) {
       }
       Ek += sub.partialPivLu().determinant();
     }
-    a[5 - k] = (k % 2 == 0 ? 1.0 : -1.0) * Ek;
+    a[5 - k] = (k % 2 == 0 ? 1.0 : -1.0) * Ek + 0.0;  // + 0.0: no "-0" for a vanishing coefficient
   }
   return a;
 }
