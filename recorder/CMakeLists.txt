@@ -6,17 +6,29 @@ add_library(qcar_recorder
   src/mcap_records.cpp
   src/mcap_writer.cpp
   src/mcap_reader.cpp
-  src/mcap_recover.cpp)
+  src/mcap_recover.cpp
+  src/cdr.cpp
+  src/tools.cpp)
 add_library(qcar::recorder ALIAS qcar_recorder)
 target_include_directories(qcar_recorder PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_recorder PRIVATE fmt::fmt PkgConfig::ZSTD nlohmann_json::nlohmann_json)
 set_target_properties(qcar_recorder PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# `qcar record ...` (CLI11 only here, so the core library stays lean).
+add_library(qcar_recorder_cli src/cli.cpp)
+add_library(qcar::recorder_cli ALIAS qcar_recorder_cli)
+target_link_libraries(qcar_recorder_cli PUBLIC qcar::recorder PRIVATE CLI11::CLI11)
+
 if(BUILD_TESTING)
   add_executable(recorder_test
     test/measured_csv_test.cpp
-    test/mcap_test.cpp)
-  target_link_libraries(recorder_test PRIVATE qcar::recorder GTest::gtest_main)
+    test/mcap_test.cpp
+    test/cdr_test.cpp
+    test/tools_test.cpp)
+  # Fast CDR (serialization only, no DDS) is the reference encoder of the decoder tests.
+  target_link_libraries(recorder_test PRIVATE qcar::recorder qcar::recorder_cli CLI11::CLI11 fastcdr
+                        nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(recorder_test PRIVATE QCAR_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/qcar.idl")
   include(GoogleTest)
   gtest_discover_tests(recorder_test)
 endif()

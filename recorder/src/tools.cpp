@@ -1,0 +1,402 @@
+// `qcar record info|cat|export|recover`.
+#include "qcar/recorder/tools.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "qcar/recorder/cdr.h"
+#include "qcar/recorder/mcap.h"
+
+namespace qcar::recorder {
+
+namespace mc = mcap;
+using nlohmann::json;
+
+namespace {
+
+std::string last_component(const std::string& name) {
+  const auto cut = name.rfind("::");
+  return cut == std::string::npos ? name : name.substr(cut + 2);
+}
+
+std::string shortest(double v) {
+  char buf[64];
+  const auto [p, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, p);
+}
+
+double seconds(std::uint64_t ns) { return static_cast<double>(ns) * 1e-9; }
+
+/// Per-channel counts and time span from a streaming read.
+struct Counter : mc::Visitor {
+  struct PerChannel {
+    std::uint64_t count = 0, first = 0, last = 0;
+  };
+  std::map<std::uint16_t, PerChannel> per;
+  std::uint64_t first = 0, last = 0, n = 0;
+  std::vector<mc::Metadata> metadata;
+  std::map<std::uint16_t, mc::Schema> schemas;
+  std::map<std::uint16_t, mc::Channel> channels;
+  void on_schema(const mc::Schema& s) override { schemas.emplace(s.id, s); }
+  void on_channel(const mc::Channel& c) override { channels.emplace(c.id, c); }
+  void on_metadata(const mc::Metadata& m) override { metadata.push_back(m); }
+  void on_message(const mc::MessageView& m) override {
+    auto& p = per[m.channel_id];
+    if (p.count++ == 0) p.first = p.last = m.log_time;
+    p.first = std::min(p.first, m.log_time);
+    p.last = std::max(p.last, m.log_time);
+    if (n++ == 0) first = last = m.log_time;
+    first = std::min(first, m.log_time);
+    last = std::max(last, m.log_time);
+  }
+};
+
+std::string hex(mc::ByteSpan b) {
+  std::string s;
+  s.reserve(b.size() * 2);
+  for (const auto x : b) s += fmt::format("{:02x}", x);
+  return s;
+}
+
+json to_json(const cdr::Value& v) {
+  return std::visit([](const auto& x) -> json { return x; }, v);
+}
+
+/// Decoder per channel, built from its omgidl schema (or the reason it cannot be).
+struct ChannelDecoder {
+  std::optional<cdr::TypeSet> types;
+  const cdr::StructType* type = nullptr;
+  std::string why_not;
+};
+
+ChannelDecoder make_decoder(const mc::Channel& c, const std::map<std::uint16_t, mc::Schema>& schemas,
+                            const std::string& path) {
+  ChannelDecoder d;
+  const auto it = schemas.find(c.schema_id);
+  if (c.schema_id == 0 || it == schemas.end()) {
+    d.why_not = "channel has no schema";
+    return d;
+  }
+  if (c.message_encoding != "cdr") {
+    d.why_not = fmt::format("message encoding '{}' is not cdr", c.message_encoding);
+    return d;
+  }
+  if (it->second.encoding != "omgidl") {
+    d.why_not = fmt::format("schema encoding '{}' is not omgidl", it->second.encoding);
+    return d;
+  }
+  try {
+    d.types = cdr::TypeSet::parse(std::string(it->second.data.begin(), it->second.data.end()),
+                                  fmt::format("{} schema '{}'", path, it->second.name));
+    d.type = &d.types->find(it->second.name);
+  } catch (const cdr::CdrError& e) {
+    d.types.reset();
+    d.type = nullptr;
+    d.why_not = e.what();
+  }
+  return d;
+}
+
+}  // namespace
+
+void record_info(const std::string& path, std::ostream& out, bool as_json) {
+  const auto bytes = mc::load_file(path);
+  Counter c;
+  const auto r = mc::scan(bytes, c, path);
+  json j;
+  j["file"] = path;
+  j["size_bytes"] = bytes.size();
+  j["complete"] = !r.truncated;
+  if (r.truncated) j["truncation"] = r.truncation;
+  j["has_summary"] = r.has_summary;
+  j["profile"] = r.header.profile;
+  j["library"] = r.header.library;
+  j["messages"] = c.n;
+  j["chunks"] = r.chunks;
+  j["start_time_ns"] = c.first;
+  j["end_time_ns"] = c.last;
+  j["duration_s"] = c.n ? seconds(c.last - c.first) : 0.0;
+  json chans = json::array();
+  for (const auto& [id, ch] : c.channels) {
+    const auto p = c.per.count(id) ? c.per.at(id) : Counter::PerChannel{};
+    json cj;
+    cj["id"] = id;
+    cj["topic"] = ch.topic;
+    cj["type"] = c.schemas.count(ch.schema_id) ? c.schemas.at(ch.schema_id).name : "";
+    cj["schema_encoding"] = c.schemas.count(ch.schema_id) ? c.schemas.at(ch.schema_id).encoding : "";
+    cj["message_encoding"] = ch.message_encoding;
+    cj["messages"] = p.count;
+    cj["rate_hz"] = p.count > 1 ? static_cast<double>(p.count - 1) / seconds(p.last - p.first) : 0.0;
+    cj["metadata"] = ch.metadata;
+    chans.push_back(cj);
+  }
+  j["channels"] = chans;
+  json meta = json::array();
+  for (const auto& m : c.metadata) meta.push_back({{"name", m.name}, {"metadata", m.metadata}});
+  j["metadata"] = meta;
+  if (r.statistics && r.statistics->message_count != c.n)
+    throw mc::McapError(path, r.footer ? r.footer->summary_start : 0,
+                        fmt::format("Statistics say {} messages, the file holds {}", r.statistics->message_count, c.n));
+  if (as_json) {
+    out << j.dump(2) << "\n";
+    return;
+  }
+  out << fmt::format("file:      {} ({} bytes)\n", path, bytes.size());
+  if (r.truncated)
+    out << fmt::format("status:    TRUNCATED - {}\n           (every complete chunk is read; `qcar record recover "
+                       "{}` rewrites it with its summary)\n", r.truncation, path);
+  else
+    out << fmt::format("status:    complete ({})\n", r.has_summary ? "summary, footer" : "footer, no summary");
+  out << fmt::format("writer:    library '{}', profile '{}'\n", r.header.library, r.header.profile);
+  out << fmt::format("messages:  {} in {} chunks, log time {:.9f} .. {:.9f} s ({:.3f} s)\n", c.n, r.chunks,
+                     seconds(c.first), seconds(c.last), c.n ? seconds(c.last - c.first) : 0.0);
+  out << "channels:\n";
+  for (const auto& cj : chans) {
+    out << fmt::format("  [{}] {}  type {} ({} / {})  {} messages  {:.1f} Hz\n", cj["id"].get<int>(),
+                       cj["topic"].get<std::string>(), cj["type"].get<std::string>(),
+                       cj["schema_encoding"].get<std::string>(), cj["message_encoding"].get<std::string>(),
+                       cj["messages"].get<std::uint64_t>(), cj["rate_hz"].get<double>());
+    for (const auto& [k, v] : cj["metadata"].items()) out << fmt::format("        {}: {}\n", k, v.get<std::string>());
+  }
+  if (!c.metadata.empty()) {
+    out << "metadata:\n";
+    for (const auto& m : c.metadata) {
+      out << fmt::format("  {}\n", m.name);
+      for (const auto& [k, v] : m.metadata) out << fmt::format("        {}: {}\n", k, v);
+    }
+  }
+}
+
+void record_cat(const std::string& path, std::ostream& out, const std::vector<std::string>& topics,
+                std::optional<std::uint64_t> limit) {
+  const auto bytes = mc::load_file(path);
+  // First pass: channels and schemas (so unknown topics are refused before any output).
+  Counter c;
+  const auto r = mc::scan(bytes, c, path);
+  std::set<std::uint16_t> wanted;
+  for (const auto& t : topics) {
+    bool found = false;
+    for (const auto& [id, ch] : c.channels)
+      if (ch.topic == t) {
+        wanted.insert(id);
+        found = true;
+      }
+    if (!found) {
+      std::vector<std::string> names;
+      for (const auto& [id, ch] : c.channels) names.push_back(ch.topic);
+      throw std::runtime_error(fmt::format("record cat: {}: no topic '{}' (topics: {})", path, t,
+                                           fmt::join(names, ", ")));
+    }
+  }
+  std::map<std::uint16_t, ChannelDecoder> dec;
+  for (const auto& [id, ch] : c.channels) dec.emplace(id, make_decoder(ch, c.schemas, path));
+
+  struct Printer : mc::Visitor {
+    std::ostream& out;
+    const std::set<std::uint16_t>& wanted;
+    std::map<std::uint16_t, ChannelDecoder>& dec;
+    const std::map<std::uint16_t, mc::Channel>& channels;
+    std::optional<std::uint64_t> limit;
+    std::uint64_t n = 0;
+    std::string text;
+    Printer(std::ostream& o, const std::set<std::uint16_t>& w, std::map<std::uint16_t, ChannelDecoder>& d,
+            const std::map<std::uint16_t, mc::Channel>& ch, std::optional<std::uint64_t> l)
+        : out(o), wanted(w), dec(d), channels(ch), limit(l) {}
+    void on_message(const mc::MessageView& m) override {
+      if (!wanted.empty() && !wanted.count(m.channel_id)) return;
+      if (limit && n >= *limit) return;
+      ++n;
+      json j;
+      j["topic"] = channels.at(m.channel_id).topic;
+      j["sequence"] = m.sequence;
+      j["log_time_ns"] = m.log_time;
+      j["publish_time_ns"] = m.publish_time;
+      const auto& d = dec.at(m.channel_id);
+      if (d.type) {
+        try {
+          json fields = json::object();
+          for (const auto& [k, v] : cdr::decode(*d.types, *d.type, m.data)) fields[k] = to_json(v);
+          j["data"] = fields;
+        } catch (const cdr::CdrError& e) {
+          j["decode_error"] = e.what();
+          j["hex"] = hex(m.data);
+        }
+      } else {
+        j["decode_error"] = d.why_not;
+        j["hex"] = hex(m.data);
+      }
+      text += j.dump();
+      text += '\n';
+    }
+  } p(out, wanted, dec, c.channels, limit);
+  mc::scan(bytes, p, path);
+  out << p.text;
+}
+
+MeasuredData export_measured(const std::string& path, const ExportOptions& o, std::ostream& log) {
+  const auto bytes = mc::load_file(path);
+  const auto f = mc::read_all(bytes, path);
+  if (f.scan.truncated) log << fmt::format("record export: note: {}: {}\n", path, f.scan.truncation);
+  const auto type_of = [&](const mc::Channel& ch) {
+    const auto it = f.schemas.find(ch.schema_id);
+    return it == f.schemas.end() ? std::string() : last_component(it->second.name);
+  };
+  const auto find_by_type = [&](const std::string& t) -> const mc::Channel* {
+    const mc::Channel* hit = nullptr;
+    for (const auto& [id, ch] : f.channels)
+      if (type_of(ch) == t) {
+        if (hit)
+          throw std::runtime_error(fmt::format("record export: {}: two {} topics ('{}', '{}'): choose one with --topic",
+                                               path, t, hit->topic, ch.topic));
+        hit = &ch;
+      }
+    return hit;
+  };
+  std::vector<std::string> names;
+  for (const auto& [id, ch] : f.channels) names.push_back(fmt::format("{} ({})", ch.topic, type_of(ch)));
+
+  const mc::Channel* src = nullptr;
+  if (!o.topic.empty()) {
+    for (const auto& [id, ch] : f.channels)
+      if (ch.topic == o.topic) src = &ch;
+    if (!src)
+      throw std::runtime_error(fmt::format("record export: {}: no topic '{}' (topics: {})", path, o.topic,
+                                           fmt::join(names, ", ")));
+  } else {
+    src = find_by_type("Measurement");
+    if (!src) src = find_by_type("PlantState");
+    if (!src)
+      throw std::runtime_error(fmt::format("record export: {}: no Measurement or PlantState topic (topics: {})", path,
+                                           fmt::join(names, ", ")));
+  }
+  const auto decoder = [&](const mc::Channel& ch) {
+    auto d = make_decoder(ch, f.schemas, path);
+    if (!d.type) throw std::runtime_error(fmt::format("record export: {}: topic '{}': {}", path, ch.topic, d.why_not));
+    return d;
+  };
+  struct Row {
+    std::map<std::string, double> v;
+  };
+  // Decodes every message of a channel, keeping the chosen rig; returns rows keyed by "seq" (or order).
+  std::set<std::uint64_t> rigs_seen;
+  const auto rows_of = [&](const mc::Channel& ch, bool collect_rigs) {
+    const auto d = decoder(ch);
+    std::vector<Row> rows;
+    for (const auto& m : f.messages) {
+      if (m.channel_id != ch.id) continue;
+      Row r;
+      for (const auto& [k, v] : cdr::decode(*d.types, *d.type, m.data))
+        if (!std::holds_alternative<std::string>(v)) r.v[k] = cdr::as_double(v);
+      if (collect_rigs && r.v.count("rig")) rigs_seen.insert(static_cast<std::uint64_t>(r.v.at("rig")));
+      rows.push_back(std::move(r));
+    }
+    return rows;
+  };
+  auto rows = rows_of(*src, true);
+  std::optional<double> rig;
+  if (o.rig) {
+    rig = static_cast<double>(*o.rig);
+    if (!rigs_seen.count(*o.rig))
+      throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no rig {} (rigs: {})", path, src->topic,
+                                           *o.rig, fmt::join(rigs_seen, ", ")));
+  } else if (rigs_seen.size() > 1) {
+    throw std::runtime_error(fmt::format("record export: {}: topic '{}' carries rigs {}: choose one with --rig", path,
+                                         src->topic, fmt::join(rigs_seen, ", ")));
+  }
+  const auto keep_rig = [&](const Row& r) { return !rig || !r.v.count("rig") || r.v.at("rig") == *rig; };
+  std::erase_if(rows, [&](const Row& r) { return !keep_rig(r); });
+  if (rows.empty()) throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no messages", path, src->topic));
+  for (const char* need : {"t", "xr", "xb", "xw"})
+    if (!rows.front().v.count(need))
+      throw std::runtime_error(fmt::format("record export: {}: type {} of topic '{}' has no field '{}'", path,
+                                           type_of(*src), src->topic, need));
+
+  // ua: the source's own (PlantState), else matched by seq from PlantState or ActuatorCommand.
+  std::string ua_source;
+  if (o.ua_from != "auto" && o.ua_from != "state" && o.ua_from != "command" && o.ua_from != "none")
+    throw std::runtime_error(fmt::format("record export: --ua-from '{}' must be auto, state, command or none", o.ua_from));
+  if (o.ua_from != "none") {
+    const mc::Channel* ua_ch = nullptr;
+    if ((o.ua_from == "auto" || o.ua_from == "state") && rows.front().v.count("ua")) {
+      ua_source = fmt::format("{} field ua", src->topic);
+    } else {
+      if (o.ua_from == "auto" || o.ua_from == "state") ua_ch = find_by_type("PlantState");
+      if (!ua_ch && (o.ua_from == "auto" || o.ua_from == "command")) ua_ch = find_by_type("ActuatorCommand");
+      if (!ua_ch && o.ua_from != "auto")
+        throw std::runtime_error(fmt::format("record export: {}: --ua-from {}: no such topic (topics: {})", path,
+                                             o.ua_from, fmt::join(names, ", ")));
+      if (ua_ch) {
+        if (!rows.front().v.count("seq"))
+          throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no 'seq' field to match ua by", path,
+                                               src->topic));
+        std::map<double, double> ua_by_seq;
+        for (const auto& r : rows_of(*ua_ch, false))
+          if (keep_rig(r) && r.v.count("seq") && r.v.count("ua")) ua_by_seq[r.v.at("seq")] = r.v.at("ua");
+        const std::size_t before = rows.size();
+        std::erase_if(rows, [&](Row& r) {
+          const auto it = ua_by_seq.find(r.v.at("seq"));
+          if (it == ua_by_seq.end()) return true;
+          r.v["ua"] = it->second;
+          return false;
+        });
+        if (rows.size() < before)
+          log << fmt::format("record export: note: {} of {} samples of '{}' have no matching '{}' sample and are left "
+                             "out\n", before - rows.size(), before, src->topic, ua_ch->topic);
+        ua_source = type_of(*ua_ch) == "PlantState"
+                        ? fmt::format("{} field ua (applied over [t_k, t_k+1]) matched by seq", ua_ch->topic)
+                        : fmt::format("{} field ua (the command answering measurement seq) matched by seq", ua_ch->topic);
+      }
+    }
+  }
+  std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.v.at("t") < b.v.at("t"); });
+
+  MeasuredData d;
+  d.origin = path;
+  const bool active = !ua_source.empty();
+  d.mode = active ? "active" : "passive";
+  d.input_hold = active ? InputHold::Zoh : InputHold::Smooth;
+  d.metadata["source"] = fmt::format("qcar record export of {} topic {}", path, src->topic);
+  if (active) d.metadata["ua_source"] = ua_source;
+  if (f.scan.truncated) d.metadata["notes"] = "recording was truncated (killed recorder); complete chunks only";
+  std::vector<std::string> cols = {"t", "xr", "xb", "xw"};
+  if (active) cols.push_back("ua");
+  for (const char* opt : {"fhyd", "p1", "p2", "ab", "xs"})
+    if (rows.front().v.count(opt)) cols.push_back(opt);
+  d.columns = cols;
+  for (const auto& c : cols) {
+    auto& v = d.data[c];
+    v.reserve(rows.size());
+    for (const auto& r : rows) v.push_back(r.v.at(c));
+  }
+  if (rows.size() >= 2) {
+    const double h = d.step();
+    if (h > 0) d.metadata["sample_rate_hz"] = shortest(std::round(1.0 / h * 1e6) / 1e6);
+  }
+  // Validate exactly as a reader will (step, rows, finiteness), before anything is written.
+  parse_measured_csv(format_measured_csv(d), fmt::format("{} (export of {})", "<csv>", path), d.mode);
+  return d;
+}
+
+void record_export(const std::string& path, const std::string& out_csv, const ExportOptions& options,
+                   std::ostream& log) {
+  if (out_csv.empty()) throw std::runtime_error("record export: --out is required");
+  const auto d = export_measured(path, options, log);
+  write_measured_csv(out_csv, d);
+  log << fmt::format("record export: {} -> {}: {} rows, columns {}, mode {}\n", path, out_csv, d.rows(),
+                     fmt::join(d.columns, ","), *d.mode);
+}
+
+void record_recover(const std::string& path, const std::string& out, std::ostream& log) {
+  const std::string target = out.empty() ? path : out;
+  const auto r = mc::recover(path, target);
+  log << fmt::format("record recover: {} -> {}: {} messages from {} chunks; {}\n", path, target, r.messages,
+                     r.chunks_in, r.was_truncated ? "input was truncated: " + r.truncation : "input was complete");
+}
+
+}  // namespace qcar::recorder

@@ -1,0 +1,281 @@
+// `qcar record info|cat|export|recover` on recordings written with qcar's
+// own IDL and payloads serialized by Fast CDR.
+#include "qcar/recorder/tools.h"
+
+#include <CLI/CLI.hpp>
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "qcar/recorder/cli.h"
+#include "qcar/recorder/mcap.h"
+
+namespace qr = qcar::recorder;
+namespace mc = qcar::recorder::mcap;
+namespace fs = std::filesystem;
+
+namespace {
+
+class TempDir {
+ public:
+  TempDir() {
+    static int n = 0;
+    path_ = fs::temp_directory_path() / ("qcar_tools_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+};
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+mc::Bytes encode(const std::function<void(eprosima::fastcdr::Cdr&)>& body) {
+  std::vector<char> buf(1024);
+  eprosima::fastcdr::FastBuffer fb(buf.data(), buf.size());
+  eprosima::fastcdr::Cdr c(fb, eprosima::fastcdr::Cdr::LITTLE_ENDIANNESS, eprosima::fastcdr::Cdr::DDS_CDR);
+  c.serialize_encapsulation();
+  body(c);
+  return {buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(c.getSerializedDataLength())};
+}
+
+double xb_of(std::uint64_t k) { return 0.01 * std::sin(0.01 * static_cast<double>(k)); }
+double ua_of(std::uint64_t k) { return 0.5 * std::cos(0.02 * static_cast<double>(k)) + 1e-17 * static_cast<double>(k); }
+
+struct Options {
+  std::uint64_t n = 300;
+  std::set<std::uint64_t> skip_state;  // seqs without a PlantState
+  bool second_rig = false;
+  bool close = true;
+};
+
+// A 1 kHz recording: qcar/measurement, qcar/state, qcar/command, rig 1 (and 2).
+void write_recording(const std::string& path, const Options& o) {
+  const std::string idl = read_text(QCAR_IDL_FILE);
+  const mc::ByteSpan idl_bytes(reinterpret_cast<const std::uint8_t*>(idl.data()), idl.size());
+  mc::Writer w(path);
+  const auto sm = w.add_schema("qcar::msg::Measurement", "omgidl", idl_bytes);
+  const auto ss = w.add_schema("qcar::msg::PlantState", "omgidl", idl_bytes);
+  const auto sc = w.add_schema("qcar::msg::ActuatorCommand", "omgidl", idl_bytes);
+  const auto cm = w.add_channel(sm, "qcar/measurement", "cdr", {{"reliability", "RELIABLE"}});
+  const auto cs = w.add_channel(ss, "qcar/state", "cdr", {{"reliability", "BEST_EFFORT"}});
+  const auto cc = w.add_channel(sc, "qcar/command", "cdr", {});
+  for (std::uint64_t k = 0; k < o.n; ++k) {
+    for (std::uint64_t rig = 1; rig <= (o.second_rig ? 2u : 1u); ++rig) {
+      const double t = 0.001 * static_cast<double>(k);
+      const std::uint64_t ns = 1'000'000ull * k + rig;
+      const auto meas = encode([&](eprosima::fastcdr::Cdr& c) {
+        c << rig << k << t << 0.02 * t << xb_of(k) * static_cast<double>(rig) << -xb_of(k) << 0.0 << 0.0 << 100.0 * t
+          << 1e7 << 2e7 << 3.0 << 1e-4;
+      });
+      w.write(mc::MessageView{cm, static_cast<std::uint32_t>(k), ns, ns, meas});
+      const auto cmd = encode([&](eprosima::fastcdr::Cdr& c) {
+        c << rig << k << t << -ua_of(k) << std::uint64_t{1234} << std::int64_t{10} << std::int64_t{0};
+      });
+      w.write(mc::MessageView{cc, static_cast<std::uint32_t>(k), ns + 100, ns + 100, cmd});
+      if (!o.skip_state.count(k)) {
+        const auto st = encode([&](eprosima::fastcdr::Cdr& c) {
+          c << rig << k << t;
+          for (int i = 0; i < 13; ++i) c << 0.5;
+          c << ua_of(k) << std::uint64_t{0} << k << std::uint64_t{1234};
+        });
+        w.write(mc::MessageView{cs, static_cast<std::uint32_t>(k), ns + 200, ns + 200, st});
+      }
+    }
+  }
+  w.add_metadata("qcar.losses", {{"qcar/measurement", "0"}, {"qcar/state", "0"}});
+  if (o.close) {
+    w.close();
+  } else {
+    w.flush();
+    // Leave the file without DataEnd/summary/footer, as a killed recorder does.
+    const auto b = mc::load_file(path);
+    w.close();
+    std::ofstream(path, std::ios::binary | std::ios::trunc)
+        .write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size() - 3));
+  }
+}
+
+}  // namespace
+
+TEST(RecordTools, ExportGivesAValidMeasuredFileWithStateUa) {
+  TempDir d;
+  const auto rec = d.file("run.mcap");
+  write_recording(rec, {});
+  const auto csv = d.file("run.csv");
+  std::ostringstream log;
+  qr::record_export(rec, csv, {}, log);
+  const auto m = qr::read_measured_csv(csv, std::string("active"));
+  EXPECT_EQ(m.rows(), 300u);
+  EXPECT_EQ(*m.mode, "active");
+  EXPECT_EQ(m.input_hold, qr::InputHold::Zoh);
+  EXPECT_EQ(m.columns, (std::vector<std::string>{"t", "xr", "xb", "xw", "ua", "fhyd", "p1", "p2", "ab", "xs"}));
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    ASSERT_EQ(m.col("t")[k], 0.001 * static_cast<double>(k));
+    ASSERT_EQ(m.col("xb")[k], xb_of(k));  // bit-exact through CDR, MCAP and CSV
+    ASSERT_EQ(m.col("ua")[k], ua_of(k));  // the applied ua from qcar/state
+  }
+  EXPECT_NEAR(m.step(), 1e-3, 1e-12);
+  EXPECT_NE(m.metadata.at("ua_source").find("qcar/state"), std::string::npos);
+
+  // ua from the commands instead.
+  qr::ExportOptions o;
+  o.ua_from = "command";
+  const auto mc2 = qr::export_measured(rec, o, log);
+  EXPECT_EQ(mc2.col("ua")[17], -ua_of(17));
+  // Passive export.
+  o.ua_from = "none";
+  const auto mp = qr::export_measured(rec, o, log);
+  EXPECT_EQ(*mp.mode, "passive");
+  EXPECT_FALSE(mp.has("ua"));
+}
+
+TEST(RecordTools, ExportRefusesAGappedResultAndWritesNothing) {
+  TempDir d;
+  const auto rec = d.file("gap.mcap");
+  Options o;
+  o.skip_state = {150};
+  write_recording(rec, o);
+  const auto csv = d.file("gap.csv");
+  std::ostringstream log;
+  try {
+    qr::record_export(rec, csv, {}, log);
+    ADD_FAILURE() << "exported a file with a time gap";
+  } catch (const qr::FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("median step"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(csv));
+  EXPECT_NE(log.str().find("1 of 300"), std::string::npos) << log.str();
+}
+
+TEST(RecordTools, ExportNeedsARigChoiceWhenSeveralWereRecorded) {
+  TempDir d;
+  const auto rec = d.file("two.mcap");
+  Options o;
+  o.second_rig = true;
+  write_recording(rec, o);
+  std::ostringstream log;
+  try {
+    qr::export_measured(rec, {}, log);
+    ADD_FAILURE();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--rig"), std::string::npos) << e.what();
+  }
+  qr::ExportOptions r2;
+  r2.rig = 2;
+  const auto m = qr::export_measured(rec, r2, log);
+  EXPECT_EQ(m.rows(), 300u);
+  EXPECT_EQ(m.col("xb")[40], 2.0 * xb_of(40));
+  r2.rig = 5;
+  EXPECT_THROW(qr::export_measured(rec, r2, log), std::runtime_error);
+}
+
+TEST(RecordTools, InfoAndCatDescribeAndDecode) {
+  TempDir d;
+  const auto rec = d.file("info.mcap");
+  write_recording(rec, {});
+  std::ostringstream text;
+  qr::record_info(rec, text);
+  EXPECT_NE(text.str().find("status:    complete"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("qcar/measurement  type qcar::msg::Measurement"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("qcar.losses"), std::string::npos);
+  std::ostringstream js;
+  qr::record_info(rec, js, true);
+  const auto j = nlohmann::json::parse(js.str());
+  EXPECT_EQ(j["messages"].get<int>(), 900);
+  EXPECT_EQ(j["channels"].size(), 3u);
+  EXPECT_EQ(j["channels"][0]["messages"].get<int>(), 300);
+  EXPECT_NEAR(j["channels"][0]["rate_hz"].get<double>(), 1000.0, 1e-6);
+  EXPECT_EQ(j["channels"][0]["metadata"]["reliability"], "RELIABLE");
+
+  std::ostringstream cat;
+  qr::record_cat(rec, cat, {"qcar/command"}, 3);
+  std::istringstream lines(cat.str());
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const auto m = nlohmann::json::parse(line);
+    EXPECT_EQ(m["topic"], "qcar/command");
+    EXPECT_EQ(m["data"]["seq"].get<int>(), n);
+    EXPECT_EQ(m["data"]["ua"].get<double>(), -ua_of(static_cast<std::uint64_t>(n)));
+    EXPECT_EQ(m["data"]["controller"].get<int>(), 1234);
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+  std::ostringstream none;
+  EXPECT_THROW(qr::record_cat(rec, none, {"no/such/topic"}), std::runtime_error);
+  EXPECT_TRUE(none.str().empty());
+}
+
+TEST(RecordTools, TruncatedRecordingIsReportedExportedAndRecovered) {
+  TempDir d;
+  const auto rec = d.file("cut.mcap");
+  Options o;
+  o.close = false;
+  write_recording(rec, o);
+  std::ostringstream text;
+  qr::record_info(rec, text);
+  EXPECT_NE(text.str().find("TRUNCATED"), std::string::npos) << text.str();
+  std::ostringstream log;
+  const auto m = qr::export_measured(rec, {}, log);
+  EXPECT_EQ(m.rows(), 300u);  // every chunk was complete
+  EXPECT_NE(log.str().find("note"), std::string::npos);
+
+  // Through the CLI, as `qcar record recover FILE --out OUT` and `qcar record info OUT --json`.
+  const auto out = d.file("fixed.mcap");
+  {
+    CLI::App app;
+    qr::add_record_command(app);
+    app.parse("record recover --out " + out + " " + rec, false);
+  }
+  EXPECT_TRUE(mc::has_valid_summary(mc::load_file(out)));
+  {
+    CLI::App app;
+    qr::add_record_command(app);
+    std::stringstream captured;
+    auto* old = std::cout.rdbuf(captured.rdbuf());
+    try {
+      app.parse("record info --json " + out, false);
+    } catch (...) {
+      std::cout.rdbuf(old);
+      throw;
+    }
+    std::cout.rdbuf(old);
+    const auto j = nlohmann::json::parse(captured.str());
+    EXPECT_TRUE(j["complete"].get<bool>());
+    EXPECT_EQ(j["messages"].get<int>(), 900);
+  }
+}
+
+TEST(RecordTools, CorruptOrMissingFilesGiveClearErrors) {
+  TempDir d;
+  const auto bad = d.file("bad.mcap");
+  std::ofstream(bad) << "not an mcap file at all";
+  std::ostringstream out;
+  try {
+    qr::record_info(bad, out);
+    ADD_FAILURE();
+  } catch (const mc::McapError& e) {
+    EXPECT_NE(std::string(e.what()).find("offset 0"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(qr::record_info(d.file("missing.mcap"), out), std::runtime_error);
+  std::ostringstream log;
+  EXPECT_THROW(qr::record_export(bad, d.file("x.csv"), {}, log), std::runtime_error);
+  EXPECT_FALSE(fs::exists(d.file("x.csv")));
+  EXPECT_TRUE(out.str().empty());
+}
