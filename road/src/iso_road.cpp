@@ -71,24 +71,30 @@ IsoTones iso_tones(const RoadSpec& spec, const config::IsoRoad& iso) {
 }
 
 IsoRoadSource::IsoRoadSource(const IsoTones& tones, double rate, double duration)
-    : rate_(rate), duration_(duration), w0_(tones.w0) {
-  const Eigen::Index N = static_cast<Eigen::Index>(tones.amplitude.size());
-  n_ = Eigen::ArrayXd::LinSpaced(N, 1.0, static_cast<double>(N));
-  phi_ = Eigen::Map<const Eigen::ArrayXd>(tones.phase.data(), N);
-  A_ = Eigen::Map<const Eigen::VectorXd>(tones.amplitude.data(), N);
-  Aw_ = (A_.array() * n_ * w0_).matrix();
-  const Eigen::ArrayXd step = n_ * (w0_ / rate_);  // rotation per sample: n w0 h
-  cr_ = step.cos();
-  ci_ = step.sin();
-  zr_.resize(N);
-  zi_.resize(N);
-  tmp_.resize(N);
+    : rate_(rate), duration_(duration), w0_(tones.w0), N_(tones.amplitude.size()) {
+  const std::size_t M = (N_ + kLanes - 1) / kLanes * kLanes;
+  phi_.assign(M, 0.0);
+  A_.assign(M, 0.0);
+  Aw_.assign(M, 0.0);
+  cr_.assign(M, 1.0);
+  ci_.assign(M, 0.0);
+  zr_.assign(M, 1.0);
+  zi_.assign(M, 0.0);
+  for (std::size_t i = 0; i < N_; ++i) {
+    const double n = static_cast<double>(i + 1);
+    phi_[i] = tones.phase[i];
+    A_[i] = tones.amplitude[i];
+    Aw_[i] = tones.amplitude[i] * n * w0_;
+    const double step = n * (w0_ / rate_);  // rotation per sample: n w0 h
+    cr_[i] = std::cos(step);
+    ci_[i] = std::sin(step);
+  }
 }
 
 void IsoRoadSource::resync(std::uint64_t k) {
   const double t = static_cast<double>(k) / rate_;
-  for (Eigen::Index i = 0; i < n_.size(); ++i) {
-    const double th = iso_tone_angle(n_[i], w0_, t, phi_[i]);
+  for (std::size_t i = 0; i < N_; ++i) {
+    const double th = iso_tone_angle(static_cast<double>(i + 1), w0_, t, phi_[i]);
     zr_[i] = std::cos(th);
     zi_[i] = std::sin(th);
   }
@@ -96,15 +102,31 @@ void IsoRoadSource::resync(std::uint64_t k) {
 
 RoadSample IsoRoadSource::next() {
   if (k_ % kResync == 0) resync(k_);
+  // One pass: accumulate eq. 6 and its derivative from z_n, then rotate
+  // z_n <- z_n exp(i n w0 h). kLanes independent partial sums let the
+  // compiler vectorise; their order is fixed, so runs are bit-identical.
+  double ax[kLanes] = {}, av[kLanes] = {};
+  const std::size_t M = A_.size();
+  double* __restrict zr = zr_.data();
+  double* __restrict zi = zi_.data();
+  const double* __restrict A = A_.data();
+  const double* __restrict Aw = Aw_.data();
+  const double* __restrict cr = cr_.data();
+  const double* __restrict ci = ci_.data();
+  for (std::size_t i = 0; i < M; i += kLanes) {
+    for (std::size_t j = 0; j < kLanes; ++j) {
+      const double r = zr[i + j], m = zi[i + j];
+      ax[j] += A[i + j] * m;   // eq. 6: A_n sin(n w0 t - phi_n)
+      av[j] += Aw[i + j] * r;  //        A_n n w0 cos(n w0 t - phi_n)
+      zr[i + j] = r * cr[i + j] - m * ci[i + j];
+      zi[i + j] = r * ci[i + j] + m * cr[i + j];
+    }
+  }
   RoadSample s;
   s.index = k_;
   s.t = static_cast<double>(k_) / rate_;
-  s.xr = A_.dot(zi_.matrix());   // eq. 6
-  s.vr = Aw_.dot(zr_.matrix());  // d/dt of eq. 6
-  // z_n <- z_n exp(i n w0 h)
-  tmp_ = zr_ * cr_ - zi_ * ci_;
-  zi_ = zr_ * ci_ + zi_ * cr_;
-  zr_.swap(tmp_);
+  s.xr = (ax[0] + ax[1]) + (ax[2] + ax[3]);
+  s.vr = (av[0] + av[1]) + (av[2] + av[3]);
   ++k_;
   return s;
 }

@@ -1,8 +1,8 @@
 #pragma once
 // Internal: the ISO 8608 road source (see road.h).
+#include <cstddef>
 #include <cstdint>
-
-#include <Eigen/Dense>
+#include <vector>
 
 #include "qcar/road/road.h"
 
@@ -24,15 +24,16 @@ class IsoRoadSource final : public RoadSource {
  private:
   void resync(std::uint64_t k);
 
+  static constexpr std::size_t kLanes = 4;  ///< independent partial sums (fixed order: deterministic)
+
   double rate_, duration_, w0_;
   std::uint64_t k_ = 0;
-  Eigen::ArrayXd n_;       ///< tone index n
-  Eigen::ArrayXd phi_;     ///< phi_n
-  Eigen::VectorXd A_;      ///< A_n            (xr = sum A_n Im z_n)
-  Eigen::VectorXd Aw_;     ///< A_n n w0       (vr = sum A_n n w0 Re z_n)
-  Eigen::ArrayXd cr_, ci_; ///< exp(i n w0 / rate)
-  Eigen::ArrayXd zr_, zi_; ///< z_n
-  Eigen::ArrayXd tmp_;
+  std::size_t N_ = 0;            ///< tones; the arrays are padded to a multiple of kLanes
+  std::vector<double> phi_;      ///< phi_n
+  std::vector<double> A_;        ///< A_n            (xr = sum A_n Im z_n); 0 in the padding
+  std::vector<double> Aw_;       ///< A_n n w0       (vr = sum A_n n w0 Re z_n)
+  std::vector<double> cr_, ci_;  ///< exp(i n w0 / rate)
+  std::vector<double> zr_, zi_;  ///< z_n
 };
 
 /// sin(n w0 t - phi_n) argument used by the direct evaluation (shared with resync).
