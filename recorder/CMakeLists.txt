@@ -45,6 +45,7 @@ if(QCAR_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   set(QCAR_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
   add_executable(mcap_fuzz
     fuzz/mcap_fuzz.cpp
+    src/cdr.cpp
     src/mcap_records.cpp
     src/mcap_writer.cpp
     src/mcap_reader.cpp)

@@ -1,20 +1,46 @@
-// libFuzzer harness for the MCAP readers: any input must give either a
-// result or an McapError; any other exception, crash, leak or sanitizer
-// report is a bug.
+// libFuzzer harness for the MCAP readers and the omgidl/CDR decoder that
+// `qcar record cat|export` apply to a file's schemas and messages: any input
+// must give either a result or an McapError / CdrError; any other
+// exception, crash, leak or sanitizer report is a bug.
 #include <cstddef>
 #include <cstdint>
+#include <map>
+#include <string>
 
+#include "qcar/recorder/cdr.h"
 #include "qcar/recorder/mcap.h"
 
 namespace mc = qcar::recorder::mcap;
 
 namespace {
+namespace cdr = qcar::recorder::cdr;
+
 struct Touch : mc::Visitor {
   std::uint64_t sum = 0;
-  void on_schema(const mc::Schema& s) override { sum += s.data.size() + s.name.size(); }
-  void on_channel(const mc::Channel& c) override { sum += c.metadata.size() + c.topic.size(); }
+  std::map<std::uint16_t, cdr::TypeSet> types;  // per schema id, when its IDL parses
+  std::map<std::uint16_t, std::string> type_names;
+  std::map<std::uint16_t, std::uint16_t> channel_schema;
+  void on_schema(const mc::Schema& s) override {
+    sum += s.data.size() + s.name.size();
+    try {
+      types.emplace(s.id, cdr::TypeSet::parse(std::string(s.data.begin(), s.data.end())));
+      type_names[s.id] = s.name;
+    } catch (const cdr::CdrError&) {
+    }
+  }
+  void on_channel(const mc::Channel& c) override {
+    sum += c.metadata.size() + c.topic.size();
+    channel_schema[c.id] = c.schema_id;
+  }
   void on_message(const mc::MessageView& m) override {
     for (const auto b : m.data) sum += b;  // reads every payload byte (ASan checks the bounds)
+    const auto it = types.find(channel_schema[m.channel_id]);
+    if (it == types.end()) return;
+    try {
+      const auto& st = it->second.find(type_names[it->first]);
+      sum += cdr::decode(it->second, st, m.data).size();
+    } catch (const cdr::CdrError&) {
+    }
   }
   void on_metadata(const mc::Metadata& m) override { sum += m.metadata.size(); }
 };
