@@ -167,17 +167,23 @@ struct Rig::Impl {
     base.steps += s.steps;
     base.rhs_evals += s.rhs_evals;
     base.jac_evals += s.jac_evals;
+    base.error_test_failures += s.error_test_failures;
+    base.nonlinear_iterations += s.nonlinear_iterations;
   }
   IntegratorStats current_counters() const {
     IntegratorStats s;
     check(CVodeGetNumSteps(mem.get(), &s.steps), "CVodeGetNumSteps");
     check(CVodeGetNumRhsEvals(mem.get(), &s.rhs_evals), "CVodeGetNumRhsEvals");
     check(CVodeGetNumJacEvals(mem.get(), &s.jac_evals), "CVodeGetNumJacEvals");
+    check(CVodeGetNumErrTestFails(mem.get(), &s.error_test_failures), "CVodeGetNumErrTestFails");
+    check(CVodeGetNumNonlinSolvIters(mem.get(), &s.nonlinear_iterations),
+          "CVodeGetNumNonlinSolvIters");
     return s;
   }
 
   void restart(double t) {
     bank_counters();
+    ++base.restarts;
     check(CVodeReInit(mem.get(), t, y.get()), "CVodeReInit");
     if (model.has_friction()) {
       int dir = RigModel::root_direction(phase);
@@ -272,8 +278,16 @@ struct Rig::Impl {
     if (mode == Mode::Active && ua.t1 != t1)
       throw std::invalid_argument(fmt::format(
           "Rig::advance(): ua interval ends at {} s, road interval at {} s", ua.t1, t1));
+    // A held command that changes at t0 makes the right-hand side jump
+    // (xs' of eq. 15): the integrator's history is not valid across it, so
+    // restart there. (Tested: cheaper than letting the error test find the
+    // jump, and the only way a tight tolerance gets past it.) A C1 input
+    // (road, smooth measured ua) needs no restart.
+    const bool ua_jump = mode == Mode::Active && (ua.value(t0) != in.ua.value(t0) ||
+                                                  ua.slope(t0) != in.ua.slope(t0));
     in.xr = xr;
     in.ua = ua;
+    if (ua_jump) restart(t0);
     double t = t0;
     while (t < t1) {
       // The input changes at t1 (next control period): never step past it.
@@ -349,6 +363,9 @@ IntegratorStats Rig::stats() const {
   s.steps += impl_->base.steps;
   s.rhs_evals += impl_->base.rhs_evals;
   s.jac_evals += impl_->base.jac_evals;
+  s.error_test_failures += impl_->base.error_test_failures;
+  s.nonlinear_iterations += impl_->base.nonlinear_iterations;
+  s.restarts = impl_->base.restarts;
   s.root_events = impl_->events;
   return s;
 }

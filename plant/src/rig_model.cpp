@@ -96,8 +96,9 @@ std::vector<double> RigModel::abs_tolerances() const {
     // A pressure error that the hydraulic stiffness 2 be Ac^2 / V turns into
     // ax of actuator displacement.
     const double ap = ax * 2.0 * be_ * Ac_ / V_;
-    // A spool error whose orifice flow Kfa sqrt(Psa/2) xs moves the piston at av.
-    const double as = av * Ac_ / (Kfa_ * std::sqrt(0.5 * Psa_));
+    // A spool error lasts about tau_a (eq. 15); its orifice flow
+    // Kfa sqrt(Psa/2) xs moves the piston by ax over that time.
+    const double as = ax * Ac_ / (Kfa_ * std::sqrt(0.5 * Psa_) * tau_);
     a[0] = as;
     a[1] = ap;
     a[2] = ap;

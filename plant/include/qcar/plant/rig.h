@@ -75,6 +75,9 @@ struct IntegratorStats {
   long rhs_evals = 0;
   long jac_evals = 0;
   long root_events = 0;  ///< stick/slip transitions located by root finding
+  long error_test_failures = 0;   ///< CVODE local error test failures
+  long nonlinear_iterations = 0;  ///< Newton iterations
+  long restarts = 0;     ///< CVodeReInit calls after reset (events, command jumps)
 };
 
 class Rig {

@@ -1,0 +1,74 @@
+// Plant speed: simulated seconds per wall second (counter x_realtime) on the
+// scenario of scenario.h - ISO 8608 class D road at 100 km/h, 1 kHz periods.
+//   passive:          the passive rig (eqs. 7-8)
+//   active_general:   the active rig with the general friction model (eq. 9)
+//                     under the PA law (command held per period)
+//   active_open_loop: the active rig with friction, valve at null
+// Default tolerances ([simulation] rtol, atol_position); bench_accuracy_test
+// checks that they keep Xb, Xw within 1e-6 m of an rtol = 1e-10 run.
+#include <benchmark/benchmark.h>
+
+#include "qcar/config/load.h"
+#include "scenario.h"
+
+namespace {
+
+using namespace qcar;
+
+std::vector<road::RoadSample> iso_d_100(const config::Params& p) {
+  auto src = road::make_road(road::RoadSpec::parse("iso:D:100:1"), p, 1000.0);
+  return bench::sample_road(*src);
+}
+
+void report(benchmark::State& state, const plant::Rig& rig, double sim_seconds) {
+  state.counters["x_realtime"] =
+      benchmark::Counter(sim_seconds, benchmark::Counter::kIsIterationInvariantRate);
+  const auto st = rig.stats();
+  state.counters["steps"] = static_cast<double>(st.steps);
+  state.counters["rhs"] = static_cast<double>(st.rhs_evals);
+  state.counters["jac"] = static_cast<double>(st.jac_evals);
+  state.counters["events"] = static_cast<double>(st.root_events);
+}
+
+void BM_Passive(benchmark::State& state) {
+  const auto p = config::reference_params();
+  const auto road = iso_d_100(p);
+  plant::Rig rig(p, plant::Mode::Passive);
+  for (auto _ : state) {
+    bench::run(rig, road, nullptr);
+    benchmark::DoNotOptimize(rig.state().xb);
+  }
+  report(state, rig, road.back().t - road.front().t);
+}
+
+void BM_ActiveGeneralFrictionPA(benchmark::State& state) {
+  auto p = config::reference_params();
+  p.friction.model = config::FrictionModel::General;
+  const auto road = iso_d_100(p);
+  auto law = controller::make_law("pa", p);
+  plant::Rig rig(p, plant::Mode::Active);
+  for (auto _ : state) {
+    bench::run(rig, road, law.get());
+    benchmark::DoNotOptimize(rig.state().xb);
+  }
+  report(state, rig, road.back().t - road.front().t);
+}
+
+void BM_ActiveGeneralFrictionOpenLoop(benchmark::State& state) {
+  auto p = config::reference_params();
+  p.friction.model = config::FrictionModel::General;
+  const auto road = iso_d_100(p);
+  plant::Rig rig(p, plant::Mode::Active);
+  for (auto _ : state) {
+    bench::run(rig, road, nullptr);
+    benchmark::DoNotOptimize(rig.state().xb);
+  }
+  report(state, rig, road.back().t - road.front().t);
+}
+
+}  // namespace
+
+BENCHMARK(BM_Passive)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ActiveGeneralFrictionPA)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ActiveGeneralFrictionOpenLoop)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_MAIN();
