@@ -33,6 +33,10 @@ if(BUILD_TESTING)
   gtest_discover_tests(recorder_test)
 endif()
 
+# Writer/reader throughput (Google Benchmark); not a test.
+add_executable(recorder_bench bench/mcap_bench.cpp)
+target_link_libraries(recorder_bench PRIVATE qcar::recorder benchmark::benchmark)
+
 # libFuzzer harness for the MCAP readers (clang only): the library sources
 # are compiled into the harness so the fuzzer sees their coverage.
 if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
