@@ -8,6 +8,8 @@
 // checks that they keep Xb, Xw within 1e-6 m of an rtol = 1e-10 run.
 #include <benchmark/benchmark.h>
 
+#include <ctime>
+
 #include "qcar/config/load.h"
 #include "scenario.h"
 
@@ -20,25 +22,33 @@ std::vector<road::RoadSample> iso_d_100(const config::Params& p) {
   return bench::sample_road(*src);
 }
 
-void report(benchmark::State& state, const plant::Rig& rig, double sim_seconds) {
+/// Process CPU time [s]: on a shared machine the wall-clock rate also
+/// counts time the benchmark spent waiting for a core.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+void report(benchmark::State& state, const plant::Rig& rig, double sim_seconds, double cpu) {
+  // Simulated seconds per wall second, and per CPU second of this process.
   state.counters["x_realtime"] =
       benchmark::Counter(sim_seconds, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["x_realtime_cpu"] = sim_seconds * static_cast<double>(state.iterations()) / cpu;
   const auto st = rig.stats();
   state.counters["steps"] = static_cast<double>(st.steps);
   state.counters["rhs"] = static_cast<double>(st.rhs_evals);
   state.counters["jac"] = static_cast<double>(st.jac_evals);
   state.counters["events"] = static_cast<double>(st.root_events);
+  state.counters["restarts"] = static_cast<double>(st.restarts);
 }
 
 void BM_Passive(benchmark::State& state) {
   const auto p = config::reference_params();
   const auto road = iso_d_100(p);
   plant::Rig rig(p, plant::Mode::Passive);
+  const double c0 = cpu_seconds();
   for (auto _ : state) {
     bench::run(rig, road, nullptr);
     benchmark::DoNotOptimize(rig.state().xb);
   }
-  report(state, rig, road.back().t - road.front().t);
+  report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
 }
 
 void BM_ActiveGeneralFrictionPA(benchmark::State& state) {
@@ -47,11 +57,12 @@ void BM_ActiveGeneralFrictionPA(benchmark::State& state) {
   const auto road = iso_d_100(p);
   auto law = controller::make_law("pa", p);
   plant::Rig rig(p, plant::Mode::Active);
+  const double c0 = cpu_seconds();
   for (auto _ : state) {
     bench::run(rig, road, law.get());
     benchmark::DoNotOptimize(rig.state().xb);
   }
-  report(state, rig, road.back().t - road.front().t);
+  report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
 }
 
 void BM_ActiveGeneralFrictionOpenLoop(benchmark::State& state) {
@@ -59,11 +70,12 @@ void BM_ActiveGeneralFrictionOpenLoop(benchmark::State& state) {
   p.friction.model = config::FrictionModel::General;
   const auto road = iso_d_100(p);
   plant::Rig rig(p, plant::Mode::Active);
+  const double c0 = cpu_seconds();
   for (auto _ : state) {
     bench::run(rig, road, nullptr);
     benchmark::DoNotOptimize(rig.state().xb);
   }
-  report(state, rig, road.back().t - road.front().t);
+  report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
 }
 
 }  // namespace
