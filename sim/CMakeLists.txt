@@ -16,8 +16,13 @@ add_executable(qcar
   src/main.cpp
   src/cmd_simulate.cpp
   src/cmd_paper.cpp
-  src/cmd_design.cpp)
+  src/cmd_design.cpp
+  src/cmd_run.cpp
+  src/cmd_latency.cpp
+  src/scenario.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
+# DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
+target_link_libraries(qcar PRIVATE qcar::idl toml11::toml11)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)

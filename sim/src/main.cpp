@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "qcar/sim/cli.h"
+#include "qcar/sim/dds_cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"qcar - 1/4-car active-suspension rig: simulation, PA design, DDS co-simulation"};
@@ -17,6 +18,8 @@ int main(int argc, char** argv) {
   qcar::sim::add_design_command(app);
   qcar::sim::add_simulate_command(app);
   qcar::sim::add_paper_command(app);
+  qcar::sim::add_run_command(app);
+  qcar::sim::add_latency_command(app);
   // Commands of the other libraries register here (one line each).
 
   try {

@@ -177,29 +177,35 @@ json reproduce_paper(const config::Params& table, const PaperOptions& opt) {
   t4.push_back(row("AS hydraulic force -ve", "N", -ma.fhyd_min, 561.0, tol, why_step));
   report["table4"] = {{"rows", t4}};
 
-  // Section 9: random road, three speeds, 10 s each.
+  // Section 9: random road, three speeds, 10 s each; on the nominal plant
+  // and on the plant the gains were designed for ([paper_design]).
   json s9 = json::array();
-  bool active_better_everywhere = true;
+  bool holds_nominal = true, holds_design = true;
+  const config::Params fr_design = config::apply_preset(fr, config::Preset::PaperDesign);
   for (double kmh : table.iso_road.speeds_kmh) {
-    ClosedLoopScenario sc;
-    sc.params = fr;
-    sc.road.kind = road::RoadSpec::Kind::Iso;
-    sc.road.iso_class = opt.iso_class;
-    sc.road.speed_kmh = kmh;
-    sc.road.seed = opt.seed;
-    sc.duration = table.iso_road.duration;
-    sc.mode = plant::Mode::Passive;
-    sc.controller = "passive";
-    const ResponseMetrics p = metrics(run_closed_loop(sc));
-    sc.mode = plant::Mode::Active;
-    sc.controller = "pa";
-    const ResponseMetrics a = metrics(run_closed_loop(sc));
-    active_better_everywhere = active_better_everywhere && a.ab_rms < p.ab_rms;
-    s9.push_back({{"speed_kmh", kmh},
-                  {"ps_ab_rms", p.ab_rms}, {"as_ab_rms", a.ab_rms},
-                  {"ps_susp_rms", p.susp_rms}, {"as_susp_rms", a.susp_rms},
-                  {"ab_rms_reduction_pct", 100.0 * (p.ab_rms - a.ab_rms) / p.ab_rms},
-                  {"susp_rms_increase_pct", 100.0 * (a.susp_rms - p.susp_rms) / p.susp_rms}});
+    for (const config::Params* set : std::array<const config::Params*, 2>{&fr, &fr_design}) {
+      ClosedLoopScenario sc;
+      sc.params = *set;
+      sc.road.kind = road::RoadSpec::Kind::Iso;
+      sc.road.iso_class = opt.iso_class;
+      sc.road.speed_kmh = kmh;
+      sc.road.seed = opt.seed;
+      sc.duration = table.iso_road.duration;
+      sc.mode = plant::Mode::Passive;
+      sc.controller = "passive";
+      const ResponseMetrics p = metrics(run_closed_loop(sc));
+      sc.mode = plant::Mode::Active;
+      sc.controller = "pa";
+      const ResponseMetrics a = metrics(run_closed_loop(sc));
+      const bool nominal = set == &fr;
+      (nominal ? holds_nominal : holds_design) &= a.ab_rms < p.ab_rms;
+      s9.push_back({{"speed_kmh", kmh},
+                    {"plant", nominal ? "nominal" : "paper-design"},
+                    {"ps_ab_rms", p.ab_rms}, {"as_ab_rms", a.ab_rms},
+                    {"ps_susp_rms", p.susp_rms}, {"as_susp_rms", a.susp_rms},
+                    {"ab_rms_reduction_pct", 100.0 * (p.ab_rms - a.ab_rms) / p.ab_rms},
+                    {"susp_rms_increase_pct", 100.0 * (a.susp_rms - p.susp_rms) / p.susp_rms}});
+    }
   }
   report["section9"] = {
       {"road_class", std::string(1, opt.iso_class)},
@@ -207,7 +213,13 @@ json reproduce_paper(const config::Params& table, const PaperOptions& opt) {
       {"rows", s9},
       {"paper_claim", "active lowers body acceleration at every speed, at the cost of more suspension travel "
                       "(Fig. 18, no figures printed)"},
-      {"claim_holds", active_better_everywhere}};
+      {"claim_holds_nominal", holds_nominal},
+      {"claim_holds_paper_design", holds_design},
+      {"why",
+       "on the nominal plant (table V = 7.13e-5 m^3) the oil column is stiff, 2 beta Ac^2 / V = 2.4e6 N/m, 83 times "
+       "ks, so the road's content above the body mode reaches the body; the paper's gains were designed on "
+       "V = 4.223e-4 m^3 (6x softer) and kt = 2.8e5 N/m, where the claim holds. Suspension travel falls rather "
+       "than rises in qcar: the PA gains on Xb - Xw and Xw - Xr hold the body to the wheel."}};
   return report;
 }
 
@@ -237,15 +249,17 @@ std::string render_paper_text(const json& r) {
   table("Table IV: dominant modes and hydraulic force", r["table4"]["rows"]);
   o << "\nSection 9: ISO 8608 class " << r["section9"]["road_class"].get<std::string>()
     << " random road, 10 s, general friction on\n";
-  o << fmt::format("  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10} {:>10}\n", "km/h", "PS ab rms", "AS ab rms",
-                   "PS susp rms", "AS susp rms", "ab -%", "susp +%");
+  o << fmt::format("  {:>6} {:>13} {:>10} {:>10} {:>11} {:>11} {:>8} {:>8}\n", "km/h", "plant", "PS ab rms",
+                   "AS ab rms", "PS susp rms", "AS susp rms", "ab -%", "susp +%");
   for (const auto& x : r["section9"]["rows"])
-    o << fmt::format("  {:>6.0f} {:>12.4f} {:>12.4f} {:>12.5f} {:>12.5f} {:>10.1f} {:>10.1f}\n",
-                     x["speed_kmh"].get<double>(), x["ps_ab_rms"].get<double>(), x["as_ab_rms"].get<double>(),
-                     x["ps_susp_rms"].get<double>(), x["as_susp_rms"].get<double>(),
+    o << fmt::format("  {:>6.0f} {:>13} {:>10.4f} {:>10.4f} {:>11.5f} {:>11.5f} {:>8.1f} {:>8.1f}\n",
+                     x["speed_kmh"].get<double>(), x["plant"].get<std::string>(), x["ps_ab_rms"].get<double>(),
+                     x["as_ab_rms"].get<double>(), x["ps_susp_rms"].get<double>(), x["as_susp_rms"].get<double>(),
                      x["ab_rms_reduction_pct"].get<double>(), x["susp_rms_increase_pct"].get<double>());
-  o << "  paper: " << r["section9"]["paper_claim"].get<std::string>() << " -> "
-    << (r["section9"]["claim_holds"].get<bool>() ? "holds in qcar" : "does NOT hold in qcar") << "\n";
+  o << "  paper: " << r["section9"]["paper_claim"].get<std::string>() << "\n  -> on the nominal plant "
+    << (r["section9"]["claim_holds_nominal"].get<bool>() ? "holds" : "does NOT hold")
+    << "; on the paper-design plant " << (r["section9"]["claim_holds_paper_design"].get<bool>() ? "holds" : "does NOT hold")
+    << "\n  why: " << r["section9"]["why"].get<std::string>() << "\n";
   return o.str();
 }
 

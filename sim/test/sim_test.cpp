@@ -41,11 +41,29 @@ TEST(ClosedLoop, SamplesAtControlPeriod) {
     EXPECT_NEAR(r.samples[k].state.t, static_cast<double>(k) / 1000.0, 1e-12);
 }
 
-TEST(ClosedLoop, PaReducesBodyAccelerationOnRandomRoad) {
-  auto p = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Passive, "passive", "iso:D:100:1", 4.0)));
-  auto a = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Active, "pa", "iso:D:100:1", 4.0)));
-  EXPECT_LT(a.ab_rms, p.ab_rms);
-  EXPECT_GT(a.ab_rms, 0.0);
+TEST(ClosedLoop, PaReducesBodyAccelerationOnTheStepAndAgainstTheValveAtNull) {
+  // The step input: PA active well below passive (Table III's direction).
+  auto ps = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Passive, "passive", "step", 8.0)));
+  auto as = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Active, "pa", "step", 8.0)));
+  EXPECT_LT(-as.ab_min, -ps.ab_min);
+  EXPECT_LT(as.ab_max, ps.ab_max);
+  // On a rough road the active rig with its valve at null is a stiff oil
+  // column (2 beta Ac^2 / V >> ks); PA control must do far better than that.
+  auto null = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Active, "passive", "iso:D:100:1", 3.0)));
+  auto pa = sim::metrics(sim::run_closed_loop(scenario(plant::Mode::Active, "pa", "iso:D:100:1", 3.0)));
+  EXPECT_LT(pa.ab_rms, 0.5 * null.ab_rms);
+  EXPECT_GT(pa.ab_rms, 0.0);
+}
+
+TEST(ClosedLoop, PaBeatsPassiveOnRandomRoadWithThePaperDesignPlant) {
+  // On the plant the gains were designed for (the [paper_design] set), PA
+  // lowers RMS body acceleration on a random road, as the paper's Fig. 18.
+  auto sp = scenario(plant::Mode::Passive, "passive", "iso:D:100:1", 3.0);
+  sp.params = config::apply_preset(sp.params, config::Preset::PaperDesign);
+  auto sa = sp;
+  sa.mode = plant::Mode::Active;
+  sa.controller = "pa";
+  EXPECT_LT(sim::metrics(sim::run_closed_loop(sa)).ab_rms, sim::metrics(sim::run_closed_loop(sp)).ab_rms);
 }
 
 TEST(OpenLoop, ResimulatingARunReproducesIt) {

@@ -1,0 +1,501 @@
+// qcar latency: the co-simulation loop's round trip against the transport
+// and the platform, measured side by side in one run.
+//
+//  * loop: the real processes (qcar-road, qcar-controller, qcar-plant) with
+//    the plant writing its per-period timestamps (--timing). Round trip =
+//    measurement k written -> command k received by the plant (plant ->
+//    controller -> plant); legs: road -> plant (sample k+1, published a
+//    window ahead so off the critical path), plant -> controller,
+//    controller (the law), controller -> plant. Timestamps: CLOCK_REALTIME
+//    of Fast DDS source/reception timestamps, one host.
+//  * ping_pong: a bare Fast DDS echo (qcar/bench/ping -> qcar/bench/pong) in
+//    a forked child, the same transport, reliability and payload.
+//  * udp_floor: a raw UDP socket echo on 127.0.0.1 in a forked child, the
+//    same payload: what the platform costs with no middleware at all.
+// With --rate > 0 (real time) everything is paced at the rate and a
+// period's answer is late ("deadline miss") when it takes longer than half a
+// period (the plant's command budget). The UDP floor then runs during the
+// loop, so a loop miss can be matched with a floor miss within one period
+// (a stall of the machine that no middleware could avoid).
+// With --rate 0 each exchange starts when the previous one ends (lockstep).
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "qcar/idl/dds.h"
+#include "qcar/idl/launch.h"
+#include "qcar/sim/cli.h"
+#include "qcar/sim/dds_cli.h"
+
+namespace qcar::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct LatencyOptions {
+  std::string transport = "shm";
+  std::string reliability = "best-effort";
+  double rate = 1000;
+  int samples = 5000;
+  int payload = 104;  // bytes: the Measurement's CDR body (13 x 8)
+  std::string raw;
+  bool json = false;
+  std::string profiles;
+  int domain = -1;
+  double budget = 0.5;  // part of a period an answer may take
+};
+
+struct Stats {
+  double min = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, max = 0;
+  std::size_t n = 0;
+};
+
+Stats stats_us(std::vector<double> ns) {
+  Stats s;
+  ns.erase(std::remove_if(ns.begin(), ns.end(), [](double v) { return !(v > 0); }), ns.end());
+  s.n = ns.size();
+  if (ns.empty()) return s;
+  std::sort(ns.begin(), ns.end());
+  auto q = [&](double p) {
+    const double pos = p * static_cast<double>(ns.size() - 1);
+    const auto i = static_cast<std::size_t>(pos);
+    const double f = pos - static_cast<double>(i);
+    return (i + 1 < ns.size() ? ns[i] * (1 - f) + ns[i + 1] * f : ns[i]) / 1000.0;
+  };
+  s.min = ns.front() / 1000.0;
+  s.p50 = q(0.5);
+  s.p90 = q(0.9);
+  s.p99 = q(0.99);
+  s.p999 = q(0.999);
+  s.max = ns.back() / 1000.0;
+  return s;
+}
+
+nlohmann::json to_json(const Stats& s) {
+  return {{"min", s.min}, {"p50", s.p50}, {"p90", s.p90}, {"p99", s.p99}, {"p999", s.p999}, {"max", s.max},
+          {"n", s.n}};
+}
+
+// ---------------------------------------------------------------- UDP floor
+
+struct UdpEcho {
+  pid_t pid = -1;
+  sockaddr_in addr{};
+};
+
+/// Forks a child echoing every datagram on 127.0.0.1:<ephemeral> (before any DDS thread exists).
+UdpEcho start_udp_echo() {
+  const int s = socket(AF_INET, SOCK_DGRAM, 0);
+  if (s < 0) throw std::runtime_error(fmt::format("qcar latency: socket(): {}", std::strerror(errno)));
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  if (bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0)
+    throw std::runtime_error(fmt::format("qcar latency: bind(127.0.0.1): {}", std::strerror(errno)));
+  socklen_t len = sizeof a;
+  getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(fmt::format("qcar latency: fork(): {}", std::strerror(errno)));
+  if (pid == 0) {
+    signal(SIGTERM, SIG_DFL);
+    signal(SIGINT, SIG_DFL);
+    std::vector<char> buf(70000);
+    for (;;) {
+      sockaddr_in from{};
+      socklen_t fl = sizeof from;
+      const auto n = recvfrom(s, buf.data(), buf.size(), 0, reinterpret_cast<sockaddr*>(&from), &fl);
+      if (n > 0) sendto(s, buf.data(), static_cast<std::size_t>(n), 0, reinterpret_cast<sockaddr*>(&from), fl);
+      if (getppid() == 1) _exit(0);
+    }
+  }
+  close(s);
+  return {pid, a};
+}
+
+struct FloorSample {
+  std::int64_t t_ns = 0;  // send time (CLOCK_REALTIME)
+  double rtt_ns = 0;      // 0 = lost
+};
+
+/// Pings the echo `n` times (or until *stop) at `rate` (0: back to back).
+std::vector<FloorSample> udp_ping(const UdpEcho& echo, int n, double rate, int payload, double timeout_s,
+                                  const std::atomic<bool>* stop = nullptr) {
+  const int s = socket(AF_INET, SOCK_DGRAM, 0);
+  if (s < 0) throw std::runtime_error(fmt::format("qcar latency: socket(): {}", std::strerror(errno)));
+  std::vector<char> out(static_cast<std::size_t>(std::max(payload, 16))), in(out.size() + 64);
+  std::vector<FloorSample> r;
+  r.reserve(static_cast<std::size_t>(n));
+  const auto t0 = Clock::now() + std::chrono::milliseconds(5);
+  for (int k = 0; stop ? !stop->load() : k < n; ++k) {
+    if (rate > 0) std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
+                                                         std::chrono::duration<double>(k / rate)));
+    std::uint64_t seq = static_cast<std::uint64_t>(k);
+    std::memcpy(out.data(), &seq, sizeof seq);
+    const auto send = Clock::now();
+    FloorSample fs{idl::realtime_ns(), 0};
+    sendto(s, out.data(), out.size(), 0, reinterpret_cast<const sockaddr*>(&echo.addr), sizeof echo.addr);
+    for (;;) {
+      const auto left = timeout_s - std::chrono::duration<double>(Clock::now() - send).count();
+      if (left <= 0) break;
+      pollfd p{s, POLLIN, 0};
+      if (poll(&p, 1, std::max(1, static_cast<int>(left * 1000))) <= 0) break;
+      const auto m = recv(s, in.data(), in.size(), 0);
+      std::uint64_t got = 0;
+      if (m >= 8) std::memcpy(&got, in.data(), sizeof got);
+      if (got == seq) {
+        fs.rtt_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - send).count());
+        break;
+      }
+    }
+    r.push_back(fs);
+  }
+  close(s);
+  return r;
+}
+
+// ------------------------------------------------------- DDS ping-pong
+
+/// Forks the echo child; it creates its own participant (after the fork).
+pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, const std::string& profiles) {
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(fmt::format("qcar latency: fork(): {}", std::strerror(errno)));
+  if (pid != 0) return pid;
+  int code = 0;
+  try {
+    idl::g_stop = false;
+    idl::install_stop_handlers();
+    idl::load_profiles(profiles);
+    idl::Participant p(domain, tr, "qcar-latency-echo");
+    auto r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", false, tr));
+    auto w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", true, tr));
+    msg::Ping ping;
+    while (!idl::g_stop && getppid() != 1) {
+      if (r.wait(std::chrono::milliseconds(100)))
+        while (r.take(ping)) w.write(ping);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qcar latency: echo: %s\n", e.what());
+    code = 1;
+  }
+  _exit(code);
+}
+
+std::vector<FloorSample> dds_ping(idl::Participant& p, idl::Transport tr, const std::string& set, int n, double rate,
+                                  int payload, double timeout_s) {
+  auto w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", true, tr));
+  auto r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", false, tr));
+  if (!w.wait_matched(1, std::chrono::seconds(20)) || !r.wait_matched(1, std::chrono::seconds(20)))
+    throw std::runtime_error("qcar latency: the ping-pong echo did not match within 20 s");
+  msg::Ping ping, pong;
+  ping.payload().assign(static_cast<std::size_t>(payload), 0x5a);
+  // Warm-up until the echo answers (both sides matched).
+  for (int i = 0; i < 200; ++i) {
+    ping.seq(~0ULL);
+    w.write(ping);
+    if (r.wait(std::chrono::milliseconds(20)) && r.take(pong)) break;
+  }
+  while (r.take(pong)) {
+  }
+  std::vector<FloorSample> out;
+  out.reserve(static_cast<std::size_t>(n));
+  const auto t0 = Clock::now();
+  for (int k = 0; k < n && !idl::g_stop; ++k) {
+    if (rate > 0) std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
+                                                         std::chrono::duration<double>(k / rate)));
+    ping.seq(static_cast<std::uint64_t>(k));
+    FloorSample s{idl::realtime_ns(), 0};
+    const auto send = Clock::now();
+    w.write(ping);
+    for (;;) {
+      bool done = false;
+      while (r.take(pong))
+        if (pong.seq() == static_cast<std::uint64_t>(k)) done = true;
+      if (done) {
+        s.rtt_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - send).count());
+        break;
+      }
+      const double left = timeout_s - std::chrono::duration<double>(Clock::now() - send).count();
+      if (left <= 0) break;
+      r.wait(std::chrono::microseconds(static_cast<long>(left * 1e6) + 1));
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- loop
+
+struct LoopTiming {
+  std::vector<std::int64_t> meas_tx;
+  std::vector<double> rtt, road_plant, plant_controller, controller, controller_plant;
+};
+
+LoopTiming read_timing(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error("qcar latency: the plant wrote no timing file " + path);
+  LoopTiming t;
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    std::istringstream ss(line);
+    std::int64_t v[7];
+    char comma;
+    ss >> v[0];
+    for (int i = 1; i < 7; ++i) ss >> comma >> v[i];
+    const auto [k, road_tx, road_rx, meas_tx, meas_rx, cmd_tx, cmd_rx] = std::tuple{v[0], v[1], v[2], v[3], v[4], v[5], v[6]};
+    (void)k;
+    t.meas_tx.push_back(meas_tx);
+    auto d = [](std::int64_t a, std::int64_t b) { return a > 0 && b > 0 ? static_cast<double>(b - a) : 0.0; };
+    t.rtt.push_back(d(meas_tx, cmd_rx));
+    t.road_plant.push_back(d(road_tx, road_rx));
+    t.plant_controller.push_back(d(meas_tx, meas_rx));
+    t.controller.push_back(d(meas_rx, cmd_tx));
+    t.controller_plant.push_back(d(cmd_tx, cmd_rx));
+  }
+  return t;
+}
+
+LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& profiles, const fs::path& dir,
+                    double control_rate) {
+  const bool realtime = o.rate > 0;
+  const std::string qos = !realtime ? "lockstep" : o.reliability == "reliable" ? "realtime_reliable" : "realtime";
+  const double rate = realtime ? o.rate : control_rate;
+  std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
+                                     "--transport", o.transport, "--rate", fmt::format("{}", rate)};
+  auto with = [&](std::vector<std::string> extra) {
+    auto a = common;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::string timing = (dir / "timing.csv").string();
+  idl::Process road(idl::find_binary("qcar-road"), with({"--qos", qos}), (dir / "road.log").string());
+  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
+  // Let discovery settle so the first periods measure the loop, not the matching.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing});
+  if (realtime) plant_args.push_back("--realtime");
+  if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
+  idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
+  const double limit = 60.0 + 5.0 * o.samples / rate;
+  std::optional<int> code;
+  const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit));
+  while (!(code = plant.wait(std::chrono::milliseconds(50)))) {
+    if (idl::g_stop || Clock::now() > end) break;
+  }
+  if (!code || *code != 0) {
+    plant.stop();
+    throw std::runtime_error(fmt::format("qcar latency: qcar-plant {} (log: {})",
+                                         code ? fmt::format("exited with code {}", *code) : "did not finish",
+                                         (dir / "plant.log").string()));
+  }
+  ctl.wait(std::chrono::seconds(3));
+  road.wait(std::chrono::seconds(3));
+  auto t = read_timing(timing);
+  // The first and the last period are not round trips of a running loop.
+  return t;
+}
+
+void run_latency(const LatencyOptions& o) {
+  idl::Transport tr;
+  try {
+    tr = idl::transport_from_string(o.transport);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  if (o.samples < 10) throw UsageError("--samples must be >= 10");
+  if (o.payload < 16 || o.payload > 65536) throw UsageError("--payload must be in [16, 65536] bytes");
+  const bool realtime = o.rate > 0;
+  const double period = realtime ? 1.0 / o.rate : 0.0;
+  const double budget_ns = realtime ? o.budget * period * 1e9 : 0.0;
+  const std::string bench_set = o.reliability == "reliable" ? "bench_reliable" : "bench_best_effort";
+  const std::string profiles = idl::find_profiles_file(o.profiles);
+  const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
+  const double timeout_s = realtime ? period : 1.0;
+
+  fs::path dir = fs::temp_directory_path() / fmt::format("qcar-latency-{}", getpid());
+  fs::create_directories(dir);
+
+  // Children forked before this process starts any DDS thread.
+  const UdpEcho echo = start_udp_echo();
+  const pid_t dds_echo = start_dds_echo(domain, tr, bench_set, profiles);
+  auto reap = [&] {
+    kill(echo.pid, SIGTERM);
+    kill(dds_echo, SIGTERM);
+    waitpid(echo.pid, nullptr, 0);
+    waitpid(dds_echo, nullptr, 0);
+  };
+  idl::g_stop = false;
+  idl::install_stop_handlers();
+
+  std::vector<FloorSample> floor, pingpong;
+  LoopTiming loop;
+  try {
+    if (!realtime) floor = udp_ping(echo, o.samples, 0, o.payload, timeout_s);
+    {
+      idl::load_profiles(profiles);
+      idl::Participant p(domain, tr, "qcar-latency");
+      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s);
+    }
+    kill(dds_echo, SIGTERM);
+    if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
+      std::atomic<bool> stop_floor{false};
+      std::thread t([&] { floor = udp_ping(echo, 0, o.rate, o.payload, timeout_s, &stop_floor); });
+      try {
+        loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate);
+      } catch (...) {
+        stop_floor = true;
+        t.join();
+        throw;
+      }
+      stop_floor = true;
+      t.join();
+    } else {
+      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, 1000.0);
+    }
+  } catch (...) {
+    reap();
+    throw;
+  }
+  reap();
+
+  // Drop the first period (discovery) and the last (no command needed).
+  auto trim = [](std::vector<double> v) {
+    if (v.size() > 2) v = std::vector<double>(v.begin() + 1, v.end() - 1);
+    return v;
+  };
+  const auto loop_rtt = stats_us(trim(loop.rtt));
+  auto rtts = [](const std::vector<FloorSample>& v) {
+    std::vector<double> r;
+    for (const auto& s : v) r.push_back(s.rtt_ns);
+    return r;
+  };
+  const auto pp = stats_us(rtts(pingpong));
+  const auto fl = stats_us(rtts(floor));
+
+  nlohmann::json j;
+  j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", o.rate},
+                 {"samples", o.samples}, {"payload_bytes", o.payload},
+                 {"loop_payload_bytes", "Measurement 112 / ActuatorCommand 56 (fixed types)"}};
+  j["loop"]["rtt_us"] = to_json(loop_rtt);
+  j["loop"]["legs_us"] = {{"road_to_plant", to_json(stats_us(trim(loop.road_plant)))},
+                          {"plant_to_controller", to_json(stats_us(trim(loop.plant_controller)))},
+                          {"controller_law", to_json(stats_us(trim(loop.controller)))},
+                          {"controller_to_plant", to_json(stats_us(trim(loop.controller_plant)))}};
+  j["ping_pong"]["rtt_us"] = to_json(pp);
+  j["udp_floor"]["rtt_us"] = to_json(fl);
+  j["ratios"] = {{"loop_over_ping_pong_p50", pp.p50 > 0 ? loop_rtt.p50 / pp.p50 : 0.0},
+                 {"loop_over_ping_pong_p99", pp.p99 > 0 ? loop_rtt.p99 / pp.p99 : 0.0},
+                 {"loop_over_floor_p50", fl.p50 > 0 ? loop_rtt.p50 / fl.p50 : 0.0},
+                 {"loop_over_floor_p99", fl.p99 > 0 ? loop_rtt.p99 / fl.p99 : 0.0}};
+  if (realtime) {
+    // A loop period misses its deadline when command k is not back within the budget.
+    std::vector<std::int64_t> floor_miss_t;
+    for (const auto& s : floor)
+      if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) floor_miss_t.push_back(s.t_ns);
+    std::size_t misses = 0, explained = 0;
+    const auto per_ns = static_cast<std::int64_t>(period * 1e9);
+    for (std::size_t k = 1; k + 1 < loop.rtt.size(); ++k) {
+      if (loop.rtt[k] > 0 && loop.rtt[k] <= budget_ns) continue;
+      ++misses;
+      const auto t = loop.meas_tx[k];
+      const auto it = std::lower_bound(floor_miss_t.begin(), floor_miss_t.end(), t - 2 * per_ns);
+      if (it != floor_miss_t.end() && *it <= t + 2 * per_ns) ++explained;
+    }
+    std::size_t pp_misses = 0;
+    for (const auto& s : pingpong)
+      if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) ++pp_misses;
+    j["loop"]["deadline_misses"] = misses;
+    j["loop"]["deadline_misses_not_in_floor"] = misses - explained;
+    j["loop"]["floor_misses"] = floor_miss_t.size();
+    j["ping_pong"]["deadline_misses"] = pp_misses;
+    j["udp_floor"]["deadline_misses"] = floor_miss_t.size();
+    j["deadline_misses"] = misses;
+    j["floor_misses"] = floor_miss_t.size();
+    j["budget_us"] = budget_ns / 1000.0;
+  }
+
+  if (!o.raw.empty()) {
+    std::ofstream f(o.raw);
+    if (!f) throw UsageError("--raw: cannot write " + o.raw);
+    f << "kind,k,t_ns,rtt_ns,road_to_plant_ns,plant_to_controller_ns,controller_law_ns,controller_to_plant_ns\n";
+    for (std::size_t k = 0; k < loop.rtt.size(); ++k)
+      f << "loop," << k << ',' << loop.meas_tx[k] << ',' << loop.rtt[k] << ',' << loop.road_plant[k] << ','
+        << loop.plant_controller[k] << ',' << loop.controller[k] << ',' << loop.controller_plant[k] << '\n';
+    for (std::size_t k = 0; k < pingpong.size(); ++k)
+      f << "ping_pong," << k << ',' << pingpong[k].t_ns << ',' << pingpong[k].rtt_ns << ",,,,\n";
+    for (std::size_t k = 0; k < floor.size(); ++k)
+      f << "udp_floor," << k << ',' << floor[k].t_ns << ',' << floor[k].rtt_ns << ",,,,\n";
+  }
+  fs::remove_all(dir);
+
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  auto row = [](const char* name, const Stats& s) {
+    fmt::print("  {:<22} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.1f} {:>9.1f} {:>9.1f}  (n = {})\n", name, s.min, s.p50, s.p90,
+               s.p99, s.p999, s.max, s.n);
+  };
+  fmt::print("qcar latency: {} {}, {}, payload {} B, {} samples\n", o.transport, o.reliability,
+             realtime ? fmt::format("{} Hz", o.rate) : "back to back (lockstep)", o.payload, o.samples);
+  fmt::print("  {:<22} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}   [us]\n", "", "min", "p50", "p90", "p99", "p99.9", "max");
+  row("loop round trip", loop_rtt);
+  row("  road -> plant", stats_us(trim(loop.road_plant)));
+  row("  plant -> controller", stats_us(trim(loop.plant_controller)));
+  row("  controller law", stats_us(trim(loop.controller)));
+  row("  controller -> plant", stats_us(trim(loop.controller_plant)));
+  row("DDS ping-pong", pp);
+  row("UDP floor", fl);
+  fmt::print("  loop / ping-pong: p50 {:.2f}x, p99 {:.2f}x;  loop / floor: p50 {:.2f}x, p99 {:.2f}x\n",
+             j["ratios"]["loop_over_ping_pong_p50"].get<double>(), j["ratios"]["loop_over_ping_pong_p99"].get<double>(),
+             j["ratios"]["loop_over_floor_p50"].get<double>(), j["ratios"]["loop_over_floor_p99"].get<double>());
+  if (realtime)
+    fmt::print("  deadline ({:.0f} us) misses: loop {} ({} not seen by the floor), ping-pong {}, floor {}\n",
+               budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(),
+               j["loop"]["deadline_misses_not_in_floor"].get<std::size_t>(),
+               j["ping_pong"]["deadline_misses"].get<std::size_t>(), j["floor_misses"].get<std::size_t>());
+}
+
+}  // namespace
+
+void add_latency_command(CLI::App& app) {
+  auto o = std::make_shared<LatencyOptions>();
+  auto* sub = app.add_subcommand("latency",
+                                 "Loop round trip and legs over DDS vs a bare Fast DDS ping-pong and a raw UDP floor");
+  sub->add_option("--transport", o->transport, "shm | udp | datasharing")
+      ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
+  sub->add_option("--reliability", o->reliability, "reliable | best-effort (ping-pong and real-time loop)")
+      ->check(CLI::IsMember({"reliable", "best-effort"}));
+  sub->add_option("--rate", o->rate, "Rate [Hz]; 0 = back to back (the loop in lockstep)")->check(CLI::Range(0.0, 20000.0));
+  sub->add_option("--samples", o->samples, "Round trips per measurement");
+  sub->add_option("--payload", o->payload, "Ping-pong and UDP payload [bytes]");
+  sub->add_option("--raw", o->raw, "Write every sample to a CSV file");
+  sub->add_flag("--json", o->json, "Print JSON (keys loop, ping_pong, udp_floor with rtt_us)");
+  sub->add_option("--profiles", o->profiles, "QoS profiles XML");
+  sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
+      ->check(CLI::Range(0, 231));
+  sub->callback([o] { run_latency(*o); });
+}
+
+}  // namespace qcar::sim

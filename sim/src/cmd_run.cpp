@@ -1,0 +1,309 @@
+// qcar run: the co-simulation of a scenario as separate processes over DDS.
+//
+// Launches qcar-road, the scenario's qcar-controller(s) and qcar-plant
+// (found next to the qcar executable) on a private domain, waits for the
+// plant to finish, stops the others, and prints the run's summary. Ctrl-C
+// (SIGINT) or SIGTERM stops every child (SIGTERM, then SIGKILL after a
+// grace period); the children also die with their parent (PR_SET_PDEATHSIG);
+// a child that crashes stops the run with its log's tail on stderr.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "qcar/config/load.h"
+#include "qcar/idl/dds.h"
+#include "qcar/idl/launch.h"
+#include "qcar/recorder/measured_csv.h"
+#include "qcar/sim/cli.h"
+#include "qcar/sim/cli_util.h"
+#include "qcar/sim/closed_loop.h"
+#include "qcar/sim/dds_cli.h"
+#include "qcar/sim/scenario.h"
+
+namespace qcar::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct RunOptions {
+  std::string scenario;
+  bool realtime = false;
+  std::string out;
+  int domain = -1;
+  std::string transport;
+  std::string profiles;
+  bool json = false;
+};
+
+std::string tail(const std::string& path, std::size_t lines = 15) {
+  std::ifstream f(path);
+  std::vector<std::string> all;
+  for (std::string l; std::getline(f, l);) all.push_back(l);
+  std::string out;
+  for (std::size_t i = all.size() > lines ? all.size() - lines : 0; i < all.size(); ++i) out += "    " + all[i] + "\n";
+  return out;
+}
+
+struct Child {
+  std::string role;
+  std::string log;
+  std::vector<std::string> args;
+  std::string binary;
+  double start = 0, kill = -1, stop = -1;
+  idl::Process proc;
+  bool started = false, expected_end = false;
+};
+
+void run_scenario(const RunOptions& ro) {
+  Scenario sc;
+  try {
+    sc = ro.scenario.empty() ? default_scenario() : load_scenario_file(ro.scenario);
+  } catch (const ScenarioError& e) {
+    throw UsageError(e.what());
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  if (ro.realtime && sc.timing == "lockstep") sc.timing = "realtime";
+  if (!ro.transport.empty()) sc.transport = ro.transport;
+  if (sc.controllers.empty() && sc.timing == "lockstep")
+    throw UsageError("a lockstep run needs at least one controller");
+
+  config::Params params = load_cli_params(sc.params_file, sc.preset);
+  if (sc.rate > 0) params.simulation.control_rate = sc.rate;
+  const double rate = params.simulation.control_rate;
+  const double duration = sc.duration > 0 ? sc.duration : road::make_road(sc.road, params, rate)->duration();
+  const bool lockstep = sc.timing == "lockstep";
+  const double timeout = sc.timeout > 0 ? sc.timeout : (lockstep ? 60.0 + 20.0 * duration : 30.0 + 2.0 * duration);
+
+  const std::string profiles = idl::find_profiles_file(ro.profiles);
+  const int domain = ro.domain >= 0 ? ro.domain : idl::private_domain();
+  fs::path dir;
+  bool temp_dir = false;
+  if (!ro.out.empty()) {
+    dir = ro.out;
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw UsageError(fmt::format("--out {}: cannot create the directory: {}", ro.out, ec.message()));
+  } else {
+    dir = fs::temp_directory_path() / fmt::format("qcar-run-{}", getpid());
+    fs::create_directories(dir);
+    temp_dir = true;
+  }
+  const std::string signals = (dir / "signals.csv").string();
+  const std::string plant_summary = (dir / "plant-summary.json").string();
+
+  std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
+                                     "--transport", sc.transport, "--rate", fmt::format("{}", rate)};
+  if (!sc.params_file.empty()) common.insert(common.end(), {"--params", sc.params_file});
+  common.insert(common.end(), {"--preset", sc.preset});
+  const std::vector<std::string> qos = {"--qos", sc.timing};
+
+  std::vector<Child> children;
+  {
+    Child road;
+    road.role = "road";
+    road.binary = idl::find_binary("qcar-road");
+    road.args = common;
+    road.args.insert(road.args.end(), qos.begin(), qos.end());
+    road.args.insert(road.args.end(), {"--road", sc.road.to_string()});
+    children.push_back(std::move(road));
+  }
+  for (std::size_t i = 0; i < sc.controllers.size(); ++i) {
+    const auto& cs = sc.controllers[i];
+    Child c;
+    c.role = fmt::format("controller-{}", i + 1);
+    c.binary = idl::find_binary("qcar-controller");
+    c.args = common;
+    c.args.insert(c.args.end(), qos.begin(), qos.end());
+    c.args.insert(c.args.end(), {"--law", cs.law, "--strength", std::to_string(cs.strength), "--id",
+                                 std::to_string(i + 1), "--name", c.role});
+    c.start = cs.start;
+    c.kill = cs.kill;
+    c.stop = cs.stop;
+    children.push_back(std::move(c));
+  }
+  {
+    Child p;
+    p.role = "plant";
+    p.binary = idl::find_binary("qcar-plant");
+    p.args = common;
+    p.args.insert(p.args.end(), {"--mode", plant::to_string(sc.mode), "--duration", fmt::format("{}", duration),
+                                 "--out", signals, "--summary", plant_summary});
+    if (!lockstep) p.args.push_back("--realtime");
+    if (sc.timing == "realtime_reliable") p.args.push_back("--reliable");
+    children.push_back(std::move(p));
+  }
+  for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
+  Child& plant = children.back();
+
+  fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
+             sc.origin, plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport,
+             domain);
+
+  idl::g_stop = false;
+  idl::install_stop_handlers();
+  const auto t0 = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  auto stop_all = [&] {
+    for (auto& c : children)
+      if (c.started) c.proc.signal(SIGTERM);
+    const auto end = Clock::now() + std::chrono::seconds(3);
+    for (auto& c : children)
+      if (c.started) {
+        auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+        if (!c.proc.wait(std::max(left, std::chrono::milliseconds(0)))) c.proc.stop(std::chrono::milliseconds(0));
+      }
+  };
+  auto start = [&](Child& c) {
+    c.proc = idl::Process(c.binary, c.args, c.log);
+    c.started = true;
+  };
+
+  std::string failure;
+  int plant_code = -1;
+  try {
+    for (auto& c : children)
+      if (c.start <= 0) start(c);
+    for (;;) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      const double t = elapsed();
+      if (idl::g_stop) {
+        failure = "interrupted";
+        break;
+      }
+      for (auto& c : children) {
+        if (!c.started && c.start > 0 && t >= c.start) start(c);
+        if (c.started && c.kill >= 0 && t >= c.kill && !c.expected_end) {
+          fmt::print(stderr, "qcar run: {}: SIGKILL at {:.2f} s (scenario)\n", c.role, t);
+          c.proc.signal(SIGKILL);
+          c.expected_end = true;
+        }
+        if (c.started && c.stop >= 0 && t >= c.stop && !c.expected_end) {
+          fmt::print(stderr, "qcar run: {}: SIGTERM at {:.2f} s (scenario)\n", c.role, t);
+          c.proc.signal(SIGTERM);
+          c.expected_end = true;
+        }
+      }
+      if (!plant.proc.running()) {
+        plant_code = plant.proc.exit_code().value_or(-1);
+        if (plant_code != 0) failure = fmt::format("qcar-plant exited with code {}", plant_code);
+        break;
+      }
+      for (auto& c : children)
+        if (&c != &plant && c.started && !c.expected_end && !c.proc.running() && c.proc.exit_code() != 0) {
+          failure = fmt::format("{} exited with code {}", c.role, *c.proc.exit_code());
+          break;
+        }
+      if (!failure.empty()) break;
+      if (t > timeout) {
+        failure = fmt::format("timed out after {:.0f} s (run.timeout)", timeout);
+        break;
+      }
+    }
+    // The others end by themselves when the plant says FINISHED; give them a moment.
+    const auto end = Clock::now() + std::chrono::seconds(failure.empty() ? 3 : 0);
+    for (auto& c : children)
+      if (c.started && &c != &plant) {
+        auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+        c.proc.wait(std::max(left, std::chrono::milliseconds(0)));
+      }
+    stop_all();
+  } catch (...) {
+    stop_all();
+    throw;
+  }
+  const double wall = elapsed();
+  if (!failure.empty()) {
+    for (auto& c : children)
+      if (c.started && fs::exists(c.log) && (c.proc.exit_code().value_or(0) != 0 || &c == &plant))
+        fmt::print(stderr, "qcar run: {} log ({}):\n{}", c.role, c.log, tail(c.log));
+    if (failure == "interrupted") {
+      fmt::print(stderr, "qcar run: interrupted; every child stopped\n");
+      set_exit_code(130);
+      return;
+    }
+    throw std::runtime_error("qcar run: " + failure + (temp_dir ? fmt::format(" (logs kept in {})", dir.string()) : ""));
+  }
+
+  // Summary from what the plant wrote.
+  const auto d = recorder::read_measured_csv(signals);
+  ClosedLoopResult r;
+  r.mode = sc.mode;
+  r.control_rate = rate;
+  const auto& t = d.col("t");
+  for (std::size_t k = 0; k < d.rows(); ++k) {
+    LoopSample s;
+    s.state.t = t[k];
+    s.state.xr = d.col("xr")[k];
+    s.state.xb = d.col("xb")[k];
+    s.state.xw = d.col("xw")[k];
+    s.state.ab = d.col("ab")[k];
+    if (d.has("ua")) s.state.ua = d.col("ua")[k];
+    if (d.has("fhyd")) s.state.fhyd = d.col("fhyd")[k];
+    r.samples.push_back(s);
+  }
+  const ResponseMetrics m = metrics(r);
+  std::ifstream ps(plant_summary);
+  const auto counters = nlohmann::json::parse(ps);
+
+  nlohmann::json j;
+  j["scenario"] = {{"name", sc.name}, {"origin", sc.origin}, {"mode", plant::to_string(sc.mode)},
+                   {"road", sc.road.to_string()}, {"timing", sc.timing}, {"transport", sc.transport},
+                   {"duration_s", duration}, {"control_rate_hz", rate}, {"controllers", sc.controllers.size()},
+                   {"domain", domain}};
+  j["response"] = to_json(m);
+  j["plant"] = counters;
+  j["wall_time_s"] = wall;
+  if (!temp_dir) write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
+
+  if (ro.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    fmt::print("qcar run: {} s of {} rig, road {}, {} controller(s), {} over {} (domain {})\n", duration,
+               plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport, domain);
+    fmt::print("  body acceleration   peak {:+.4f} / {:+.4f} m/s^2, RMS {:.4f} m/s^2\n", m.ab_max, m.ab_min, m.ab_rms);
+    fmt::print("  suspension travel   peak {:+.5f} / {:+.5f} m,     RMS {:.5f} m\n", m.susp_max, m.susp_min,
+               m.susp_rms);
+    fmt::print("  tyre deflection     peak {:+.5f} / {:+.5f} m,     RMS {:.5f} m\n", m.tyre_max, m.tyre_min,
+               m.tyre_rms);
+    fmt::print("  servovalve command  peak {:+.3f} / {:+.3f} V\n", m.ua_max, m.ua_min);
+    fmt::print("  commands            late {}, missing {}, fallback periods {}, rejected samples {}\n",
+               counters.value("late_commands", 0), counters.value("missing_commands", 0),
+               counters.value("fallback_periods", 0), counters.value("rejected_samples", 0));
+    fmt::print("  timing              {} periods, plant loop {:.3f} s ({:.0f} steps/s), wall {:.3f} s\n",
+               counters.value("periods", 0), counters.value("wall_s", 0.0), counters.value("steps_per_s", 0.0), wall);
+    if (!temp_dir) fmt::print("  wrote {} and {}\n", signals, (dir / "summary.json").string());
+  }
+  if (temp_dir) fs::remove_all(dir);
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto opt = std::make_shared<RunOptions>();
+  auto* sub = app.add_subcommand(
+      "run", "Run a scenario as separate processes over DDS (plant, road, controllers) and print its summary");
+  sub->add_option("scenario", opt->scenario, "Scenario TOML (docs/scenario.md); default: active rig, PA, step road");
+  sub->add_flag("--realtime", opt->realtime, "Real time instead of lockstep (overrides run.timing = lockstep)");
+  sub->add_option("--out", opt->out, "Write DIR/signals.csv (measured-data format) and DIR/summary.json");
+  sub->add_option("--domain", opt->domain, "DDS domain id (default: private, from the pid)")->check(CLI::Range(0, 232));
+  sub->add_option("--transport", opt->transport, "shm | udp | datasharing (overrides run.transport)")
+      ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
+  sub->add_option("--profiles", opt->profiles, "QoS profiles XML (default: $QCAR_PROFILES or the shipped file)");
+  sub->add_flag("--json", opt->json, "Print the summary as JSON");
+  sub->callback([opt] { run_scenario(*opt); });
+}
+
+}  // namespace qcar::sim
