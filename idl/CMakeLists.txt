@@ -19,6 +19,7 @@ add_custom_command(
 add_library(qcar_idl
   src/dds.cpp
   src/validate.cpp
+  src/launch.cpp
   ${QCAR_IDL_GEN})
 add_library(qcar::idl ALIAS qcar_idl)
 target_include_directories(qcar_idl PUBLIC
@@ -34,7 +35,7 @@ configure_file(qcar_profiles.xml "${QCAR_DATA_DIR}/qcar_profiles.xml" COPYONLY)
 if(BUILD_TESTING)
   add_executable(idl_test test/idl_test.cpp)
   target_link_libraries(idl_test PRIVATE qcar::idl GTest::gtest_main)
-  target_compile_definitions(idl_test PRIVATE QCAR_PROFILES_FILE="${CMAKE_CURRENT_SOURCE_DIR}/qcar_profiles.xml")
+  target_compile_definitions(idl_test PRIVATE QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
   include(GoogleTest)
   gtest_discover_tests(idl_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
 endif()

@@ -1,1 +1,15 @@
-# tests: filled in by its owner
+# Cross-process integration tests: the real DDS binaries on a private domain
+# per test (see dds_integration_test.cpp). Each test has a CTest TIMEOUT.
+add_executable(dds_integration_test dds_integration_test.cpp)
+target_link_libraries(dds_integration_test PRIVATE
+  qcar::idl qcar::sim qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(dds_integration_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+# The binaries under test are built before the test.
+add_dependencies(dds_integration_test qcar-plant qcar-road qcar-controller)
+if(TARGET qcar)
+  add_dependencies(dds_integration_test qcar)
+endif()
+include(GoogleTest)
+gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -1,0 +1,45 @@
+#pragma once
+// qcar-road's DDS adapter: a road source (qcar::road) as a DDS participant.
+//
+// Publishes road samples k = 0, 1, ... on qcar/road (reliable) a window
+// ahead of the plant: it follows the plant's progress on qcar/measurement
+// and keeps samples up to (last measurement seq + window) published, so the
+// plant always has sample k+1 when it advances from t_k, and the road never
+// floods a reader's history. If the plant shows no progress for a while
+// (a discovery race at start), the unconsumed window is sent again; the
+// plant drops duplicates by seq.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "qcar/config/params.h"
+#include "qcar/idl/dds.h"
+#include "qcar/road/road.h"
+
+namespace qcar::road_app {
+
+struct RoadOptions {
+  config::Params params;
+  road::RoadSpec spec;
+  int domain = 0;
+  std::uint64_t rig = 0;
+  idl::Timing timing = idl::Timing::Lockstep;
+  idl::Transport transport = idl::Transport::Shm;
+  std::uint64_t window = 32;  ///< samples ahead of the plant (< the road profiles' history depth, 64)
+  std::string name = "road";
+  bool exit_when_plant_finishes = true;
+};
+
+class RoadNode {
+ public:
+  explicit RoadNode(RoadOptions options);
+  ~RoadNode();
+  /// Runs until a stop request or the plant's status says FINISHED; returns samples published.
+  std::uint64_t run();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace qcar::road_app

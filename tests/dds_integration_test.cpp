@@ -1,0 +1,353 @@
+// Cross-process integration tests: the real qcar-plant, qcar-road and
+// qcar-controller binaries on a private DDS domain per test, each bounded in
+// time (CTest TIMEOUT and per-wait timeouts), no child left behind (every
+// Process kills its child in its destructor). Assertions are on what the
+// processes published or wrote, never on their printed text alone.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "qcar/config/load.h"
+#include "qcar/idl/dds.h"
+#include "qcar/idl/launch.h"
+#include "qcar/recorder/measured_csv.h"
+#include "qcar/sim/closed_loop.h"
+
+namespace qi = qcar::idl;
+namespace msg = qcar::msg;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
+
+/// A fresh directory for one test's files, removed at the end.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("qcar_dds_test_" + std::to_string(getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    if (!::testing::Test::HasFailure()) fs::remove_all(path);
+  }
+  std::string operator/(const std::string& f) const { return (path / f).string(); }
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+std::vector<std::string> common(int domain) {
+  return {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE};
+}
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+int wait_ok(qi::Process& p, std::chrono::milliseconds timeout) {
+  auto c = p.wait(timeout);
+  if (!c) {
+    ADD_FAILURE() << p.name() << " did not exit within " << timeout.count() << " ms";
+    return p.stop();
+  }
+  return *c;
+}
+
+/// Index of the first row at/after `from` whose controller column equals id; -1 if none.
+long first_row_with(const std::vector<double>& ctl, double id, std::size_t from = 0) {
+  for (std::size_t i = from; i < ctl.size(); ++i)
+    if (ctl[i] == id) return static_cast<long>(i);
+  return -1;
+}
+
+void compare_bitwise(const qcar::sim::ClosedLoopResult& ref, const qcar::recorder::MeasuredData& d) {
+  ASSERT_EQ(d.rows(), ref.samples.size());
+  struct Col {
+    const char* name;
+    double (*get)(const qcar::sim::LoopSample&);
+  };
+  const Col cols[] = {
+      {"t", [](const qcar::sim::LoopSample& s) { return s.sensors.t; }},
+      {"xr", [](const qcar::sim::LoopSample& s) { return s.sensors.xr; }},
+      {"xb", [](const qcar::sim::LoopSample& s) { return s.sensors.xb; }},
+      {"xw", [](const qcar::sim::LoopSample& s) { return s.sensors.xw; }},
+      {"ab", [](const qcar::sim::LoopSample& s) { return s.sensors.ab; }},
+      {"vb", [](const qcar::sim::LoopSample& s) { return s.sensors.vb; }},
+      {"vw", [](const qcar::sim::LoopSample& s) { return s.sensors.vw; }},
+      {"ua", [](const qcar::sim::LoopSample& s) { return s.ua; }},
+      {"fhyd", [](const qcar::sim::LoopSample& s) { return s.sensors.fhyd; }},
+      {"p1", [](const qcar::sim::LoopSample& s) { return s.sensors.p1; }},
+      {"p2", [](const qcar::sim::LoopSample& s) { return s.sensors.p2; }},
+      {"xs", [](const qcar::sim::LoopSample& s) { return s.sensors.xs; }},
+  };
+  for (const auto& c : cols) {
+    if (!d.has(c.name)) continue;
+    const auto& v = d.col(c.name);
+    std::size_t differ = 0, first = 0;
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (v[k] != c.get(ref.samples[k])) {  // bit for bit: exact equality of doubles
+        if (differ++ == 0) first = k;
+      }
+    EXPECT_EQ(differ, 0u) << "column " << c.name << " differs at " << differ << " samples, first at k = " << first
+                          << " (" << v[first] << " vs " << c.get(ref.samples[first]) << ")";
+  }
+}
+
+}  // namespace
+
+// Issue 3 item 4: a lockstep run over DDS equals the in-process run bit for
+// bit, on every sample of every signal. Active rig, PA law, step road, over
+// the step at 1 s; and the passive rig on an ISO road.
+TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
+  TempDir dir;
+  const int domain = qi::private_domain(3);
+  struct Case {
+    const char* mode;
+    const char* law;
+    const char* road;
+    double duration;
+  };
+  for (const Case c : {Case{"active", "pa", "step", 1.6}, Case{"passive", "passive", "iso:C:50:3", 0.5}}) {
+    SCOPED_TRACE(std::string(c.mode) + " " + c.road);
+    qi::Process road(bin("qcar-road"), common(domain) + std::vector<std::string>{"--road", c.road},
+                     dir / "road.log");
+    qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--law", c.law},
+                    dir / "controller.log");
+    qi::Process plant(bin("qcar-plant"),
+                      common(domain) + std::vector<std::string>{"--mode", c.mode, "--duration",
+                                                                std::to_string(c.duration), "--out", dir / "sig.csv",
+                                                                "--summary", dir / "sum.json"},
+                      dir / "plant.log");
+    ASSERT_EQ(wait_ok(plant, 90s), 0) << slurp(dir / "plant.log");
+    EXPECT_EQ(wait_ok(ctl, 10s), 0) << slurp(dir / "controller.log");
+    EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
+
+    qcar::sim::ClosedLoopScenario sc;
+    sc.params = qcar::config::reference_params();
+    sc.mode = qcar::plant::mode_from_string(c.mode);
+    sc.road = qcar::road::RoadSpec::parse(c.road);
+    sc.controller = c.law;
+    sc.duration = c.duration;
+    const auto ref = qcar::sim::run_closed_loop(sc);
+    const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
+    compare_bitwise(ref, d);
+    // the response is not trivially zero (the comparison means something)
+    double peak = 0;
+    for (const auto& s : ref.samples) peak = std::max(peak, std::abs(s.sensors.xb));
+    EXPECT_GT(peak, 1e-4);
+  }
+}
+
+// Issue 3 item 6: swap and failover with real processes in real time.
+// Controller A (strength 10) runs from the start; B (strength 20) starts
+// mid-run and takes over with at most one period without a fresh command;
+// B is SIGKILLed and A takes over within the liveliness lease (100 ms) plus
+// one announcement period and scheduling slack.
+TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
+  TempDir dir;
+  const int domain = qi::private_domain(61);
+  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
+  qi::Process a(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
+                dir / "a.log");
+  qi::Process plant(bin("qcar-plant"),
+                    common(domain) + std::vector<std::string>{"--realtime", "--duration", "6", "--out", dir / "sig.csv",
+                                                              "--summary", dir / "sum.json", "--fallback-after", "0.5"},
+                    dir / "plant.log");
+  std::this_thread::sleep_for(2000ms);
+  qi::Process b(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "20", "--id", "2"},
+                dir / "b.log");
+  std::this_thread::sleep_for(2000ms);
+  b.signal(SIGKILL);
+  ASSERT_EQ(wait_ok(plant, 30s), 0) << slurp(dir / "plant.log");
+  wait_ok(a, 10s);
+  wait_ok(road, 10s);
+
+  const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
+  const auto& ctl = d.col("controller");
+  const auto& seq = d.col("cmd_seq");
+  const long a0 = first_row_with(ctl, 1);
+  ASSERT_GE(a0, 0) << "controller A never drove the plant";
+  const long b0 = first_row_with(ctl, 2, a0);
+  ASSERT_GT(b0, a0) << "controller B never took over";
+  // Takeover: the last command from A and the first from B are at most two seqs apart
+  // (no gap of more than one control period).
+  EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
+  const long a1 = first_row_with(ctl, 1, b0);
+  ASSERT_GT(a1, b0) << "controller A never took back over after B was killed";
+  // The last row B drove, then A again within the lease (100 ms = 100 periods) + slack.
+  long b_last = a1 - 1;
+  while (b_last > b0 && ctl[b_last] != 2) --b_last;
+  EXPECT_LE(a1 - b_last, 100 + 20 + 60) << "failover took " << (a1 - b_last) << " periods";
+  // Only A drives after the failover.
+  EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
+}
+
+// No live controller: the plant falls back to ua = 0 (valve at null) and
+// says so in qcar/status; when a controller appears, it follows it.
+TEST(Fallback, NoControllerMeansNullCommandAndStatusSaysSo) {
+  TempDir dir;
+  const int domain = qi::private_domain(97);
+  qi::load_profiles(QCAR_PROFILES_FILE);
+  qi::Participant watcher(domain, qi::Transport::Shm, "fallback_test");
+  auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
+  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
+  qi::Process plant(bin("qcar-plant"),
+                    common(domain) + std::vector<std::string>{"--realtime", "--duration", "3", "--out", dir / "sig.csv"},
+                    dir / "plant.log");
+  bool saw_fallback = false;
+  const auto end = std::chrono::steady_clock::now() + 20s;
+  msg::Status s;
+  while (!saw_fallback && std::chrono::steady_clock::now() < end) {
+    status.wait(100ms);
+    while (status.take(s))
+      if (std::string(s.role()) == "plant" && s.fallback() && s.state() == msg::ProcessState::FALLBACK)
+        saw_fallback = true;
+  }
+  EXPECT_TRUE(saw_fallback) << "no plant status with fallback = true";
+  qi::Process ctl(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--id", "7"},
+                  dir / "ctl.log");
+  ASSERT_EQ(wait_ok(plant, 30s), 0) << slurp(dir / "plant.log");
+  wait_ok(ctl, 10s);
+  wait_ok(road, 10s);
+  const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
+  const auto& fb = d.col("fallback");
+  const auto& ua = d.col("ua");
+  const auto& ctlc = d.col("controller");
+  ASSERT_EQ(fb[0], 1.0);
+  for (std::size_t k = 0; k < fb.size(); ++k)
+    if (fb[k] == 1.0) {
+      ASSERT_EQ(ua[k], 0.0) << "fallback period " << k << " with ua != 0";
+      ASSERT_EQ(ctlc[k], 0.0);
+    }
+  EXPECT_GE(first_row_with(ctlc, 7), 1) << "the plant never followed the controller that appeared";
+}
+
+// A NaN in a received sample is refused with a clear message, counted, and
+// the process keeps running: the plant refuses a NaN command (and falls back
+// or holds), the controller refuses a NaN measurement and answers the next.
+TEST(Rejection, NanCommandAndNanMeasurementAreRefusedAndProcessesKeepRunning) {
+  TempDir dir;
+  const int domain = qi::private_domain(131);
+  qi::load_profiles(QCAR_PROFILES_FILE);
+  const auto tr = qi::Transport::Shm;
+
+  // 1. controller side: this test is the plant.
+  {
+    qi::Participant fake_plant(domain, tr, "nan_test_plant");
+    auto mw = fake_plant.writer<msg::Measurement, msg::MeasurementPubSubType>(
+        qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", true, tr));
+    auto cr = fake_plant.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+        qi::topic::command, qi::endpoint_profile("lockstep", "command", false, tr));
+    qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "5", "--stay"},
+                    dir / "ctl.log");
+    ASSERT_TRUE(mw.wait_matched(1, 20s));
+    ASSERT_TRUE(cr.wait_matched(1, 20s));
+    std::this_thread::sleep_for(200ms);
+    msg::Measurement m;
+    m.seq(1);
+    m.t(0.001);
+    m.xb(std::numeric_limits<double>::quiet_NaN());
+    mw.write(m);
+    m.seq(2);
+    m.t(0.002);
+    m.xb(0.001);
+    mw.write(m);
+    msg::ActuatorCommand c;
+    std::vector<std::uint64_t> answered;
+    const auto end = std::chrono::steady_clock::now() + 10s;
+    while (answered.empty() && std::chrono::steady_clock::now() < end) {
+      cr.wait(100ms);
+      while (cr.take(c)) answered.push_back(c.seq());
+    }
+    ASSERT_EQ(answered, std::vector<std::uint64_t>{2}) << "the NaN measurement must get no answer, the next one must";
+    EXPECT_TRUE(std::isfinite(c.ua()));
+    EXPECT_TRUE(ctl.running()) << "the controller must keep running";
+    ctl.stop();
+    EXPECT_NE(slurp(dir / "ctl.log").find("rejected measurement 1: xb = nan"), std::string::npos)
+        << slurp(dir / "ctl.log");
+  }
+
+  // 2. plant side: this test is a (strong) controller sending NaN commands.
+  {
+    const int d2 = qi::private_domain(151);
+    qi::Participant fake_ctl(d2, tr, "nan_test_controller");
+    auto cw = fake_ctl.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+        qi::topic::command, qi::endpoint_profile("lockstep", "command", true, tr), 50u);
+    auto mr = fake_ctl.reader<msg::Measurement, msg::MeasurementPubSubType>(
+        qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", false, tr));
+    qi::Process road(bin("qcar-road"), common(d2), dir / "road2.log");
+    qi::Process plant(bin("qcar-plant"),
+                      common(d2) + std::vector<std::string>{"--duration", "0.05", "--summary", dir / "sum2.json"},
+                      dir / "plant2.log");
+    msg::Measurement m;
+    std::uint64_t bad_sent = 0;
+    const auto end = std::chrono::steady_clock::now() + 40s;
+    while (plant.running() && std::chrono::steady_clock::now() < end) {
+      mr.wait(50ms);
+      while (mr.take(m)) {
+        msg::ActuatorCommand c;
+        c.seq(m.seq());
+        c.t(m.t());
+        c.controller(9);
+        if (m.seq() % 10 == 3 && bad_sent < 5) {  // a NaN first; the plant re-asks, then a good one
+          c.ua(std::numeric_limits<double>::quiet_NaN());
+          ++bad_sent;
+          cw.write(c);
+          continue;
+        }
+        c.ua(0.0);
+        cw.write(c);
+      }
+    }
+    ASSERT_EQ(wait_ok(plant, 10s), 0) << slurp(dir / "plant2.log");
+    road.stop();
+    const auto sum = nlohmann::json::parse(slurp(dir / "sum2.json"));
+    EXPECT_GE(sum["rejected_samples"].get<int>(), 1);
+    EXPECT_EQ(sum["periods"].get<int>(), 51);
+    EXPECT_NE(slurp(dir / "plant2.log").find("ua = nan is not finite"), std::string::npos) << slurp(dir / "plant2.log");
+  }
+}
+
+// A malformed scenario is refused by `qcar run` with exit code 2 and a
+// message naming the key; an unknown key too.
+TEST(Scenario, MalformedScenarioIsRefusedNamingTheKey) {
+  TempDir dir;
+  const auto qcar_bin = bin("qcar");
+  struct Case {
+    const char* text;
+    const char* key;
+  };
+  for (const Case c : {Case{"[run]\nduration = \"long\"\n", "run.duration"},
+                       Case{"[run]\nmode = \"active\"\nspeed = 3\n", "run.speed"},
+                       Case{"[road]\nprofile = \"iso:Q:100\"\n", "road.profile"},
+                       Case{"[[controller]]\nlaw = \"pid\"\n", "controller[0].law"},
+                       Case{"[run\n", "not valid TOML"}}) {
+    SCOPED_TRACE(c.text);
+    std::ofstream(dir / "bad.toml") << c.text;
+    qi::Process p(qcar_bin, {"run", dir / "bad.toml"}, dir / "run.log");
+    const int code = wait_ok(p, 20s);
+    EXPECT_EQ(code, 2) << slurp(dir / "run.log");
+    EXPECT_NE(slurp(dir / "run.log").find(c.key), std::string::npos) << slurp(dir / "run.log");
+  }
+}
