@@ -368,6 +368,87 @@ TEST(RigModel, JacobianMatchesFiniteDifferences) {
   }
 }
 
+// Each model option and effect term against its formula, at one state.
+TEST(RigModel, OptionAndEffectTermsMatchFormulas) {
+  const auto base = table();
+  const double d = 0.004, vb = 0.02, vw = -0.03, dP = 2e6;
+  auto active_rates = [&](const config::Params& p) {
+    RigModel m(p, Mode::Active);
+    auto y = m.equilibrium(0.0);
+    y[1] += dP;
+    y[3] = d;  // Xb - Xw = d
+    y[4] = vb;
+    y[6] = p.passive.wheel_mass * vw;  // pw with Xr = 0
+    std::vector<double> f(7);
+    m.rhs(0.0, y.data(), RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f.data());
+    return f;
+  };
+  const double Mb = base.passive.body_mass, Ac = base.actuator.area, Bva = base.actuator.viscous_damping;
+  const double a = base.actuator.angle * kPi / 180, fhyd = Ac * dP, rel = vb - vw;
+  {  // nominal: eq. 24 with cos on Fhyd only
+    const auto f = active_rates(base);
+    EXPECT_NEAR(f[4], (fhyd * std::cos(a) - Bva * rel) / Mb, 1e-12);
+    // eq. 21 at xs = 0: (V/be) P1' = -Ac (Xb' - Xw') - (P1 - P2)/Ria
+    EXPECT_NEAR(f[1], base.actuator.bulk_modulus / base.actuator.chamber_volume *
+                          (-Ac * rel - dP / base.actuator.leakage_resistance), 1e-6);
+  }
+  {  // delta-alpha from the linkage geometry
+    auto p = base;
+    p.model.delta_alpha_geometry = true;
+    const double L = p.model.linkage_length;
+    const double a2 = std::atan(L * std::sin(a) / (L * std::cos(a) + d));
+    EXPECT_LT(a2, a);  // extension steepens the actuator
+    EXPECT_NEAR(active_rates(p)[4], (fhyd * std::cos(a2) - Bva * rel) / Mb, 1e-12);
+  }
+  {  // eq. 24 as printed, and the volume rate through cos(alpha)
+    auto p = base;
+    p.model.cos_on_viscous = true;
+    p.model.cos_on_volume_rate = true;
+    const auto f = active_rates(p);
+    EXPECT_NEAR(f[4], (fhyd - Bva * rel) * std::cos(a) / Mb, 1e-12);
+    EXPECT_NEAR(f[1], p.actuator.bulk_modulus / p.actuator.chamber_volume *
+                          (-Ac * std::cos(a) * rel - dP / p.actuator.leakage_resistance), 1e-6);
+  }
+  {  // actuator Coulomb friction, smooth sign
+    auto p = base;
+    p.effects.actuator_coulomb = 20.0;
+    p.effects.actuator_coulomb_velocity = 0.01;
+    EXPECT_NEAR(active_rates(p)[4],
+                (fhyd * std::cos(a) - Bva * rel - 20.0 * std::tanh(rel / 0.01)) / Mb, 1e-12);
+  }
+  {  // add_tyre_mass: the wheel momentum is (Mw + Mr) Xw'
+    auto p = base;
+    p.model.add_tyre_mass = true;
+    RigModel m(p, Mode::Passive);
+    const double Mw = p.passive.wheel_mass + p.passive.tyre_mass;
+    double y[4] = {0, 0, 0, Mw * vw}, f[4];
+    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f);
+    EXPECT_NEAR(f[2], vw, 1e-15);
+  }
+  auto passive_accel = [&](const config::Params& p, double dv) {
+    RigModel m(p, Mode::Passive);
+    // Xw - Xb = d, Xw' - Xb' = dv with Xb' = 0.
+    double y[4] = {0.0, 0.0, d, p.passive.wheel_mass * dv}, f[4];
+    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f);
+    return f[1];
+  };
+  const double ks = base.passive.spring_stiffness, bd = base.passive.damper_coefficient;
+  EXPECT_NEAR(passive_accel(base, 0.1), (ks * d + bd * 0.1) / Mb, 1e-12);  // eq. 7
+  {
+    auto p = base;
+    p.model.passive_unit_angle_applied = true;
+    const double c = std::pow(std::cos(p.passive.passive_unit_angle * kPi / 180), 2);
+    EXPECT_NEAR(passive_accel(p, 0.1), c * (ks * d + bd * 0.1) / Mb, 1e-12);
+  }
+  {
+    auto p = base;
+    p.effects.damper_compression_coefficient = 700.0;
+    p.effects.spring_cubic = 3e7;
+    EXPECT_NEAR(passive_accel(p, 0.1), (ks * d + 3e7 * d * d * d + 700.0 * 0.1) / Mb, 1e-12);
+    EXPECT_NEAR(passive_accel(p, -0.1), (ks * d + 3e7 * d * d * d - bd * 0.1) / Mb, 1e-12);
+  }
+}
+
 TEST(Rig, CvodeFailureBecomesClearError) {
   Rig rig(table(), Mode::Active);
   const double nan = std::numeric_limits<double>::quiet_NaN();

@@ -25,7 +25,16 @@
 //   Mb Xb'' = Fhyd cos(a) - Bva (Xb' - Xw') - Ffric             (eq. 24, convention 1)
 //   Mw Xw'' = -[Fhyd cos(a) - Bva (Xb' - Xw')] + kt (Xr - Xw) + bt (Xr' - Xw')  (eq. 25)
 //
-// Body-bearing friction Ffric (eqs. 9-10, Stribeck): see friction.h.
+// Body-bearing friction Ffric (eqs. 9-10, Stribeck): see friction.h; the
+// equations with every option and [effects] term: rig_model.h.
+//
+// Integration: CVODE BDF, Newton with a dense direct solver and the exact
+// Jacobian (forward-mode differentiation of the one right-hand side).
+// Each advance() stops exactly at its end time (CVodeSetStopTime); a held
+// command that changes there restarts the integrator (the right-hand side
+// jumps), a C1 input does not. Stick/slip transitions are located by root
+// finding (g = s Xb' slipping, |F_applied| - breakaway stuck) and restart
+// the integrator in the new phase. Same calls, bit-identical results.
 
 #include <cstdint>
 #include <memory>
@@ -92,8 +101,10 @@ class Rig {
 
   /// Advances from the current time to xr.t1 (== ua.t1), with the road
   /// displacement xr(t) and the servovalve command ua(t) given over the
-  /// interval. ua is ignored by the passive rig. Throws std::runtime_error
-  /// naming the CVODE flag if integration fails.
+  /// interval. ua is ignored by the passive rig. ua is the command ea of
+  /// eq. 36 [V]: the valve sees G P ea limited to +-voltage_limit (State::ua).
+  /// Throws std::runtime_error naming the CVODE flag if integration fails,
+  /// std::invalid_argument if t1 is not after the current time.
   void advance(const Hermite& xr, const Hermite& ua);
 
   const State& state() const;
