@@ -25,6 +25,13 @@ qcar::config::Params paper_params() {
   return qcar::config::apply_preset(qcar::config::reference_params(), qcar::config::Preset::PaperDesign);
 }
 
+// (Not "a" + std::to_string(i): GCC 12 warns falsely, -Wrestrict, PR 105329.)
+std::string indexed(const char* name, int i) {
+  std::string s(name);
+  s += std::to_string(i);
+  return s;
+}
+
 void expect_rel(double got, double want, double rel, const std::string& what) {
   EXPECT_NEAR(got, want, rel * std::abs(want)) << what;
 }
@@ -76,7 +83,7 @@ TEST(PaperAppendix, StepsIVAndVDesiredPolesAndPolynomial) {
     EXPECT_EQ(d.desired_poles[i].imag(), 0.0);
   }
   const std::array<double, 5> alpha{3.97e7, 7.76e6, 6.83e5, 2.01e4, 2.38e2};
-  for (int i = 0; i < 5; ++i) expect_rel(d.desired_poly[i], alpha[i], 0.005, "alpha" + std::to_string(i));
+  for (int i = 0; i < 5; ++i) expect_rel(d.desired_poly[i], alpha[i], 0.005, indexed("alpha", i));
   EXPECT_EQ(d.desired_poly[5], 1.0);
 }
 
@@ -91,8 +98,8 @@ TEST(PaperAppendix, StepVIGains) {
       EXPECT_NEAR(d.K[i], K[i], 0.02 * K[i] + 5e-5) << "K[2]";
       EXPECT_NEAR(d.K1[i], K1[i], 0.02 * K1[i] + 5e-3) << "K1[2] (0.21: 2 digits)";
     } else {
-      expect_rel(d.K[i], K[i], 0.02, "K" + std::to_string(i));
-      expect_rel(d.K1[i], K1[i], 0.02, "K1 " + std::to_string(i));
+      expect_rel(d.K[i], K[i], 0.02, indexed("K", i));
+      expect_rel(d.K1[i], K1[i], 0.02, indexed("K1 ", i));
     }
   }
 }
@@ -141,7 +148,7 @@ TEST(CharacteristicPolynomial, MatchesEigenvalueExpansion) {
     const Mat5 A = qcar::plant::active_linear_model(p).A;
     const auto a = qcar::controller::characteristic_polynomial(A);
     const auto b = poly_of_eigenvalues(A);
-    for (int i = 1; i < 6; ++i) expect_rel(a[i], b[i], 1e-10, "a" + std::to_string(i));
+    for (int i = 1; i < 6; ++i) expect_rel(a[i], b[i], 1e-10, indexed("a", i));
     EXPECT_EQ(a[0], 0.0);  // det A = 0 exactly (a zero column)
     EXPECT_NEAR(a[4], -A.trace(), 1e-12 * std::abs(a[4]));
   }
