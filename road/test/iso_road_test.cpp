@@ -124,11 +124,11 @@ TEST(IsoRoad, RmsMatchesClosedFormAndScalesWithSpeed) {
     return std::pair{std::sqrt(sx / n), std::sqrt(sv / n)};
   };
   const auto [x100, v100] = rms("iso:D:100:11");
-  EXPECT_NEAR(x100, std::sqrt(tones.mean_square()), 0.005 * x100);  // sum A_n^2 / 2
+  EXPECT_NEAR(x100, std::sqrt(tones.mean_square()), 0.001 * x100);  // sum A_n^2 / 2
   double msv = 0;
   for (std::size_t i = 0; i < tones.amplitude.size(); ++i)
     msv += 0.5 * std::pow(tones.amplitude[i] * (i + 1) * tones.w0, 2);
-  EXPECT_NEAR(v100, std::sqrt(msv), 0.005 * v100);
+  EXPECT_NEAR(v100, std::sqrt(msv), 0.001 * v100);
   // Same seed at 50 km/h: the same spatial profile, travelled half as fast.
   // Over the same number of samples it covers 2.5 periods: the displacement
   // RMS is the same, the velocity RMS halves.
@@ -190,7 +190,7 @@ TEST(IsoRoad, SpectrumFollowsEq2InTheBand) {
         if (f >= fa && f < fb) measured += psd[j] * df;
       }
       const double expected = theory(fa, fb);
-      EXPECT_NEAR(measured / expected, 1.0, 0.10) << spec << " tones " << lo << ".." << hi << " ["
+      EXPECT_NEAR(measured / expected, 1.0, 0.03) << spec << " tones " << lo << ".." << hi << " ["
                                                    << fa << ", " << fb << "] Hz";
     }
   }
