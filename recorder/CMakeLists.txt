@@ -33,6 +33,9 @@ if(BUILD_TESTING)
   gtest_discover_tests(recorder_test)
 endif()
 
+# qcar-recorder (DDS): only this subfolder links Fast DDS.
+add_subdirectory(app)
+
 # Writer/reader throughput (Google Benchmark); not a test.
 add_executable(recorder_bench bench/mcap_bench.cpp)
 target_link_libraries(recorder_bench PRIVATE qcar::recorder benchmark::benchmark)

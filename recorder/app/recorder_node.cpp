@@ -1,0 +1,250 @@
+#include "recorder_node.h"
+
+#include <fastdds/dds/core/condition/StatusCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/core/status/BaseStatus.hpp>
+#include <fastdds/dds/core/status/StatusMask.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <memory>
+
+#include <fmt/format.h>
+
+namespace qcar::recorder_app {
+
+namespace dds = eprosima::fastdds::dds;
+namespace mc = recorder::mcap;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+std::string qos_text(const dds::DataReaderQos& q, std::map<std::string, std::string>& m) {
+  m["reliability"] = q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS ? "RELIABLE" : "BEST_EFFORT";
+  switch (q.durability().kind) {
+    case dds::VOLATILE_DURABILITY_QOS: m["durability"] = "VOLATILE"; break;
+    case dds::TRANSIENT_LOCAL_DURABILITY_QOS: m["durability"] = "TRANSIENT_LOCAL"; break;
+    case dds::TRANSIENT_DURABILITY_QOS: m["durability"] = "TRANSIENT"; break;
+    default: m["durability"] = "PERSISTENT"; break;
+  }
+  m["history"] = q.history().kind == dds::KEEP_LAST_HISTORY_QOS ? fmt::format("KEEP_LAST {}", q.history().depth)
+                                                                 : std::string("KEEP_ALL");
+  m["ownership"] = q.ownership().kind == dds::EXCLUSIVE_OWNERSHIP_QOS ? "EXCLUSIVE" : "SHARED";
+  return m["reliability"];
+}
+
+/// One recorded topic.
+struct TapBase {
+  virtual ~TapBase() = default;
+  /// Takes every available sample into the writer; returns how many.
+  virtual std::size_t drain(mc::Writer& w) = 0;
+  virtual dds::DataReader* reader() = 0;
+  TopicCounters c;
+  double lag_sum = 0;
+};
+
+template <class T, class PS>
+struct Tap : TapBase {
+  idl::Reader<T> r;
+  PS type;
+  std::uint16_t channel = 0;
+  T sample;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload;
+  std::map<std::uint64_t, std::uint64_t> last_seq;  // per rig key
+
+  /// The reader takes the consumer profile's QoS (so it matches the same
+  /// writers) with a history deep enough to ride out the recorder's own
+  /// scheduling delays: KEEP_LAST `depth` per instance.
+  Tap(idl::Participant& p, dds::Subscriber* sub, const std::string& topic, const std::string& profile,
+      std::int32_t depth, mc::Writer& w, std::uint16_t schema)
+      : payload(type.m_typeSize) {
+    c.topic = topic;
+    dds::DataReaderQos q;
+    if (sub->get_datareader_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
+      throw idl::DdsError(fmt::format("qcar-recorder: no data_reader profile '{}' for topic {}", profile, topic));
+    const auto instances = std::max<std::int32_t>(1, q.resource_limits().max_instances);
+    q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+    q.history().depth = std::max(q.history().depth, depth);
+    q.resource_limits().max_samples_per_instance = q.history().depth;
+    q.resource_limits().max_samples = q.history().depth * instances;
+    q.resource_limits().allocated_samples = std::min(q.resource_limits().max_samples, 1024);
+    q.deadline().period = eprosima::fastrtps::c_TimeInfinite;  // the recorder only listens
+    auto* t = p.topic<PS>(topic);
+    auto* dr = sub->create_datareader(t, q);
+    if (!dr)
+      throw idl::DdsError(fmt::format("qcar-recorder: create_datareader failed on topic {} (profile '{}', depth {})",
+                                      topic, profile, q.history().depth));
+    r = idl::Reader<T>(dr, topic);
+    std::map<std::string, std::string> meta;
+    qos_text(dr->get_qos(), meta);
+    meta["qos_profile"] = profile;
+    meta["dds_type"] = type.getName();
+    channel = w.add_channel(schema, topic, "cdr", meta);
+  }
+  dds::DataReader* reader() override { return r.get(); }
+
+  std::size_t drain(mc::Writer& w) override {
+    std::size_t n = 0;
+    dds::SampleInfo info;
+    while (r.take(sample, &info)) {
+      const auto log_ns = static_cast<std::uint64_t>(idl::realtime_ns());
+      payload.length = 0;
+      payload.pos = 0;
+      if (!type.serialize(&sample, &payload))
+        throw idl::DdsError(fmt::format("qcar-recorder: serializing a {} sample of {} failed", type.getName(), c.topic));
+      const auto pub_ns = static_cast<std::uint64_t>(std::max<std::int64_t>(0, idl::source_ns(info)));
+      const auto seq32 = static_cast<std::uint32_t>(info.sample_identity.sequence_number().to64long());
+      w.write(mc::MessageView{channel, seq32, log_ns, pub_ns, mc::ByteSpan(payload.data, payload.length)});
+      ++c.messages;
+      ++n;
+      const double lag = log_ns >= pub_ns ? static_cast<double>(log_ns - pub_ns) * 1e-9 : 0.0;
+      c.max_lag_s = std::max(c.max_lag_s, lag);
+      lag_sum += lag;
+      if constexpr (requires(const T& s) { s.rig(); s.seq(); }) {
+        const std::uint64_t key = sample.rig(), seq = sample.seq();
+        const auto it = last_seq.find(key);
+        if (it != last_seq.end()) {
+          if (seq > it->second + 1) c.seq_gaps += seq - it->second - 1;
+          if (seq <= it->second) ++c.seq_backwards;
+        }
+        last_seq[key] = seq;
+      }
+    }
+    return n;
+  }
+};
+
+struct TopicSpec {
+  const char* topic;
+  const char* key;  // profile topic key; nullptr: qcar.status.r
+};
+constexpr TopicSpec kTopics[] = {{idl::topic::road, "road"},
+                                 {idl::topic::measurement, "measurement"},
+                                 {idl::topic::command, "command"},
+                                 {idl::topic::state, "state"},
+                                 {idl::topic::status, nullptr}};
+
+}  // namespace
+
+std::vector<std::string> known_topics() {
+  std::vector<std::string> v;
+  for (const auto& t : kTopics) v.emplace_back(t.topic);
+  return v;
+}
+
+struct RecorderNode::Impl {
+  RecorderOptions o;
+  idl::Participant participant;
+  dds::Subscriber* sub = nullptr;  // the recorder's own readers (deeper history than the consumers')
+  mc::Writer writer;
+  std::vector<std::unique_ptr<TapBase>> taps;
+  dds::WaitSet waitset;
+
+  ~Impl() {
+    for (auto& t : taps) {
+      waitset.detach_condition(t->reader()->get_statuscondition());
+      sub->delete_datareader(t->reader());
+    }
+    participant.get()->delete_subscriber(sub);
+  }
+
+  explicit Impl(RecorderOptions opt)
+      : o(std::move(opt)), participant(o.domain, o.transport, o.name),
+        sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)), writer(o.out, o.writer) {
+    if (!sub) throw idl::DdsError("qcar-recorder: create_subscriber failed");
+    for (const auto& t : o.topics) {
+      const auto k = known_topics();
+      if (std::find(k.begin(), k.end(), t) == k.end())
+        throw std::invalid_argument(fmt::format("qcar-recorder: unknown topic '{}' (known: {})", t, fmt::join(k, ", ")));
+    }
+    const std::string idl_text = qcar_idl_text();
+    const mc::ByteSpan idl_bytes(reinterpret_cast<const std::uint8_t*>(idl_text.data()), idl_text.size());
+    std::map<std::string, std::uint16_t> schemas;
+    const auto schema = [&](const std::string& type) {
+      auto it = schemas.find(type);
+      if (it == schemas.end()) it = schemas.emplace(type, writer.add_schema(type, "omgidl", idl_bytes)).first;
+      return it->second;
+    };
+    const auto wanted = [&](const char* t) {
+      return o.topics.empty() || std::find(o.topics.begin(), o.topics.end(), t) != o.topics.end();
+    };
+    const auto set = idl::profile_set(o.timing);
+    const std::int32_t depth = o.history_depth;
+    for (const auto& spec : kTopics) {
+      if (!wanted(spec.topic)) continue;
+      const std::string profile =
+          spec.key ? idl::endpoint_profile(set, spec.key, false, o.transport) : std::string("qcar.status.r");
+      const std::string topic = spec.topic;
+      if (topic == idl::topic::road)
+        taps.push_back(std::make_unique<Tap<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>>(
+            participant, sub, topic, profile, depth, writer, schema("qcar::msg::RoadSample")));
+      else if (topic == idl::topic::measurement)
+        taps.push_back(std::make_unique<Tap<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>>(
+            participant, sub, topic, profile, depth, writer, schema("qcar::msg::Measurement")));
+      else if (topic == idl::topic::command)
+        taps.push_back(std::make_unique<Tap<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>>(
+            participant, sub, topic, profile, depth, writer, schema("qcar::msg::ActuatorCommand")));
+      else if (topic == idl::topic::state)
+        taps.push_back(std::make_unique<Tap<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>>(
+            participant, sub, topic, profile, depth, writer, schema("qcar::msg::PlantState")));
+      else
+        taps.push_back(std::make_unique<Tap<qcar::msg::Status, qcar::msg::StatusPubSubType>>(
+            participant, sub, topic, profile, depth, writer, schema("qcar::msg::Status")));
+    }
+    for (auto& t : taps) {
+      auto& cond = t->reader()->get_statuscondition();
+      if (cond.set_enabled_statuses(dds::StatusMask::data_available()) != ReturnCode_t::RETCODE_OK)
+        throw idl::DdsError("qcar-recorder: StatusCondition::set_enabled_statuses failed on " + t->c.topic);
+      if (waitset.attach_condition(cond) != ReturnCode_t::RETCODE_OK)
+        throw idl::DdsError("qcar-recorder: WaitSet::attach_condition failed on " + t->c.topic);
+    }
+  }
+};
+
+RecorderNode::RecorderNode(RecorderOptions o) : impl_(new Impl(std::move(o))) {}
+RecorderNode::~RecorderNode() { delete impl_; }
+
+RecorderResult RecorderNode::run() {
+  auto& im = *impl_;
+  RecorderResult res;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  while (!idl::g_stop.load()) {
+    if (im.o.duration >= 0 && elapsed() >= im.o.duration) break;
+    dds::ConditionSeq active;
+    const auto rc = im.waitset.wait(active, eprosima::fastrtps::Duration_t(0, 20'000'000));
+    if (rc != ReturnCode_t::RETCODE_OK && rc != ReturnCode_t::RETCODE_TIMEOUT)
+      throw idl::DdsError(fmt::format("qcar-recorder: WaitSet::wait failed (code {})", rc()));
+    for (auto& t : im.taps) t->drain(im.writer);
+    im.writer.flush_if_due(static_cast<std::uint64_t>(idl::realtime_ns()));
+  }
+  res.interrupted = idl::g_stop.load();
+  for (auto& t : im.taps) t->drain(im.writer);  // what arrived meanwhile
+  mc::KeyValues losses;
+  for (auto& t : im.taps) {
+    dds::SampleLostStatus st;
+    if (t->reader()->get_sample_lost_status(st) == ReturnCode_t::RETCODE_OK)
+      t->c.dds_lost = static_cast<std::uint64_t>(std::max(0, st.total_count));
+    t->c.mean_lag_s = t->c.messages ? t->lag_sum / static_cast<double>(t->c.messages) : 0.0;
+    losses[t->c.topic + ".messages"] = std::to_string(t->c.messages);
+    losses[t->c.topic + ".seq_gaps"] = std::to_string(t->c.seq_gaps);
+    losses[t->c.topic + ".seq_backwards"] = std::to_string(t->c.seq_backwards);
+    losses[t->c.topic + ".dds_sample_lost"] = std::to_string(t->c.dds_lost);
+    losses[t->c.topic + ".max_lag_s"] = fmt::format("{:.6f}", t->c.max_lag_s);
+    losses[t->c.topic + ".mean_lag_s"] = fmt::format("{:.6f}", t->c.mean_lag_s);
+    res.topics.push_back(t->c);
+    res.messages += t->c.messages;
+  }
+  res.wall_s = elapsed();
+  losses["wall_s"] = fmt::format("{:.3f}", res.wall_s);
+  im.writer.add_metadata("qcar.recorder", losses);
+  im.writer.close();
+  res.bytes = im.writer.stats().bytes_written;
+  return res;
+}
+
+}  // namespace qcar::recorder_app

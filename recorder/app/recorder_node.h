@@ -1,0 +1,70 @@
+#pragma once
+// qcar-recorder's DDS adapter: subscribes to the qcar topics with the same
+// reader profiles as their consumers, re-serializes each sample with its
+// generated type support (the CDR bytes of the wire: encapsulation + body;
+// qcar's plain types serialize deterministically) and writes them to MCAP
+// through qcar::recorder::mcap::Writer. Losses are counted per topic from
+// sequence gaps (per rig key) and from DDS's sample-lost status, and written
+// into the file's metadata ("qcar.recorder" record) when it closes.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "qcar/idl/dds.h"
+#include "qcar/recorder/mcap.h"
+
+namespace qcar::recorder_app {
+
+/// The IDL text of idl/qcar.idl (embedded at build time).
+const char* qcar_idl_text();
+
+struct RecorderOptions {
+  int domain = 0;
+  idl::Transport transport = idl::Transport::Shm;
+  idl::Timing timing = idl::Timing::Lockstep;
+  std::vector<std::string> topics;      ///< empty: every qcar topic
+  std::string out;                      ///< FILE.mcap
+  recorder::mcap::WriterOptions writer; ///< chunk duration, sync, compression
+  double duration = -1;                 ///< [s]; < 0: until SIGINT/SIGTERM
+  std::string name = "recorder";
+  std::int32_t history_depth = 8192;    ///< reader history per instance (>= 0.8 s at 10 kHz)
+};
+
+struct TopicCounters {
+  std::string topic;
+  std::uint64_t messages = 0;
+  std::uint64_t seq_gaps = 0;       ///< samples missing between consecutive seq of one rig
+  std::uint64_t seq_backwards = 0;  ///< seq not after the previous one (writer restarted)
+  std::uint64_t dds_lost = 0;       ///< DDS sample-lost status total
+  double max_lag_s = 0;             ///< log_time - publish_time
+  double mean_lag_s = 0;
+};
+
+struct RecorderResult {
+  std::vector<TopicCounters> topics;
+  std::uint64_t messages = 0;
+  std::uint64_t bytes = 0;
+  double wall_s = 0;
+  bool interrupted = false;
+};
+
+class RecorderNode {
+ public:
+  explicit RecorderNode(RecorderOptions o);
+  ~RecorderNode();
+  RecorderNode(const RecorderNode&) = delete;
+  RecorderNode& operator=(const RecorderNode&) = delete;
+  /// Records until the duration passes or g_stop; closes the file properly.
+  RecorderResult run();
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+/// Every qcar topic the recorder knows: "qcar/road", ... (for --topics).
+std::vector<std::string> known_topics();
+
+}  // namespace qcar::recorder_app

@@ -1,0 +1,164 @@
+// qcar-recorder as a real process on a private domain: what it records
+// against what was published, after SIGTERM and after SIGKILL.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "qcar/idl/dds.h"
+#include "qcar/recorder/cdr.h"
+#include "qcar/recorder/mcap.h"
+
+extern char** environ;
+
+namespace qi = qcar::idl;
+namespace mc = qcar::recorder::mcap;
+namespace cdr = qcar::recorder::cdr;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct Child {
+  pid_t pid = -1;
+  explicit Child(const std::vector<std::string>& args) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid = -1;
+  }
+  int wait_exit(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      int st = 0;
+      const pid_t r = ::waitpid(pid, &st, WNOHANG);
+      if (r == pid) {
+        pid = -1;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    return -1;
+  }
+  ~Child() {
+    if (pid > 0) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+struct Published {
+  std::vector<qcar::msg::Measurement> m;
+};
+
+// Publishes n measurements at about `rate` Hz once the recorder has matched.
+Published publish(int domain, std::size_t n, double rate) {
+  qi::Participant p(domain, qi::Transport::Shm, "recorder-test-pub");
+  auto w = p.writer<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>(
+      qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", true, qi::Transport::Shm));
+  EXPECT_TRUE(w.wait_matched(1, 20s)) << "qcar-recorder never matched";
+  // The writer has matched the recorder's reader; give the reader's side of
+  // discovery time to match the writer too (volatile samples sent before
+  // that are not the recorder's to lose).
+  std::this_thread::sleep_for(1s);
+  Published out;
+  const auto period = std::chrono::duration<double>(1.0 / rate);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < n; ++k) {
+    qcar::msg::Measurement s;
+    s.rig(1);
+    s.seq(k);
+    s.t(1e-3 * static_cast<double>(k));
+    s.xb(0.01 * std::sin(0.01 * static_cast<double>(k)));
+    s.xw(-1.0 / (1.0 + static_cast<double>(k)));
+    w.write(s);
+    out.m.push_back(s);
+    std::this_thread::sleep_until(t0 + (static_cast<double>(k) + 1) * period);
+  }
+  std::this_thread::sleep_for(500ms);  // let the recorder's timer close the last chunk
+  return out;
+}
+
+std::string idl_of(const mc::McapFile& f) {
+  const auto& s = f.schemas.begin()->second;
+  return std::string(s.data.begin(), s.data.end());
+}
+
+void expect_recorded(const mc::McapFile& f, const Published& pub) {
+  ASSERT_EQ(f.channels.size(), 1u);
+  const auto& ch = f.channels.begin()->second;
+  EXPECT_EQ(ch.topic, "qcar/measurement");
+  EXPECT_EQ(ch.message_encoding, "cdr");
+  EXPECT_EQ(ch.metadata.at("reliability"), "RELIABLE");
+  EXPECT_EQ(f.schemas.at(ch.schema_id).name, "qcar::msg::Measurement");
+  EXPECT_EQ(f.schemas.at(ch.schema_id).encoding, "omgidl");
+  const auto ts = cdr::TypeSet::parse(idl_of(f));
+  const auto& type = ts.find("qcar::msg::Measurement");
+  ASSERT_EQ(f.messages.size(), pub.m.size());
+  for (std::size_t k = 0; k < pub.m.size(); ++k) {
+    const auto fields = cdr::decode(ts, type, f.messages[k].data);
+    ASSERT_EQ(std::get<std::uint64_t>(fields[1].second), pub.m[k].seq());
+    ASSERT_EQ(std::get<double>(fields[4].second), pub.m[k].xb());  // bit-exact
+    ASSERT_EQ(std::get<double>(fields[5].second), pub.m[k].xw());
+    ASSERT_GE(f.messages[k].log_time, f.messages[k].publish_time);
+  }
+}
+
+class RecorderApp : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    qi::load_profiles(QCAR_PROFILES_FILE);
+    dir_ = fs::temp_directory_path() / ("qcar_recorder_app_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::vector<std::string> args(const std::string& out, int domain) {
+    return {QCAR_RECORDER_BIN, "--out", out, "--domain", std::to_string(domain), "--topics", "qcar/measurement",
+            "--profiles", QCAR_PROFILES_FILE, "--chunk-ms", "50"};
+  }
+  fs::path dir_;
+};
+
+}  // namespace
+
+TEST_F(RecorderApp, SigtermClosesAFileWithEverythingPublished) {
+  const int domain = qi::private_domain(11);
+  const auto out = (dir_ / "term.mcap").string();
+  Child rec(args(out, domain));
+  ASSERT_GT(rec.pid, 0);
+  const auto pub = publish(domain, 1500, 2000.0);
+  ::kill(rec.pid, SIGTERM);
+  ASSERT_EQ(rec.wait_exit(10s), 0);
+  const auto bytes = mc::load_file(out);
+  const auto f = mc::read_all(bytes, out);
+  EXPECT_FALSE(f.scan.truncated) << f.scan.truncation;
+  EXPECT_TRUE(mc::has_valid_summary(bytes));
+  expect_recorded(f, pub);
+  ASSERT_EQ(f.metadata.size(), 1u);
+  EXPECT_EQ(f.metadata[0].metadata.at("qcar/measurement.seq_gaps"), "0");
+  EXPECT_EQ(f.metadata[0].metadata.at("qcar/measurement.messages"), "1500");
+}
+
+TEST_F(RecorderApp, SigkillLeavesAStreamReadableFileLosingAtMostTheOpenChunk) {
+  const int domain = qi::private_domain(23);
+  const auto out = (dir_ / "kill.mcap").string();
+  Child rec(args(out, domain));
+  ASSERT_GT(rec.pid, 0);
+  const auto pub = publish(domain, 1000, 1000.0);  // then 0.5 s quiet: the timer closes the last chunk
+  ::kill(rec.pid, SIGKILL);
+  ASSERT_EQ(rec.wait_exit(10s), 128 + SIGKILL);
+  const auto f = mc::read_all(mc::load_file(out), out);  // no recovery step
+  EXPECT_TRUE(f.scan.truncated);
+  expect_recorded(f, pub);
+  // And `recover` gives it its summary.
+  const auto fixed = (dir_ / "fixed.mcap").string();
+  const auto r = mc::recover(out, fixed);
+  EXPECT_EQ(r.messages, pub.m.size());
+  EXPECT_TRUE(mc::has_valid_summary(mc::load_file(fixed)));
+}
