@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 
 #include "qcar/sim/cli.h"
+#include "qcar/diagnose/cli.h"
+#include "qcar/recorder/cli.h"
 #include "qcar/sim/dds_cli.h"
 
 int main(int argc, char** argv) {
@@ -20,12 +22,15 @@ int main(int argc, char** argv) {
   qcar::sim::add_paper_command(app);
   qcar::sim::add_run_command(app);
   qcar::sim::add_latency_command(app);
+  qcar::recorder::add_record_command(app);
+  qcar::diagnose::add_diagnose_command(app);
   // Commands of the other libraries register here (one line each).
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // Help and version exit 0; every other parse or validation error is bad input.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const qcar::sim::UsageError& e) {
     std::fprintf(stderr, "qcar: error: %s\n", e.what());
     return 2;

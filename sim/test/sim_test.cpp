@@ -58,7 +58,7 @@ TEST(ClosedLoop, PaReducesBodyAccelerationOnTheStepAndAgainstTheValveAtNull) {
 TEST(ClosedLoop, PaBeatsPassiveOnRandomRoadWithThePaperDesignPlant) {
   // On the plant the gains were designed for (the [paper_design] set), PA
   // lowers RMS body acceleration on a random road, as the paper's Fig. 18.
-  auto sp = scenario(plant::Mode::Passive, "passive", "iso:D:100:1", 3.0);
+  auto sp = scenario(plant::Mode::Passive, "passive", "iso:D:100:1", 8.0);
   sp.params = config::apply_preset(sp.params, config::Preset::PaperDesign);
   auto sa = sp;
   sa.mode = plant::Mode::Active;
