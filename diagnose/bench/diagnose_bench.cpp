@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   int threads = 2;
   bool quiet = false, time_sim = false;
   std::string sim_effect;
+  std::vector<double> fric;
   app.add_option("--mode", mode);
   app.add_option("--effect", effects, "hidden effects, comma separated, or none");
   app.add_option("--duration", duration);
@@ -40,6 +41,7 @@ int main(int argc, char** argv) {
   app.add_option("--only", only)->delimiter(',');
   app.add_flag("--time-sim", time_sim, "only time one replay of the data with --sim-effect");
   app.add_option("--sim-effect", sim_effect, "effect switched on in the timed replay");
+  app.add_option("--friction", fric, "Fc,Fs,vs,D of the timed replay")->delimiter(',');
   CLI11_PARSE(app, argc, argv);
 
   diagnose::GenerateSpec g;
@@ -68,6 +70,13 @@ int main(int argc, char** argv) {
   if (time_sim) {
     auto p = config::reference_params();
     if (!sim_effect.empty()) p = diagnose::with_hidden_effect(p, sim_effect, rate, g.ua_rms);
+    if (fric.size() == 4) {
+      p.friction.model = config::FrictionModel::Stribeck;
+      p.friction.coulomb_force = fric[0];
+      p.friction.static_force = p.friction.breakaway_force = fric[1];
+      p.friction.stribeck_speed = fric[2];
+      p.friction.viscous_coefficient = fric[3];
+    }
     const auto in = diagnose::make_replay_input(m, g.mode);
     for (double rtol : {1e-6, 1e-5, 1e-4}) {
       p.simulation.rtol = rtol;
@@ -75,7 +84,8 @@ int main(int argc, char** argv) {
       plant::Rig rig(p, g.mode);
       const auto tr = diagnose::replay(p, in);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-      std::printf("replay rtol %g: %.3f s for %zu rows\n", rtol, dt, tr.rows);
+      std::printf("replay rtol %g: %.3f s for %zu rows, %ld steps, %ld rhs, %ld root events\n", rtol, dt, tr.rows,
+                  tr.stats.steps, tr.stats.rhs_evals, tr.stats.root_events);
     }
     return 0;
   }

@@ -55,7 +55,10 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
       p.friction.stribeck_velocity = -v[2];
       p.friction.viscous_coefficient = v[3];
     };
-    for (double f1 : {0.3, 1.0, 3.0}) c.starts.push_back({std::log(f1), std::log(f1), 0.0, 0.0});
+    // A grid over the Coulomb level and the static excess: the stuck phase
+    // makes the cost of the breakaway force rugged far from its minimum.
+    for (double f1 : {0.5, 1.0, 1.6})
+      for (double f2 : {0.5, 1.5, 3.0}) c.starts.push_back({std::log(f1), std::log(f2), 0.0, 0.0});
     out.push_back(std::move(c));
   }
   if (!active) {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <random>
 
 #include <fmt/format.h>
 
@@ -343,6 +344,29 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     }
     cx.data.sigma.push_back(s);
   }
+  // The measured road displacement drives the model with its own sensor
+  // noise, which the model passes on to every channel (stiffly to the
+  // actuator force). That part of the residual is the floor too: estimate it
+  // by re-simulating with fresh noise of xr's noise level added to xr (fixed
+  // seed) and add its variance, channel by channel.
+  {
+    const double s_xr = noise_floor(cx.input.xr);
+    ReplayInput noisy = cx.input;
+    std::mt19937_64 gen(20240611);
+    std::normal_distribution<double> e(0.0, s_xr);
+    for (auto& v : noisy.xr) v += e(gen);
+    noisy.dxr = hermite_slopes(noisy.t, noisy.xr);
+    const Trace tn = replay(baseline, noisy);
+    ++cx.sims;
+    for (std::size_t c = 0; c < res.channels.size(); ++c) {
+      const auto& a = tn.at(res.channels[c]);
+      const auto& b = base_tr.at(res.channels[c]);
+      double acc = 0;
+      for (std::size_t i = 0; i < n; ++i) acc += (a[i] - b[i]) * (a[i] - b[i]);
+      const double p = std::sqrt(acc / static_cast<double>(n));
+      cx.data.sigma[c] = std::hypot(cx.data.sigma[c], p);
+    }
+  }
   res.baseline = summarise(cx, base_tr);
   res.regions = regions(cx, base_tr, baseline);
   const double S0 = total(weighted_ssr(base_tr, cx.data, cx.seg.heldout_begin, n));
@@ -396,6 +420,33 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   double S_cur = S0, bic_cur = bic0;
   std::vector<double> rms_cur = rms0;
   std::vector<char> used(cat.size(), 0);
+  // Continues the fit of the model so far from where it stopped, so that a
+  // later effect is credited only with what it adds, not with the earlier
+  // effects' unfinished convergence.
+  auto polish = [&](int round) {
+    auto r = judge(cx, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
+    cx.sims += r.simulations;
+    if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return;
+    z_chosen = r.z;
+    S_cur = r.heldout_cost;
+    bic_cur = r.bic;
+    rms_cur = r.rms_after;
+    std::size_t off = 0;
+    const auto vals = chosen.values(z_chosen);
+    for (auto& cause : res.causes)
+      for (auto& p : cause.params) p.value = vals[off++];
+    // The last cause's figures are those of the model so far.
+    auto& last = res.causes.back();
+    last.heldout_cost = r.heldout_cost;
+    last.rms_after = r.rms_after;
+    last.gain_pct = 100 * (1 - std::sqrt(r.heldout_cost / last.heldout_cost_before));
+    last.lr = last.heldout_cost_before - r.heldout_cost;
+    last.p_value = last.lr > 0 ? chi2_sf(last.lr, last.dof) : 1.0;
+    last.simulations += r.simulations;
+    for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
+    progress(fmt::format("refined {} (held-out gain of the model so far {:.2f} %)", fmt::join(chosen.names(), " + "),
+                         100 * (1 - std::sqrt(S_cur / S0))));
+  };
   if (!order.empty() && round1[order[0]].significant) {
     const std::size_t b = order[0];
     chosen.effects = {&cat[b]};
@@ -406,6 +457,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     rms_cur = round1[b].rms_after;
     res.causes.push_back(round1[b]);
     progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[b].name, round1[b].gain_pct));
+    polish(0);
     for (int round = 2; round <= opt.max_effects; ++round) {
       std::vector<std::size_t> next;
       for (std::size_t i : order)
@@ -446,6 +498,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       }
       res.causes.push_back(trial[best]);
       progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[i].name, trial[best].gain_pct));
+      polish(round);
     }
   }
 

@@ -2,6 +2,10 @@
 #include "qcar/diagnose/fit.h"
 
 #include <atomic>
+#include <mutex>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -96,10 +100,19 @@ class SimulationCost : public ceres::CostFunction {
   bool residuals(const std::vector<double>& z, double* out) const {
     ++sims_;
     Trace tr;
+    const auto t0 = std::chrono::steady_clock::now();
     try {
       tr = replay(ext_.apply(base_, z), *data_.input, data_.train_rows);
-    } catch (const std::exception&) {
+    } catch (const std::exception& e) {
+      if (std::getenv("QCAR_DIAGNOSE_DEBUG")) std::fprintf(stderr, "sim failed: %s\n", e.what());
       return false;
+    }
+    if (std::getenv("QCAR_DIAGNOSE_DEBUG")) {
+      const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const auto v = ext_.values(z);
+      std::string vs;
+      for (double x : v) vs += fmt::format("{:.4g} ", x);
+      std::fprintf(stderr, "sim %.3f s steps %ld roots %ld values %s\n", dt, tr.stats.steps, tr.stats.root_events, vs.c_str());
     }
     std::size_t k = 0;
     for (std::size_t c = 0; c < data_.channels.size(); ++c) {
@@ -113,17 +126,37 @@ class SimulationCost : public ceres::CostFunction {
     return true;
   }
 
+  // Ceres asks for the residuals at a point, then (step accepted) for the
+  // Jacobian at the same point: the residuals are kept for that.
+  bool cached_residuals(const std::vector<double>& z, double* out) const {
+    {
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      if (cache_ok_ && z == cache_z_) {
+        std::copy(cache_r_.begin(), cache_r_.end(), out);
+        return true;
+      }
+    }
+    const bool ok = residuals(z, out);
+    if (ok) {
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      cache_z_ = z;
+      cache_r_.assign(out, out + num_residuals());
+      cache_ok_ = true;
+    }
+    return ok;
+  }
+
   bool Evaluate(double const* const* parameters, double* res, double** jacobians) const override {
     const std::size_t np = specs_.size();
     const std::vector<double> z(parameters[0], parameters[0] + np);
-    if (jacobians == nullptr || jacobians[0] == nullptr) return residuals(z, res);
+    if (jacobians == nullptr || jacobians[0] == nullptr) return cached_residuals(z, res);
     const std::size_t nr = static_cast<std::size_t>(num_residuals());
     std::vector<std::vector<double>> cols(np, std::vector<double>(nr));
     std::vector<double> steps(np);
     std::vector<char> ok(np + 1, 0);
     parallel_for(np + 1, opt_.threads, [&](std::size_t j) {
       if (j == np) {
-        ok[j] = residuals(z, res);
+        ok[j] = cached_residuals(z, res);
         return;
       }
       std::vector<double> zp = z;
@@ -149,6 +182,9 @@ class SimulationCost : public ceres::CostFunction {
   const FitOptions& opt_;
   std::atomic<long>& sims_;
   std::vector<ParamSpec> specs_;
+  mutable std::mutex cache_mutex_;
+  mutable bool cache_ok_ = false;
+  mutable std::vector<double> cache_z_, cache_r_;
 };
 
 }  // namespace

@@ -76,7 +76,7 @@ ReplayInput make_replay_input(const recorder::MeasuredData& m, plant::Mode mode)
 }
 
 Trace replay(const config::Params& params, const ReplayInput& in, std::optional<std::size_t> rows,
-             bool keep_state) {
+             bool keep_state, long max_steps) {
   const std::size_t n = std::min(rows.value_or(in.t.size()), in.t.size());
   if (n < 2) throw std::invalid_argument("diagnose::replay(): fewer than 2 rows to simulate");
   plant::Rig rig(params, in.mode);
@@ -121,7 +121,11 @@ Trace replay(const config::Params& params, const ReplayInput& in, std::optional<
                                                          in.dua[i], in.dua[i + 1]};
     rig.advance(r, u);
     record();
+    if (max_steps > 0 && (i & 63) == 0 && rig.stats().steps > max_steps)
+      throw BudgetExceeded(fmt::format("diagnose::replay(): more than {} integrator steps by t = {:.4g} s", max_steps,
+                                       in.t[i + 1]));
   }
+  tr.stats = rig.stats();
   return tr;
 }
 

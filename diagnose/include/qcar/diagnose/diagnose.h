@@ -59,7 +59,7 @@ struct Options {
   /// "At the noise floor": held-out RMS <= floor_ratio x noise floor on every channel.
   double floor_ratio = 1.25;
   /// "White": structured fraction (mean autocorrelation over the lags) <= this.
-  double max_structured = 0.1;
+  double max_structured = 0.3;
   int lags = 20;              ///< Ljung-Box lags
   FitOptions fit;
   /// Restrict the catalogue (empty = every applicable candidate).

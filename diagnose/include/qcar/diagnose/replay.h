@@ -13,6 +13,7 @@
 #include <array>
 #include <cstddef>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -51,13 +52,23 @@ struct Trace {
   std::array<std::vector<double>, 7> channel;  ///< indexed by Channel
   std::vector<double> vb, vw, xs, ffric, fsusp;
   std::vector<char> stuck;
+  plant::IntegratorStats stats;  ///< of the integration
   const std::vector<double>& at(Channel c) const { return channel[static_cast<std::size_t>(c)]; }
 };
 
+/// Thrown when a simulation exceeds its budget of integrator steps.
+class BudgetExceeded : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// Simulates the first `rows` samples (all when nullopt). Throws
-/// std::runtime_error if the integrator fails.
+/// std::runtime_error if the integrator fails, BudgetExceeded when more than
+/// `max_steps` integrator steps (0 = no limit) were needed: a deterministic
+/// bound on the cost of a fit's trial parameters (e.g. friction chattering
+/// through stick/slip events).
 Trace replay(const config::Params& params, const ReplayInput& in, std::optional<std::size_t> rows = {},
-             bool keep_state = false);
+             bool keep_state = false, long max_steps = 0);
 
 /// The measured samples of a channel.
 const std::vector<double>& measured_channel(const recorder::MeasuredData& m, Channel c);
