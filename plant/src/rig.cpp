@@ -195,19 +195,25 @@ struct Rig::Impl {
   void on_event(double t) {
     double* yy = ydata();
     const int vb = model.body_index() + 1;
+    yy[vb] = 0.0;  // the event is at Xb' = 0 (within the root tolerance)
     const auto o = model.outputs(t, yy, in, phase);
     const auto& fr = params.friction;
+    // Directions in which a slip from Xb' = 0 is consistent.
+    const bool up = o.net_up > 0, down = o.net_down < 0;
+    const int along = o.f_applied >= 0 ? 1 : -1;
+    auto consistent = [&](int s) { return s > 0 ? up : down; };
     if (phase.stuck) {
-      // Breakaway: slip in the direction of the applied force.
+      // Breakaway (the root function asks for a consistent direction).
       phase.stuck = false;
-      phase.direction = o.f_applied >= 0 ? 1 : -1;
+      phase.direction = consistent(along) ? along : (consistent(-along) ? -along : along);
     } else if (friction::holds(fr, o.f_applied)) {
       phase.stuck = true;  // the body stops and the bearing holds it
-    } else {
+    } else if (consistent(along) || consistent(-along)) {
       // Velocity reversal without sticking.
-      phase.direction = o.f_applied > 0 ? 1 : (o.f_applied < 0 ? -1 : -phase.direction);
+      phase.direction = consistent(along) ? along : -along;
+    } else {
+      phase.stuck = true;  // no direction can slip: the friction holds the body
     }
-    yy[vb] = 0.0;  // the event is at Xb' = 0 (within the root tolerance)
     ++events;
     restart(t);
   }

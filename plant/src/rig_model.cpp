@@ -21,6 +21,7 @@ template <class T>
 struct RigModel::Aux {
   T fhyd{0.0}, fsusp{0.0}, ffric{0.0}, f_applied{0.0}, aw{0.0}, vw{0.0};
   double ua = 0;
+  double net_up = 0, net_down = 0;  // Mb Xb'' if slipping up / down from here
 };
 
 RigModel::RigModel(const config::Params& p, Mode mode) : p_(p), mode_(mode) {
@@ -200,6 +201,10 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
   aux->fsusp = fsusp;
   aux->ffric = ffric;
   aux->f_applied = f_applied;
+  if (friction::active(fr)) {
+    aux->net_up = value(fsusp - friction::slipping(fr, 1, vb, Mw_, aw, tan_angle));
+    aux->net_down = value(fsusp - friction::slipping(fr, -1, vb, Mw_, aw, tan_angle));
+  }
   aux->aw = aw;
   aux->vw = vw;
 }
@@ -245,6 +250,8 @@ RigOutputs RigModel::outputs(double t, const double* y, const RigInputs& in, con
   o.fsusp = aux.fsusp;
   o.ffric = aux.ffric;
   o.f_applied = aux.f_applied;
+  o.net_up = aux.net_up;
+  o.net_down = aux.net_down;
   o.ab = ydot[body_index() + 1];
   o.aw = aux.aw;
   o.vw = aux.vw;
@@ -257,7 +264,11 @@ double RigModel::root(double t, const double* y, const RigInputs& in, const Phas
     Aux<double> aux;
     double ydot[7];
     eval(t, y, in, ph, ydot, &aux);
-    return std::abs(aux.f_applied) - p_.friction.breakaway_force;
+    // Breakaway needs |F_applied| above the breakaway force AND a direction
+    // in which slipping is consistent (the body accelerates that way against
+    // the slipping friction; eq. 9's Coulomb term can forbid both).
+    const double consistent = std::max(aux.net_up, -aux.net_down);
+    return std::min(std::abs(aux.f_applied) - p_.friction.breakaway_force, consistent);
   }
   return ph.direction * y[body_index() + 1];
 }

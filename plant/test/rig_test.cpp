@@ -279,7 +279,7 @@ TEST(Rig, FrictionStickSlipWithoutChattering) {
     Rig rig(p, Mode::Passive);
     const double A = 0.01, w = 2 * kPi * 0.25;
     std::vector<int> stuck;
-    double xb_stuck = 0, worst_hold = 0, max_stuck_force = 0;
+    double xb_stuck = 0, worst_hold = 0, max_stuck_force = 0, worst_excess = -1e300;
     bool was_stuck = true;
     drive(rig, [&](double t) { return A * std::sin(w * t); },
           [&](double t) { return A * w * std::cos(w * t); }, zero, 8.0, 1e-3, [&](const Rig& r) {
@@ -290,6 +290,14 @@ TEST(Rig, FrictionStickSlipWithoutChattering) {
               EXPECT_EQ(s.ab, 0.0);
               if (was_stuck) worst_hold = std::max(worst_hold, std::abs(s.xb - xb_stuck));
               xb_stuck = s.xb;
+              // The bearing holds up to breakaway, and beyond it as long as
+              // no slip direction is consistent (Stribeck static force or
+              // eq. 9's Coulomb term above the force on the body).
+              const double ta = std::tan(p.passive.passive_unit_angle * kPi / 180);
+              const double up = s.fsusp - friction::slipping(p.friction, 1, 0.0, p.passive.wheel_mass, s.aw, ta);
+              const double down = s.fsusp - friction::slipping(p.friction, -1, 0.0, p.passive.wheel_mass, s.aw, ta);
+              if (up > 1e-6 || down < -1e-6)
+                worst_excess = std::max(worst_excess, std::abs(s.ffric) - p.friction.breakaway_force);
               max_stuck_force = std::max(max_stuck_force, std::abs(s.ffric));
             }
             was_stuck = s.stuck;
@@ -312,9 +320,38 @@ TEST(Rig, FrictionStickSlipWithoutChattering) {
     EXPECT_GE(st.root_events, transitions);
     EXPECT_LE(st.root_events, 2 * transitions + 4);
     EXPECT_LT(worst_hold, 1e-15);  // Xb' = 0: only Newton round-off
-    EXPECT_LE(max_stuck_force, p.friction.breakaway_force + 1e-9);
+    EXPECT_LE(worst_excess, 1e-6) << config::to_string(fm);
     EXPECT_GT(max_stuck_force, 0.5 * p.friction.breakaway_force);
   }
+}
+
+// A rough road under eq. 9, whose Coulomb term mu Mw Xw''/tan(alpha) can
+// exceed the breakaway force: breakaway only into a consistent slip, so the
+// events stay few (no storm of zero-length phases).
+TEST(Rig, GeneralFrictionOnRoughRoadHasNoEventStorm) {
+  auto p = table();
+  p.friction.model = config::FrictionModel::General;
+  Rig rig(p, Mode::Active);
+  const Fn xr = [](double t) {
+    double x = 0;
+    for (int k = 1; k <= 40; ++k) x += 2e-3 / k * std::sin(2 * kPi * 1.7 * k * t + 0.3 * k * k);
+    return x;
+  };
+  const Fn vr = [](double t) {
+    double v = 0;
+    for (int k = 1; k <= 40; ++k) v += 2e-3 / k * 2 * kPi * 1.7 * k * std::cos(2 * kPi * 1.7 * k * t + 0.3 * k * k);
+    return v;
+  };
+  long toggles = 0;
+  bool last = true;
+  drive(rig, xr, vr, zero, 3.0, 1e-3, [&](const Rig& r) {
+    toggles += r.state().stuck != last;
+    last = r.state().stuck;
+  });
+  const auto st = rig.stats();
+  EXPECT_GT(st.root_events, 5);
+  EXPECT_LT(st.root_events, 300);
+  EXPECT_LE(toggles, st.root_events);
 }
 
 // The exact (forward-differentiated) Jacobian against central differences,

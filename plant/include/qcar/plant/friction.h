@@ -19,7 +19,14 @@
 //      F_applied = F_unit - Bv (Xb' - Xw')
 //    (F_unit = Fhyd cos(a -+ da) on the active rig; the passive unit's
 //    spring force on the passive rig) is held by the bearings, F = F_applied,
-//    as long as |F_applied| <= breakaway_force.
+//    as long as |F_applied| <= breakaway_force - and beyond it while no
+//    slip direction is consistent, i.e. while the slipping friction at
+//    Xb' = 0 (Stribeck static force, or eq. 9's Coulomb term) would push
+//    the body back against the force on it. The body breaks away into the
+//    consistent direction; when it stops while slipping it sticks if the
+//    bearing holds, else continues in a consistent direction. (Without
+//    this rule eq. 9's Coulomb term could alternate slip directions at
+//    Xb' = 0 with zero-length phases.)
 //
 // The functions are templates so that the rig's automatic-differentiation
 // Jacobian sees exactly the same expressions; use them with double.

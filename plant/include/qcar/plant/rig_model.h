@@ -58,6 +58,9 @@ struct RigOutputs {
   double ab = 0, aw = 0; ///< accelerations [m/s^2]
   double vw = 0;         ///< wheel velocity [m/s]
   double ua = 0;         ///< valve voltage after the limit [V]
+  /// Mb Xb'' the body would have slipping up (+1) / down (-1) from this
+  /// state (0 without friction): slipping in s is consistent when s net_s > 0.
+  double net_up = 0, net_down = 0;
 };
 
 class RigModel {
@@ -81,7 +84,8 @@ class RigModel {
   RigOutputs outputs(double t, const double* y, const RigInputs& in, const Phase& ph) const;
 
   /// Root function of the phase: s Xb' while slipping (falls through 0 when
-  /// the body stops), |F_applied| - breakaway while stuck (rises through 0 at breakaway).
+  /// the body stops); while stuck min(|F_applied| - breakaway, max(net_up,
+  /// -net_down)), rising through 0 at breakaway into a consistent slip.
   double root(double t, const double* y, const RigInputs& in, const Phase& ph) const;
   /// CVODE root direction for the phase (-1 slipping, +1 stuck).
   static int root_direction(const Phase& ph) { return ph.stuck ? 1 : -1; }
