@@ -13,6 +13,8 @@
 #include "qcar/idl/dds.h"
 #include "qcar/recorder/cdr.h"
 #include "qcar/recorder/mcap.h"
+#include "recorder_node.h"
+#include <fstream>
 
 extern char** environ;
 
@@ -161,4 +163,81 @@ TEST_F(RecorderApp, SigkillLeavesAStreamReadableFileLosingAtMostTheOpenChunk) {
   const auto r = mc::recover(out, fixed);
   EXPECT_EQ(r.messages, pub.m.size());
   EXPECT_TRUE(mc::has_valid_summary(mc::load_file(fixed)));
+}
+
+namespace {
+
+// An MCAP file of n measurements `dt_ms` apart, as qcar-recorder writes them.
+std::vector<qcar::msg::Measurement> write_measurements(const std::string& path, std::size_t n, double dt_ms) {
+  mc::Writer w(path);
+  const std::string idl = qcar::recorder_app::qcar_idl_text();
+  const auto s = w.add_schema("qcar::msg::Measurement", "omgidl",
+                              mc::ByteSpan(reinterpret_cast<const std::uint8_t*>(idl.data()), idl.size()));
+  const auto c = w.add_channel(s, "qcar/measurement", "cdr", {});
+  qcar::msg::MeasurementPubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.m_typeSize);
+  std::vector<qcar::msg::Measurement> out;
+  for (std::size_t k = 0; k < n; ++k) {
+    qcar::msg::Measurement m;
+    m.rig(1);
+    m.seq(k);
+    m.t(1e-3 * dt_ms * static_cast<double>(k));
+    m.xb(std::cos(0.1 * static_cast<double>(k)) * 1e-3);
+    m.ab(1.0 / 3.0 + static_cast<double>(k));
+    payload.length = 0;
+    payload.pos = 0;
+    EXPECT_TRUE(type.serialize(&m, &payload));
+    const auto t = static_cast<std::uint64_t>(1e6 * dt_ms * static_cast<double>(k)) + 5'000'000'000ull;
+    w.write(mc::MessageView{c, static_cast<std::uint32_t>(k), t, t, mc::ByteSpan(payload.data, payload.length)});
+    out.push_back(m);
+  }
+  w.close();
+  return out;
+}
+
+}  // namespace
+
+TEST_F(RecorderApp, ReplayPublishesTheRecordingWithScaledTiming) {
+  const int domain = qi::private_domain(37);
+  const auto file = (dir_ / "replay.mcap").string();
+  const auto sent = write_measurements(file, 200, 5.0);  // 0.995 s recorded
+  qi::Participant p(domain, qi::Transport::Shm, "replay-test-sub");
+  auto r = p.reader<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>(
+      qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", false, qi::Transport::Shm));
+  Child rep({QCAR_REPLAY_BIN, file, "--domain", std::to_string(domain), "--rate", "4", "--wait-readers", "1",
+             "--profiles", QCAR_PROFILES_FILE});
+  ASSERT_GT(rep.pid, 0);
+  std::vector<qcar::msg::Measurement> got;
+  std::chrono::steady_clock::time_point first, last;
+  const auto end = std::chrono::steady_clock::now() + 30s;
+  while (got.size() < sent.size() && std::chrono::steady_clock::now() < end) {
+    r.wait(100ms);
+    qcar::msg::Measurement m;
+    while (r.take(m)) {
+      last = std::chrono::steady_clock::now();
+      if (got.empty()) first = last;
+      got.push_back(m);
+    }
+  }
+  ASSERT_EQ(rep.wait_exit(20s), 0);
+  ASSERT_EQ(got.size(), sent.size());
+  for (std::size_t k = 0; k < sent.size(); ++k) {
+    ASSERT_EQ(got[k].seq(), sent[k].seq());
+    ASSERT_EQ(got[k].xb(), sent[k].xb());
+    ASSERT_EQ(got[k].ab(), sent[k].ab());
+  }
+  const double span = std::chrono::duration<double>(last - first).count();
+  EXPECT_GT(span, 0.995 / 4 * 0.9);  // the recorded 0.995 s at --rate 4
+  EXPECT_LT(span, 0.995 / 4 + 0.5);
+}
+
+TEST_F(RecorderApp, ReplayRefusesCorruptAndForeignFiles) {
+  const auto bad = (dir_ / "bad.mcap").string();
+  std::ofstream(bad) << "definitely not MCAP";
+  Child a({QCAR_REPLAY_BIN, bad, "--profiles", QCAR_PROFILES_FILE});
+  EXPECT_EQ(a.wait_exit(20s), 2);
+  const auto file = (dir_ / "ok.mcap").string();
+  write_measurements(file, 10, 1.0);
+  Child b({QCAR_REPLAY_BIN, file, "--topics", "qcar/nope", "--profiles", QCAR_PROFILES_FILE});
+  EXPECT_EQ(b.wait_exit(20s), 2);
 }
