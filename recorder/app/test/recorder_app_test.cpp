@@ -198,35 +198,28 @@ std::vector<qcar::msg::Measurement> write_measurements(const std::string& path, 
 }  // namespace
 
 TEST_F(RecorderApp, ReplayPublishesTheRecordingWithScaledTiming) {
+  // Replay a recording while qcar-recorder records it again: the CDR bytes
+  // must come back identical, spread over the recorded time / --rate.
   const int domain = qi::private_domain(37);
   const auto file = (dir_ / "replay.mcap").string();
   const auto sent = write_measurements(file, 200, 5.0);  // 0.995 s recorded
-  qi::Participant p(domain, qi::Transport::Shm, "replay-test-sub");
-  auto r = p.reader<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>(
-      qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", false, qi::Transport::Shm));
+  const auto again = (dir_ / "again.mcap").string();
+  Child rec(args(again, domain));
+  ASSERT_GT(rec.pid, 0);
   Child rep({QCAR_REPLAY_BIN, file, "--domain", std::to_string(domain), "--rate", "4", "--wait-readers", "1",
              "--profiles", QCAR_PROFILES_FILE});
   ASSERT_GT(rep.pid, 0);
-  std::vector<qcar::msg::Measurement> got;
-  std::chrono::steady_clock::time_point first, last;
-  const auto end = std::chrono::steady_clock::now() + 30s;
-  while (got.size() < sent.size() && std::chrono::steady_clock::now() < end) {
-    r.wait(100ms);
-    qcar::msg::Measurement m;
-    while (r.take(m)) {
-      last = std::chrono::steady_clock::now();
-      if (got.empty()) first = last;
-      got.push_back(m);
-    }
-  }
-  ASSERT_EQ(rep.wait_exit(20s), 0);
-  ASSERT_EQ(got.size(), sent.size());
-  for (std::size_t k = 0; k < sent.size(); ++k) {
-    ASSERT_EQ(got[k].seq(), sent[k].seq());
-    ASSERT_EQ(got[k].xb(), sent[k].xb());
-    ASSERT_EQ(got[k].ab(), sent[k].ab());
-  }
-  const double span = std::chrono::duration<double>(last - first).count();
+  ASSERT_EQ(rep.wait_exit(30s), 0);
+  std::this_thread::sleep_for(300ms);
+  ::kill(rec.pid, SIGTERM);
+  ASSERT_EQ(rec.wait_exit(10s), 0);
+  const auto original = mc::read_all(mc::load_file(file), file);
+  const auto replayed = mc::read_all(mc::load_file(again), again);
+  ASSERT_EQ(replayed.messages.size(), sent.size());
+  for (std::size_t k = 0; k < sent.size(); ++k) ASSERT_EQ(replayed.messages[k].data, original.messages[k].data) << k;
+  // The replay's pacing shows in the source timestamps (publish_time).
+  const double span =
+      static_cast<double>(replayed.messages.back().publish_time - replayed.messages.front().publish_time) * 1e-9;
   EXPECT_GT(span, 0.995 / 4 * 0.9);  // the recorded 0.995 s at --rate 4
   EXPECT_LT(span, 0.995 / 4 + 0.5);
 }
