@@ -12,6 +12,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <deque>
 #include <stdexcept>
@@ -59,6 +60,14 @@ struct Sample {
   double t, xr, vr, xb, vb, xw, vw;
 };
 
+/// CVODE's name of a return flag (the library mallocs the string).
+std::string flag_name(int flag) {
+  char* s = CVodeGetReturnFlagName(flag);
+  std::string name = s ? s : "unknown flag";
+  std::free(s);
+  return name;
+}
+
 double hermite(double t, double t0, double t1, double y0, double d0, double y1, double d1) {
   return Hermite{t0, t1, y0, y1, d0, d1}.value(t);
 }
@@ -92,7 +101,7 @@ struct Rig::Impl {
   void check(int flag, const char* what) const {
     if (flag < 0)
       throw std::runtime_error(fmt::format("Rig({}): {} failed: {}{}", to_string(mode), what,
-                                           CVodeGetReturnFlagName(flag),
+                                           flag_name(flag),
                                            last_error.empty() ? "" : " - " + last_error));
   }
 
@@ -303,7 +312,7 @@ struct Rig::Impl {
       if (flag < 0)
         throw std::runtime_error(fmt::format(
             "Rig::advance({}): CVode failed at t = {:.9g} s integrating to {:.9g} s: {}{}",
-            to_string(mode), t, t1, CVodeGetReturnFlagName(flag),
+            to_string(mode), t, t1, flag_name(flag),
             last_error.empty() ? "" : " - " + last_error));
       if (flag == CV_ROOT_RETURN) on_event(t);
     }
