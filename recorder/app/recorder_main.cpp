@@ -33,6 +33,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
   app.add_option("--profiles", profiles, "QoS profiles XML (default: $QCAR_PROFILES or ../share/qcar/qcar_profiles.xml)");
   app.add_option("--name", o.name, "DDS participant name");
+  app.add_option("--batch-us", o.batch_us, "Wait this long after a wake-up before draining [us] (0: drain at once)")
+      ->check(CLI::Range(0, 50000));
+  app.add_option("--history", o.history_depth, "Reader history depth per instance")->check(CLI::Range(16, 1 << 20));
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive a launching `qcar run`

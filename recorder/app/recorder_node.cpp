@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstring>
 #include <memory>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -219,6 +220,10 @@ RecorderResult RecorderNode::run() {
     const auto rc = im.waitset.wait(active, eprosima::fastrtps::Duration_t(0, 20'000'000));
     if (rc != ReturnCode_t::RETCODE_OK && rc != ReturnCode_t::RETCODE_TIMEOUT)
       throw idl::DdsError(fmt::format("qcar-recorder: WaitSet::wait failed (code {})", rc()));
+    // Batch: let a few samples gather before draining (the readers' deep
+    // histories hold them), instead of one wake-up per sample.
+    if (rc == ReturnCode_t::RETCODE_OK && im.o.batch_us > 0)
+      std::this_thread::sleep_for(std::chrono::microseconds(im.o.batch_us));
     for (auto& t : im.taps) t->drain(im.writer);
     im.writer.flush_if_due(static_cast<std::uint64_t>(idl::realtime_ns()));
   }

@@ -30,6 +30,7 @@ struct RecorderOptions {
   double duration = -1;                 ///< [s]; < 0: until SIGINT/SIGTERM
   std::string name = "recorder";
   std::int32_t history_depth = 8192;    ///< reader history per instance (>= 0.8 s at 10 kHz)
+  int batch_us = 0;                     ///< after a wake-up, wait this long before draining (fewer wake-ups)
 };
 
 struct TopicCounters {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,6 +29,7 @@ namespace {
 
 struct Child {
   pid_t pid = -1;
+  double cpu_s = 0;  ///< user + system CPU of the child, once reaped
   explicit Child(const std::vector<std::string>& args) {
     std::vector<char*> argv;
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -38,9 +40,12 @@ struct Child {
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
       int st = 0;
-      const pid_t r = ::waitpid(pid, &st, WNOHANG);
+      struct rusage ru {};
+      const pid_t r = ::wait4(pid, &st, WNOHANG, &ru);
       if (r == pid) {
         pid = -1;
+        cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
         return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
       }
       std::this_thread::sleep_for(10ms);
@@ -137,6 +142,8 @@ TEST_F(RecorderApp, SigtermClosesAFileWithEverythingPublished) {
   const auto pub = publish(domain, 1500, 2000.0);
   ::kill(rec.pid, SIGTERM);
   ASSERT_EQ(rec.wait_exit(10s), 0);
+  std::printf("qcar-recorder CPU: %.3f s for 1500 messages at 2 kHz (%.1f us per message, start-up included)\n",
+              rec.cpu_s, 1e6 * rec.cpu_s / 1500);
   const auto bytes = mc::load_file(out);
   const auto f = mc::read_all(bytes, out);
   EXPECT_FALSE(f.scan.truncated) << f.scan.truncation;
