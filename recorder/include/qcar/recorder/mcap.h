@@ -232,7 +232,7 @@ class Writer {
 struct ReadOptions {
   /// Refuse chunks claiming more than this many uncompressed bytes (guards
   /// memory against a corrupt size field).
-  std::uint64_t max_chunk_uncompressed = 1ull << 30;
+  std::uint64_t max_chunk_uncompressed = 256ull << 20;
   bool verify_crcs = true;
 };
 
