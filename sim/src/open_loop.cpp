@@ -6,22 +6,6 @@
 #include "qcar/plant/input.h"
 
 namespace qcar::sim {
-namespace {
-
-// Centred-difference slopes (one-sided at the ends): the C1 cubic Hermite
-// through the samples. Only an interpolation slope: the model itself never
-// uses Xr' (the wheel is in momentum form), so noise in xr is not amplified.
-std::vector<double> hermite_slopes(const std::vector<double>& t, const std::vector<double>& y) {
-  const std::size_t n = y.size();
-  std::vector<double> d(n, 0.0);
-  if (n < 2) return d;
-  d[0] = (y[1] - y[0]) / (t[1] - t[0]);
-  d[n - 1] = (y[n - 1] - y[n - 2]) / (t[n - 1] - t[n - 2]);
-  for (std::size_t i = 1; i + 1 < n; ++i) d[i] = (y[i + 1] - y[i - 1]) / (t[i + 1] - t[i - 1]);
-  return d;
-}
-
-}  // namespace
 
 recorder::MeasuredData simulate_inputs(const config::Params& params, plant::Mode mode,
                                        const recorder::MeasuredData& in) {
@@ -32,9 +16,9 @@ recorder::MeasuredData simulate_inputs(const config::Params& params, plant::Mode
     throw recorder::FormatError(fmt::format("{}: mode active needs a 'ua' column", in.origin));
   const std::vector<double> zeros(t.size(), 0.0);
   const auto& ua = active ? in.col("ua") : zeros;
-  const auto dxr = hermite_slopes(t, xr);
+  const auto dxr = plant::centred_slopes(t, xr);
   const bool hold_ua = in.input_hold == recorder::InputHold::Zoh;
-  const auto dua = hold_ua ? zeros : hermite_slopes(t, ua);
+  const auto dua = hold_ua ? zeros : plant::centred_slopes(t, ua);
 
   plant::Rig rig(params, mode);
   rig.reset(t[0], xr[0]);

@@ -12,6 +12,8 @@
 // same samples with the same functions, which is what makes a lockstep DDS
 // run bit-identical to `qcar simulate`.
 
+#include <vector>
+
 namespace qcar::plant {
 
 struct Hermite {
@@ -42,5 +44,20 @@ struct Hermite {
     return g00 * y0 + g10 * d0 + g01 * y1 + g11 * d1;
   }
 };
+
+/// Slopes for a C1 cubic Hermite through sampled data (t_i, y_i): centred
+/// differences, one-sided at the ends (convention 8). Used for measured
+/// inputs by `qcar simulate --inputs` and `qcar diagnose` alike, so both
+/// drive the model with the same interpolant. An interpolation slope only:
+/// the model never uses Xr' (the wheel is in momentum form).
+inline std::vector<double> centred_slopes(const std::vector<double>& t, const std::vector<double>& y) {
+  const std::size_t n = y.size();
+  std::vector<double> d(n, 0.0);
+  if (n < 2 || t.size() != n) return d;
+  d[0] = (y[1] - y[0]) / (t[1] - t[0]);
+  d[n - 1] = (y[n - 1] - y[n - 2]) / (t[n - 1] - t[n - 2]);
+  for (std::size_t i = 1; i + 1 < n; ++i) d[i] = (y[i + 1] - y[i - 1]) / (t[i + 1] - t[i - 1]);
+  return d;
+}
 
 }  // namespace qcar::plant
