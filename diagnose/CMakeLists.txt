@@ -13,12 +13,9 @@ add_library(qcar_diagnose
   src/cli.cpp)
 add_library(qcar::diagnose ALIAS qcar_diagnose)
 target_include_directories(qcar_diagnose PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# Only the header-only qcar::sim::UsageError of sim/cli.h: qcar_sim links
-# this library for its subcommand, so a link back would be a cycle.
-target_include_directories(qcar_diagnose PRIVATE ${PROJECT_SOURCE_DIR}/sim/include)
 target_link_libraries(qcar_diagnose
   PUBLIC qcar::config qcar::plant qcar::recorder qcar::road
-  PRIVATE Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
+  PRIVATE qcar::sim Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
 set_target_properties(qcar_diagnose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(BUILD_TESTING)
@@ -28,9 +25,8 @@ if(BUILD_TESTING)
   gtest_discover_tests(diagnose_stats_test PROPERTIES LABELS "diagnose;unit")
 
   add_executable(diagnose_pipeline_test test/pipeline_test.cpp)
-  target_link_libraries(diagnose_pipeline_test PRIVATE qcar::diagnose CLI11::CLI11 nlohmann_json::nlohmann_json
-                        GTest::gtest_main)
-  target_include_directories(diagnose_pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/sim/include)
+  target_link_libraries(diagnose_pipeline_test PRIVATE qcar::diagnose qcar::sim CLI11::CLI11
+                        nlohmann_json::nlohmann_json GTest::gtest_main)
   gtest_discover_tests(diagnose_pipeline_test PROPERTIES LABELS "diagnose" TIMEOUT 300)
 
   # Hidden-effect tests: each generates a record and runs a full diagnosis

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -16,6 +17,7 @@
 #include "qcar/diagnose/generate.h"
 #include "qcar/diagnose/json.h"
 #include "qcar/diagnose/report.h"
+#include "qcar/recorder/tools.h"
 #include "qcar/sim/cli.h"
 
 namespace qcar::diagnose {
@@ -62,10 +64,20 @@ void run_diagnose(const DiagnoseArgs& a) {
   config::Params base;
   plant::Mode mode;
   try {
-    if (a.input.size() > 5 && a.input.substr(a.input.size() - 5) == ".mcap")
-      throw sim::UsageError(fmt::format("{}: MCAP input is not supported by this build of qcar diagnose; "
-                                        "export the recording to the measured-data CSV", a.input));
-    m = recorder::read_measured_csv(a.input);
+    if (a.input.size() > 5 && a.input.substr(a.input.size() - 5) == ".mcap") {
+      // A recording: its measured-data table as `qcar record export` builds
+      // it (the command the controller actually sent becomes ua).
+      std::ostringstream log;
+      try {
+        m = recorder::export_measured(a.input, recorder::ExportOptions{}, log);
+      } catch (const std::runtime_error& e) {
+        throw sim::UsageError(e.what());
+      }
+      if (!a.quiet && !log.str().empty()) std::fprintf(stderr, "qcar diagnose: %s", log.str().c_str());
+      m.origin = a.input;
+    } else {
+      m = recorder::read_measured_csv(a.input);
+    }
     base = a.params.empty() ? config::reference_params() : config::load_params_file(a.params);
     mode = resolve_mode(m, a.mode.empty() ? std::nullopt : std::optional<std::string>(a.mode));
   } catch (const recorder::FormatError& e) {

@@ -20,6 +20,7 @@
 #include "qcar/diagnose/json.h"
 #include "qcar/diagnose/report.h"
 #include "qcar/sim/cli.h"
+#include "qcar/sim/open_loop.h"
 
 namespace qcar::diagnose {
 namespace {
@@ -68,7 +69,9 @@ TEST(Replay, StartsAtRestAndFollowsTheInput) {
   const auto tr = replay(config::reference_params(), in, 200, true);
   EXPECT_EQ(tr.rows, 200u);
   EXPECT_EQ(tr.at(Channel::Xb).size(), 200u);
-  EXPECT_NEAR(tr.at(Channel::Xb)[0], 0.0, 1e-12);
+  // At rest in static equilibrium with the road at its first sample.
+  EXPECT_NEAR(tr.at(Channel::Xb)[0], m.col("xr")[0], 1e-12);
+  EXPECT_NEAR(tr.at(Channel::Xw)[0], m.col("xr")[0], 1e-12);
   // Slopes: centred differences, one-sided at the ends.
   const std::vector<double> t = {0, 1, 2, 3}, y = {0, 1, 4, 9};
   const auto d = hermite_slopes(t, y);
@@ -76,6 +79,25 @@ TEST(Replay, StartsAtRestAndFollowsTheInput) {
   EXPECT_DOUBLE_EQ(d[1], 2.0);
   EXPECT_DOUBLE_EQ(d[2], 4.0);
   EXPECT_DOUBLE_EQ(d[3], 5.0);
+}
+
+TEST(Replay, AgreesWithSimulateInputsBitForBit) {
+  // The same input interpolation as `qcar simulate --inputs`, both hold modes.
+  for (bool zoh : {false, true}) {
+    GenerateSpec g;
+    g.mode = plant::Mode::Active;
+    g.truth = config::reference_params();
+    g.road = "iso:D:50:2";
+    g.duration = 1.0;
+    g.rate = 500.0;
+    g.ua_zoh = zoh;
+    const auto m = generate(g);
+    const auto ours = replay(config::reference_params(), make_replay_input(m, plant::Mode::Active));
+    const auto lead = sim::simulate_inputs(config::reference_params(), plant::Mode::Active, m);
+    for (Channel c : {Channel::Xb, Channel::Xw, Channel::Fhyd, Channel::P1, Channel::Xs})
+      for (std::size_t i = 0; i < m.rows(); ++i)
+        ASSERT_EQ(ours.at(c)[i], lead.col(to_string(c))[i]) << to_string(c) << " row " << i << " zoh " << zoh;
+  }
 }
 
 TEST(BadInput, ModeThatDoesNotMatchTheColumnsIsRefused) {
