@@ -5,6 +5,7 @@
 // processes published or wrote, never on their printed text alone.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -160,18 +161,22 @@ TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
 // Issue 3 item 6: swap and failover with real processes in real time.
 // Controller A (strength 10) runs from the start; B (strength 20) starts
 // mid-run and takes over with at most one period without a fresh command;
-// B is SIGKILLed and A takes over within the liveliness lease (100 ms) plus
-// one announcement period and scheduling slack.
+// B is SIGKILLed and A takes over within the liveliness lease (250 ms) plus
+// one announcement period and scheduling slack. At 250 Hz: the test shares
+// two cores with the rest of the suite, and a 4 ms period leaves the
+// scheduler room; the ownership logic does not depend on the rate.
 TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   TempDir dir;
   const int domain = qi::private_domain(61);
-  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  const double rate = 250;
+  const auto rt = std::vector<std::string>{"--qos", "realtime", "--rate", "250"};
   qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
   qi::Process a(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 dir / "a.log");
   qi::Process plant(bin("qcar-plant"),
-                    common(domain) + std::vector<std::string>{"--realtime", "--duration", "6", "--out", dir / "sig.csv",
-                                                              "--summary", dir / "sum.json", "--fallback-after", "0.5"},
+                    common(domain) + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "6", "--out",
+                                                              dir / "sig.csv", "--summary", dir / "sum.json",
+                                                              "--fallback-after", "0.5"},
                     dir / "plant.log");
   std::this_thread::sleep_for(2000ms);
   qi::Process b(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "20", "--id", "2"},
@@ -194,10 +199,22 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
   const long a1 = first_row_with(ctl, 1, b0);
   ASSERT_GT(a1, b0) << "controller A never took back over after B was killed";
-  // The last row B drove, then A again within the lease (100 ms = 100 periods) + slack.
+  // The last row B drove, then A again within the lease (250 ms: participant and
+  // writer liveliness; Fast DDS 2.9 hands an instance over when the dead writer's
+  // participant lease expires) + one announcement (50 ms) + slack.
+  const auto& on_time = d.col("on_time");
   long b_last = a1 - 1;
-  while (b_last > b0 && ctl[b_last] != 2) --b_last;
-  EXPECT_LE(a1 - b_last, 100 + 20 + 60) << "failover took " << (a1 - b_last) << " periods";
+  while (b_last > b0 && !(ctl[b_last] == 2 && on_time[b_last] == 1)) --b_last;
+  EXPECT_LE(static_cast<double>(a1 - b_last), (0.250 + 0.050 + 0.060) * rate)
+      << "failover took " << (a1 - b_last) << " periods";
+  std::printf("takeover: last A seq %.0f, first B seq %.0f; failover: %ld periods (%.0f ms)\n", seq[b0 - 1], seq[b0],
+              a1 - b_last, 1000.0 * static_cast<double>(a1 - b_last) / rate);
+  // No flapping: B drove every period from its takeover to its death.
+  long others = 0, first_other = -1;
+  for (long k = b0; k <= b_last; ++k)
+    if (ctl[k] != 2.0 && others++ == 0) first_other = k;
+  EXPECT_EQ(others, 0) << "rows not driven by B while it owned the rig, first at " << first_other << ": controller "
+                       << (first_other >= 0 ? ctl[first_other] : -1.0);
   // Only A drives after the failover.
   EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
 }
@@ -262,24 +279,26 @@ TEST(Rejection, NanCommandAndNanMeasurementAreRefusedAndProcessesKeepRunning) {
     qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "5", "--stay"},
                     dir / "ctl.log");
     ASSERT_TRUE(mw.wait_matched(1, 20s));
-    ASSERT_TRUE(cr.wait_matched(1, 20s));
     std::this_thread::sleep_for(200ms);
     msg::Measurement m;
     m.seq(1);
     m.t(0.001);
     m.xb(std::numeric_limits<double>::quiet_NaN());
     mw.write(m);
+    // Then a valid one, re-sent like the plant does until it is answered (the
+    // controller creates its command writer on its first valid measurement).
     m.seq(2);
     m.t(0.002);
     m.xb(0.001);
-    mw.write(m);
     msg::ActuatorCommand c;
     std::vector<std::uint64_t> answered;
-    const auto end = std::chrono::steady_clock::now() + 10s;
+    const auto end = std::chrono::steady_clock::now() + 20s;
     while (answered.empty() && std::chrono::steady_clock::now() < end) {
-      cr.wait(100ms);
+      mw.write(m);
+      cr.wait(200ms);
       while (cr.take(c)) answered.push_back(c.seq());
     }
+    answered.erase(std::unique(answered.begin(), answered.end()), answered.end());
     ASSERT_EQ(answered, std::vector<std::uint64_t>{2}) << "the NaN measurement must get no answer, the next one must";
     EXPECT_TRUE(std::isfinite(c.ua()));
     EXPECT_TRUE(ctl.running()) << "the controller must keep running";

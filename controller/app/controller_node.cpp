@@ -27,20 +27,32 @@ struct ControllerNode::Impl {
   msg::ActuatorCommand last;
   Clock::time_point last_status{};
   msg::ProcessState pstate = msg::ProcessState::STARTING;
+  std::optional<double> scale;
+  bool have_writer = false;
+
+  /// The command writer is created on the first measurement: a stronger
+  /// controller becomes the instance's owner as soon as the plant sees its
+  /// live writer, so it must be able to answer by then (no takeover gap).
+  void ensure_writer() {
+    if (have_writer) return;
+    // The ownership strength is the one QoS value set here: it is what makes
+    // this process stronger or weaker than the others on the same topic.
+    cmd_w = part.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+        idl::topic::command, idl::endpoint_profile(idl::profile_set(o.timing), "command", true, o.transport),
+        o.strength, scale);
+    have_writer = true;
+  }
 
   explicit Impl(ControllerOptions opt)
       : o(std::move(opt)),
         law(controller::make_law(o.law, o.params)),
         part(o.domain, o.transport, o.name) {
     const std::string set = idl::profile_set(o.timing);
-    const std::optional<double> deadline =
-        o.timing == idl::Timing::Lockstep ? std::nullopt : std::optional<double>(1.0 / o.params.simulation.control_rate);
+    // Deadline and lifespan follow the control period (the file states them for 1 kHz).
+    const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
     meas_r = part.reader<msg::Measurement, msg::MeasurementPubSubType>(
-        idl::topic::measurement, idl::endpoint_profile(set, "measurement", false, o.transport), deadline);
-    // The ownership strength is the one QoS value set here: it is what makes
-    // this process stronger or weaker than the others on the same topic.
-    cmd_w = part.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
-        idl::topic::command, idl::endpoint_profile(set, "command", true, o.transport), o.strength, deadline);
+        idl::topic::measurement, idl::endpoint_profile(set, "measurement", false, o.transport), time_scale);
+    scale = time_scale;
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
     status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
   }
@@ -76,6 +88,7 @@ struct ControllerNode::Impl {
                    o.name.c_str(), static_cast<unsigned long long>(m.seq()), why.c_str());
       return;
     }
+    ensure_writer();
     if (have_last && m.seq() == last.seq()) {  // the plant asked again: same answer
       ++c.repeats;
       last.rx_ns(rx_ns);

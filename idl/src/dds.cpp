@@ -177,7 +177,9 @@ dds::Topic* Participant::topic_impl(const std::string& name, dds::TypeSupport ty
 }
 
 namespace {
-eprosima::fastrtps::Duration_t to_duration(double s) {
+eprosima::fastrtps::Duration_t scaled(const eprosima::fastrtps::Duration_t& d, double k) {
+  if (d == eprosima::fastrtps::c_TimeInfinite) return d;
+  const double s = (static_cast<double>(d.seconds) + static_cast<double>(d.nanosec) * 1e-9) * k;
   const auto sec = static_cast<std::int32_t>(s);
   const auto ns = static_cast<std::uint32_t>((s - sec) * 1e9 + 0.5);
   return eprosima::fastrtps::Duration_t(sec, ns);
@@ -185,12 +187,15 @@ eprosima::fastrtps::Duration_t to_duration(double s) {
 }  // namespace
 
 dds::DataWriter* Participant::writer_impl(dds::Topic* t, const std::string& profile,
-                                          std::optional<std::uint32_t> strength, std::optional<double> deadline_s) {
+                                          std::optional<std::uint32_t> strength, std::optional<double> time_scale) {
   dds::DataWriterQos q;
   check(publisher_->get_datawriter_qos_from_profile(profile, q),
         "Participant '" + name_ + "': data writer profile '" + profile + "' for topic " + t->get_name());
   if (strength) q.ownership_strength().value = *strength;
-  if (deadline_s && q.deadline().period != eprosima::fastrtps::c_TimeInfinite) q.deadline().period = to_duration(*deadline_s);
+  if (time_scale) {
+    q.deadline().period = scaled(q.deadline().period, *time_scale);
+    q.lifespan().duration = scaled(q.lifespan().duration, *time_scale);
+  }
   auto* w = publisher_->create_datawriter(t, q);
   if (!w)
     throw DdsError("Participant '" + name_ + "': create_datawriter(topic " + t->get_name() + ", profile " + profile +
@@ -199,11 +204,11 @@ dds::DataWriter* Participant::writer_impl(dds::Topic* t, const std::string& prof
   return w;
 }
 
-dds::DataReader* Participant::reader_impl(dds::Topic* t, const std::string& profile, std::optional<double> deadline_s) {
+dds::DataReader* Participant::reader_impl(dds::Topic* t, const std::string& profile, std::optional<double> time_scale) {
   dds::DataReaderQos q;
   check(subscriber_->get_datareader_qos_from_profile(profile, q),
         "Participant '" + name_ + "': data reader profile '" + profile + "' for topic " + t->get_name());
-  if (deadline_s && q.deadline().period != eprosima::fastrtps::c_TimeInfinite) q.deadline().period = to_duration(*deadline_s);
+  if (time_scale) q.deadline().period = scaled(q.deadline().period, *time_scale);
   auto* r = subscriber_->create_datareader(t, q);
   if (!r)
     throw DdsError("Participant '" + name_ + "': create_datareader(topic " + t->get_name() + ", profile " + profile +

@@ -53,6 +53,10 @@ inline constexpr const char* ping = "qcar/bench/ping";
 inline constexpr const char* pong = "qcar/bench/pong";
 }  // namespace topic
 
+/// The control rate the profile file's deadline and lifespan values are
+/// written for (1 ms periods); see Participant::writer's time_scale.
+inline constexpr double kProfileControlRate = 1000.0;
+
 enum class Transport { Shm, Udp, DataSharing };
 Transport transport_from_string(const std::string& s);  ///< shm|udp|datasharing, throws std::invalid_argument
 std::string to_string(Transport t);
@@ -171,19 +175,20 @@ class Participant {
 
   /// Writer from profile `profile` (full name). `strength`, if given, sets the
   /// ownership strength (the only QoS set in code; see the header comment).
-  /// `deadline_s`, if given, replaces the profile's deadline period (the
-  /// deadline follows --rate).
+  /// `time_scale`, if given, multiplies the profile's deadline period and
+  /// lifespan: the file states them for the default 1 kHz control period,
+  /// and they follow --rate (time_scale = 1000 Hz / rate).
   template <class T, class PubSubType>
   Writer<T> writer(const std::string& topic_name, const std::string& profile,
-                   std::optional<std::uint32_t> strength = {}, std::optional<double> deadline_s = {}) {
+                   std::optional<std::uint32_t> strength = {}, std::optional<double> time_scale = {}) {
     auto* t = topic<PubSubType>(topic_name);
-    return Writer<T>(writer_impl(t, profile, strength, deadline_s), topic_name);
+    return Writer<T>(writer_impl(t, profile, strength, time_scale), topic_name);
   }
   template <class T, class PubSubType>
   Reader<T> reader(const std::string& topic_name, const std::string& profile,
-                   std::optional<double> deadline_s = {}) {
+                   std::optional<double> time_scale = {}) {
     auto* t = topic<PubSubType>(topic_name);
-    return Reader<T>(reader_impl(t, profile, deadline_s), topic_name);
+    return Reader<T>(reader_impl(t, profile, time_scale), topic_name);
   }
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
@@ -192,9 +197,9 @@ class Participant {
   eprosima::fastdds::dds::Topic* topic_impl(const std::string& name, eprosima::fastdds::dds::TypeSupport type);
   eprosima::fastdds::dds::DataWriter* writer_impl(eprosima::fastdds::dds::Topic* t, const std::string& profile,
                                                   std::optional<std::uint32_t> strength,
-                                                  std::optional<double> deadline_s);
+                                                  std::optional<double> time_scale);
   eprosima::fastdds::dds::DataReader* reader_impl(eprosima::fastdds::dds::Topic* t, const std::string& profile,
-                                                  std::optional<double> deadline_s);
+                                                  std::optional<double> time_scale);
 
   Transport transport_;
   std::string name_;
