@@ -49,17 +49,17 @@ struct PlantNode::Impl {
         part(o.domain, o.transport, o.name),
         rig(o.params, o.mode) {
     const std::string set = idl::profile_set(o.timing);
-    const std::optional<double> deadline =
-        o.timing == idl::Timing::Lockstep ? std::nullopt : std::optional<double>(1.0 / o.params.simulation.control_rate);
+    // Deadline and lifespan follow the control period (the file states them for 1 kHz).
+    const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
     meas_w = part.writer<msg::Measurement, msg::MeasurementPubSubType>(
-        idl::topic::measurement, idl::endpoint_profile(set, "measurement", true, o.transport), {}, deadline);
+        idl::topic::measurement, idl::endpoint_profile(set, "measurement", true, o.transport), {}, time_scale);
     state_w = part.writer<msg::PlantState, msg::PlantStatePubSubType>(
         idl::topic::state, idl::endpoint_profile(set, "state", true, o.transport));
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
     road_r = part.reader<msg::RoadSample, msg::RoadSamplePubSubType>(
         idl::topic::road, idl::endpoint_profile(set, "road", false, o.transport));
     cmd_r = part.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
-        idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), deadline);
+        idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), time_scale);
     h = 1.0 / o.params.simulation.control_rate;
   }
 

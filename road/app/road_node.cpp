@@ -30,7 +30,8 @@ struct RoadNode::Impl {
     const std::string set = idl::profile_set(o.timing);
     road_w = part.writer<msg::RoadSample, msg::RoadSamplePubSubType>(
         idl::topic::road, idl::endpoint_profile(set, "road", true, o.transport));
-    // Progress only: no deadline asked, so this reader matches any plant.
+    // Progress only: a deadline 3600 periods long, so this reader matches any
+    // plant and never reports a miss.
     meas_r = part.reader<msg::Measurement, msg::MeasurementPubSubType>(
         idl::topic::measurement, idl::endpoint_profile(set, "measurement", false, o.transport), 3600.0);
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
