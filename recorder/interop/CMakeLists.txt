@@ -28,7 +28,10 @@ target_link_libraries(mcap_interop_test PRIVATE qcar::recorder qcar::idl nlohman
 target_compile_definitions(mcap_interop_test PRIVATE
   QCAR_NODE="${QCAR_NODE}"
   QCAR_READ_MCAP="${QCAR_INTEROP_NPM_DIR}/read_mcap.mjs"
-  QCAR_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/qcar.idl")
+  QCAR_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/qcar.idl"
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+# The real-recording test runs `qcar run` under qcar-recorder (bin/ of this build).
+add_dependencies(mcap_interop_test qcar qcar-plant qcar-road qcar-controller qcar-recorder)
 
 add_test(NAME mcap_interop_npm_ci
          COMMAND ${QCAR_NPM} ci --no-audit --no-fund --loglevel=error

@@ -19,11 +19,13 @@
 // reader recovers.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <memory>
@@ -32,6 +34,9 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <chrono>
+#include <thread>
+#include <tuple>
 #include <sstream>
 #include <string>
 #include <variant>
@@ -40,6 +45,8 @@
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "qcar/idl/dds.h"
+#include "qcar/idl/launch.h"
+#include "qcar/recorder/cdr.h"
 #include "qcar/recorder/mcap.h"
 #include "qcarPubSubTypes.h"
 
@@ -277,9 +284,17 @@ struct NodeRun {
   std::string out;
 };
 
+/// The node found at configure time, or $QCAR_INTEROP_NODE (to try another node version).
+std::string node_exe() {
+  const char* env = std::getenv("QCAR_INTEROP_NODE");
+  return env && *env ? env : QCAR_NODE;
+}
+
 NodeRun run_node(const std::string& file, const std::string& mode = "auto") {
-  const std::string cmd = std::string("'") + QCAR_NODE + "' '" + QCAR_READ_MCAP + "' --reader " + mode + " '" +
-                          file + "'";
+  std::string cmd;  // appended piecewise: GCC 12 warns falsely (-Wrestrict) on "..." + std::string chains
+  for (const std::string& part : {std::string("'"), node_exe(), std::string("' '"), std::string(QCAR_READ_MCAP),
+                                  std::string("' --reader "), mode, std::string(" '"), file, std::string("'")})
+    cmd += part;
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) throw std::runtime_error("interop_test: popen failed: " + cmd);
   NodeRun r;
@@ -585,5 +600,146 @@ TEST_F(McapInterop, ReaderFailuresMakeTheScriptFail) {
   const auto r = run_node(short_file);
   EXPECT_NE(r.exit_code, 0) << "a 20-byte Measurement decoded: " << r.out.substr(0, 300);
 }
+
+#ifdef QCAR_BIN_DIR
+// ------------------------------------------------------------ a real recording
+
+/// Compares the npm readers' decoding of every message of `file` with qcar's
+/// own decoder (cdr.h, from the same embedded schema): same messages, same
+/// fields, same values bit for bit. Returns the number of messages compared.
+std::size_t expect_same_as_qcar(const json& out, const mc::McapFile& own) {
+  namespace cdr = qcar::recorder::cdr;
+  struct Decoder {
+    cdr::TypeSet types;
+    const cdr::StructType* type = nullptr;
+  };
+  std::map<std::uint16_t, Decoder> decoders;
+  for (const auto& [id, c] : own.channels) {
+    const auto& s = own.schemas.at(c.schema_id);
+    auto& d = decoders[id];
+    d.types = cdr::TypeSet::parse(std::string(s.data.begin(), s.data.end()), s.name);
+    d.type = &d.types.find(s.name);
+  }
+  using Key = std::tuple<std::uint16_t, std::uint64_t, std::uint32_t>;  // channel, log time, sequence
+  std::map<Key, const mc::Message*> by_key;
+  for (const auto& m : own.messages) EXPECT_TRUE(by_key.emplace(Key{m.channel_id, m.log_time, m.sequence}, &m).second);
+
+  std::size_t compared = 0, mismatches = 0;
+  EXPECT_EQ(out.at("channels").size(), own.channels.size());
+  for (const auto& c : out.at("channels")) {
+    const auto id = c.at("id").get<std::uint16_t>();
+    const auto& d = decoders.at(id);
+    for (const auto& m : c.at("messages")) {
+      const Key key{id, m.at("log_time").get<std::uint64_t>(), m.at("sequence").get<std::uint32_t>()};
+      const auto it = by_key.find(key);
+      const auto where = c.at("topic").get<std::string>() + " sequence " + std::to_string(std::get<2>(key));
+      const auto fail = [&](const std::string& what) {
+        if (++mismatches <= 20) ADD_FAILURE() << where << ": " << what;
+      };
+      if (it == by_key.end()) {
+        fail("not in the file as qcar reads it");
+        continue;
+      }
+      if (m.at("publish_time").get<std::uint64_t>() != it->second->publish_time) fail("publish_time differs");
+      const cdr::Fields f = cdr::decode(d.types, *d.type, it->second->data);
+      const json& got = m.at("data");
+      if (got.size() != f.size()) fail("decoded " + describe(got) + ": qcar decodes " + std::to_string(f.size()) + " fields");
+      for (std::size_t i = 0; i < f.size() && i < d.type->members.size(); ++i) {
+        const auto& [name, v] = f[i];
+        const auto& member = d.type->members[i];  // qcar's topic types: flat structs, one field per member
+        if (!got.contains(name)) {
+          fail("no field '" + name + "'");
+          continue;
+        }
+        std::string why;
+        if (member.kind == cdr::Kind::Enum) {
+          const auto& e = d.types.enums().at(member.type).enumerators;
+          const json& g = got.at(name);
+          why = g.is_number_unsigned() && g.get<std::size_t>() < e.size() && e[g.get<std::size_t>()] == std::get<std::string>(v)
+                    ? ""
+                    : "enum: want " + std::get<std::string>(v) + ", got " + describe(g);
+        } else {
+          why = std::visit([&](const auto& x) { return compare(Value(x), got.at(name)); }, v);
+        }
+        if (!why.empty()) fail(name + ": " + why);
+      }
+      ++compared;
+    }
+  }
+  EXPECT_EQ(mismatches, 0u) << "the npm readers decode differently from qcar's decoder (first 20 shown)";
+  return compared;
+}
+
+// `qcar run` of a 1 s default scenario, recorded by qcar-recorder on the
+// run's domain: the npm readers decode the whole file, as qcar reads it.
+TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
+  using namespace std::chrono_literals;
+  const std::string bin = QCAR_BIN_DIR;
+  const int domain = 120 + static_cast<int>(::getpid() % 100);
+  const auto file = path("run.mcap");
+  const auto rec_log = path("recorder.log");
+  qcar::idl::Process rec(bin + "/qcar-recorder",
+                         {"--domain", std::to_string(domain), "--out", file, "--timing", "lockstep", "--duration", "60"},
+                         rec_log);
+  for (auto t0 = std::chrono::steady_clock::now();
+       read_text(rec_log).find("recording domain") == std::string::npos;) {
+    ASSERT_TRUE(rec.running()) << read_text(rec_log);
+    ASSERT_LT(std::chrono::steady_clock::now() - t0, 15s) << "qcar-recorder did not start: " << read_text(rec_log);
+    std::this_thread::sleep_for(50ms);
+  }
+  {
+    std::ofstream(path("short.toml")) << "[run]\nduration = 1.0\n";
+  }
+  const auto run_log = path("run.log");
+  qcar::idl::Process run(bin + "/qcar", {"run", path("short.toml"), "--domain", std::to_string(domain), "--out", path("run")},
+                         run_log);
+  const auto run_code = run.wait(45s);
+  ASSERT_TRUE(run_code.has_value()) << "qcar run did not finish in 45 s: " << read_text(run_log);
+  ASSERT_EQ(*run_code, 0) << read_text(run_log);
+  std::this_thread::sleep_for(300ms);  // the last samples on their way to the recorder
+  rec.signal(SIGINT);
+  const auto rec_code = rec.wait(15s);
+  ASSERT_TRUE(rec_code.has_value()) << read_text(rec_log);
+  ASSERT_EQ(*rec_code, 0) << read_text(rec_log);
+
+  const auto summary = json::parse(read_text(path("run") + "/summary.json"));
+  const auto periods = summary.at("plant").at("periods").get<std::size_t>();
+  const auto own = mc::read_all(mc::load_file(file), file);
+  ASSERT_FALSE(own.scan.truncated) << own.scan.truncation;
+  std::map<std::string, std::size_t> own_counts;
+  for (const auto& m : own.messages) ++own_counts[own.channels.at(m.channel_id).topic];
+
+  const json out = read_with_node(file);
+  EXPECT_EQ(out.at("reader"), "indexed");
+  EXPECT_EQ(out.at("message_count").get<std::size_t>(), own.messages.size());
+  std::cout << "qcar run (1 s, " << periods << " periods) recorded by qcar-recorder: " << own.messages.size()
+            << " messages in " << out.at("chunks") << " chunks; @mcap/core + omgidl-serialization decoded "
+            << out.at("message_count") << ":";
+  for (const auto& c : out.at("channels")) {
+    const auto topic = c.at("topic").get<std::string>();
+    std::cout << " " << topic << " " << c.at("message_count");
+    EXPECT_EQ(c.at("message_count").get<std::size_t>(), own_counts[topic]) << topic;
+  }
+  std::cout << "\n";
+  EXPECT_EQ(expect_same_as_qcar(out, own), own.messages.size());
+  const json stream = read_with_node(file, "stream");
+  EXPECT_TRUE(stream.at("complete").get<bool>());
+  EXPECT_EQ(expect_same_as_qcar(stream, own), own.messages.size());
+
+  // The recording is the run: the recorder's own counts (its metadata) and
+  // one measurement and one plant state per period, less what it counted lost.
+  const json* meta = nullptr;
+  for (const auto& m : stream.at("metadata"))
+    if (m.at("name") == "qcar.recorder") meta = &m.at("metadata");
+  ASSERT_NE(meta, nullptr) << "no qcar.recorder metadata";
+  for (const char* topic : {qcar::idl::topic::measurement, qcar::idl::topic::state}) {
+    SCOPED_TRACE(topic);
+    const auto recorded = std::stoull(meta->at(std::string(topic) + ".messages").get<std::string>());
+    const auto lost = std::stoull(meta->at(std::string(topic) + ".seq_gaps").get<std::string>());
+    EXPECT_EQ(own_counts[topic], recorded);
+    EXPECT_EQ(recorded + lost, periods) << "recorded " << recorded << ", lost " << lost;
+  }
+}
+#endif  // QCAR_BIN_DIR
 
 }  // namespace
