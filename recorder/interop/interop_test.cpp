@@ -34,6 +34,7 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <set>
 #include <chrono>
 #include <thread>
 #include <tuple>
@@ -693,8 +694,8 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   const auto run_log = path("run.log");
   qcar::idl::Process run(bin + "/qcar", {"run", path("short.toml"), "--domain", std::to_string(domain), "--out", path("run")},
                          run_log);
-  const auto run_code = run.wait(45s);
-  ASSERT_TRUE(run_code.has_value()) << "qcar run did not finish in 45 s: " << read_text(run_log);
+  const auto run_code = run.wait(30s);
+  ASSERT_TRUE(run_code.has_value()) << "qcar run did not finish in 30 s: " << read_text(run_log);
   ASSERT_EQ(*run_code, 0) << read_text(run_log);
   std::this_thread::sleep_for(300ms);  // the last samples on their way to the recorder
   rec.signal(SIGINT);
@@ -726,8 +727,11 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   EXPECT_TRUE(stream.at("complete").get<bool>());
   EXPECT_EQ(expect_same_as_qcar(stream, own), own.messages.size());
 
-  // The recording is the run: the recorder's own counts (its metadata) and
-  // one measurement and one plant state per period, less what it counted lost.
+  // The recording is the run: the recorder's own counts (its metadata), and
+  // every period's measurement and plant state (seq 0 .. periods-1, as the
+  // npm readers decode them) but those the recorder counted lost. (The plant
+  // may send a measurement twice, e.g. seq 0 again while the controller
+  // joins: recorded as seen on the wire, counted as seq_backwards.)
   const json* meta = nullptr;
   for (const auto& m : stream.at("metadata"))
     if (m.at("name") == "qcar.recorder") meta = &m.at("metadata");
@@ -737,7 +741,11 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
     const auto recorded = std::stoull(meta->at(std::string(topic) + ".messages").get<std::string>());
     const auto lost = std::stoull(meta->at(std::string(topic) + ".seq_gaps").get<std::string>());
     EXPECT_EQ(own_counts[topic], recorded);
-    EXPECT_EQ(recorded + lost, periods) << "recorded " << recorded << ", lost " << lost;
+    std::set<std::uint64_t> seqs;
+    for (const auto& m : channel_json(out, topic).at("messages")) seqs.insert(m.at("data").at("seq").get<std::uint64_t>());
+    ASSERT_FALSE(seqs.empty());
+    EXPECT_LT(*seqs.rbegin(), periods);
+    EXPECT_EQ(seqs.size() + lost, periods) << "distinct seq recorded " << seqs.size() << ", lost " << lost;
   }
 }
 #endif  // QCAR_BIN_DIR
