@@ -77,6 +77,7 @@ struct Context {
   Segment seg;
   Options opt;
   long sims = 0;
+  long full_max_steps = 0;
 };
 
 std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
@@ -262,7 +263,7 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.train_cost = fr.train_cost;
   Trace tr;
   try {
-    tr = replay(ext.apply(base, fr.z), cx.input);
+    tr = replay(ext.apply(base, fr.z), cx.input, std::nullopt, false, cx.full_max_steps);
     ++r.simulations;
   } catch (const std::exception& e) {
     r.heldout_cost = S_prev;
@@ -277,12 +278,29 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   for (std::size_t c = 0; c < ssr.size(); ++c) r.rms_after.push_back(std::sqrt(ssr[c] / nh) * cx.data.sigma[c]);
   r.gain_pct = 100 * (1 - std::sqrt(r.heldout_cost / S_prev));
   r.lr = S_prev - r.heldout_cost;
+  if (ext.effects.size() > 1) {
+    // A joint refit also refines the effects already chosen: credit the new
+    // one only with what it adds to that refit. Its own share is the held-out
+    // cost of the refitted model with the new effect switched off.
+    Extension without = ext;
+    without.effects.pop_back();
+    const std::vector<double> z_without(fr.z.begin(), fr.z.begin() + static_cast<long>(off));
+    double S_without = S_prev;
+    try {
+      const Trace tw = replay(without.apply(base, z_without), cx.input, std::nullopt, false, cx.full_max_steps);
+      ++r.simulations;
+      S_without = total(weighted_ssr(tw, cx.data, cx.seg.heldout_begin, cx.seg.rows));
+    } catch (const std::exception&) {
+    }
+    r.lr = std::min(r.lr, S_without - r.heldout_cost);
+  }
   r.critical = chi2_isf(cx.opt.alpha, r.dof);
   r.p_value = r.lr > 0 ? chi2_sf(r.lr, r.dof) : 1.0;
   const double n_train = static_cast<double>(cx.seg.train_rows * cx.data.channels.size());
   r.bic = r.train_cost + static_cast<double>(specs.size()) * std::log(n_train);
   r.delta_bic = r.bic - bic_prev;
-  r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0;
+  r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0 &&
+                  r.heldout_cost < S_prev;
   r.seconds = seconds_since(t0);
   return r;
 }
@@ -367,6 +385,13 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       cx.data.sigma[c] = std::hypot(cx.data.sigma[c], p);
     }
   }
+  // Budgets: a trial point may take 5 times the baseline's integrator steps.
+  constexpr long kStepBudgetFactor = 5;
+  cx.data.max_steps = kStepBudgetFactor *
+                          static_cast<long>(static_cast<double>(base_tr.stats.steps) *
+                                            static_cast<double>(cx.seg.train_rows) / static_cast<double>(n)) +
+                      10000;
+  cx.full_max_steps = kStepBudgetFactor * base_tr.stats.steps + 10000;
   res.baseline = summarise(cx, base_tr);
   res.regions = regions(cx, base_tr, baseline);
   const double S0 = total(weighted_ssr(base_tr, cx.data, cx.seg.heldout_begin, n));
@@ -423,10 +448,13 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   // Continues the fit of the model so far from where it stopped, so that a
   // later effect is credited only with what it adds, not with the earlier
   // effects' unfinished convergence.
-  auto polish = [&](int round) {
-    auto r = judge(cx, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
+  auto polish_once = [&](int round) -> bool {
+    Context pc = cx;
+    pc.opt.fit.max_iterations = 2 * cx.opt.fit.max_iterations;
+    auto r = judge(pc, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
     cx.sims += r.simulations;
-    if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return;
+    if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return false;
+    const bool material = r.heldout_cost < (1 - cx.opt.min_gain) * S_cur;
     z_chosen = r.z;
     S_cur = r.heldout_cost;
     bic_cur = r.bic;
@@ -446,6 +474,19 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
     progress(fmt::format("refined {} (held-out gain of the model so far {:.2f} %)", fmt::join(chosen.names(), " + "),
                          100 * (1 - std::sqrt(S_cur / S0))));
+    return material;
+  };
+  // Refines while it still gains materially (at most three times).
+  auto polish = [&](int round) {
+    for (int k = 0; k < 3 && polish_once(round); ++k) {
+    }
+  };
+  // The model so far already leaves a white residual at the noise floor:
+  // nothing is left for a further effect to explain.
+  auto done = [&] {
+    const Trace tr = replay(chosen.apply(baseline, z_chosen), cx.input, std::nullopt, false, cx.full_max_steps);
+    ++cx.sims;
+    return at_floor(summarise(cx, tr), opt);
   };
   if (!order.empty() && round1[order[0]].significant) {
     const std::size_t b = order[0];
@@ -459,9 +500,14 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[b].name, round1[b].gain_pct));
     polish(0);
     for (int round = 2; round <= opt.max_effects; ++round) {
+      if (done()) {
+        progress("the model so far is at the noise floor: forward selection stops");
+        break;
+      }
       std::vector<std::size_t> next;
       for (std::size_t i : order)
-        if (!used[i] && round1[i].gain_pct > 0 && static_cast<int>(next.size()) < opt.round2_candidates) next.push_back(i);
+        if (!used[i] && round1[i].significant && static_cast<int>(next.size()) < opt.round2_candidates)
+          next.push_back(i);
       if (next.empty()) break;
       std::vector<CandidateReport> trial(next.size());
       for (std::size_t k = 0; k < next.size(); ++k) {

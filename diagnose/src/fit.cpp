@@ -102,7 +102,7 @@ class SimulationCost : public ceres::CostFunction {
     Trace tr;
     const auto t0 = std::chrono::steady_clock::now();
     try {
-      tr = replay(ext_.apply(base_, z), *data_.input, data_.train_rows);
+      tr = replay(ext_.apply(base_, z), *data_.input, data_.train_rows, false, data_.max_steps);
     } catch (const std::exception& e) {
       if (std::getenv("QCAR_DIAGNOSE_DEBUG")) std::fprintf(stderr, "sim failed: %s\n", e.what());
       return false;

@@ -35,6 +35,9 @@ struct FitData {
   std::vector<const std::vector<double>*> measured;  ///< per channel
   std::vector<double> sigma;                         ///< noise floor per channel
   std::size_t train_rows = 0;
+  /// Integrator-step budget of one training simulation (0 = none); a trial
+  /// point over it counts as a failed evaluation (Ceres shrinks its step).
+  long max_steps = 0;
 };
 
 struct FitOptions {
