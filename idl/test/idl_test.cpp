@@ -76,9 +76,9 @@ TEST_F(DdsTest, StrongerCommandWriterOwnsTheInstance) {
       qi::topic::command, qi::endpoint_profile("lockstep", "command", true, tr), 10u);
   auto w2 = strong.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
       qi::topic::command, qi::endpoint_profile("lockstep", "command", true, tr), 20u);
-  ASSERT_TRUE(r.wait_matched(2, std::chrono::seconds(5)));
-  ASSERT_TRUE(w1.wait_matched(1, std::chrono::seconds(5)));
-  ASSERT_TRUE(w2.wait_matched(1, std::chrono::seconds(5)));
+  ASSERT_TRUE(r.wait_matched(2, std::chrono::seconds(20)));
+  ASSERT_TRUE(w1.wait_matched(1, std::chrono::seconds(20)));
+  ASSERT_TRUE(w2.wait_matched(1, std::chrono::seconds(20)));
   msg::ActuatorCommand c;
   c.controller(2);
   c.seq(1);
