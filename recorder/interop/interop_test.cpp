@@ -676,7 +676,9 @@ std::size_t expect_same_as_qcar(const json& out, const mc::McapFile& own) {
 TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   using namespace std::chrono_literals;
   const std::string bin = QCAR_BIN_DIR;
-  const int domain = 120 + static_cast<int>(::getpid() % 100);
+  // Above idl::private_domain()'s 1..200 (qcar run's and the DDS tests' own), so a
+  // parallel test's rig never shares this run's domain.
+  const int domain = 201 + static_cast<int>(::getpid() % 32);
   const auto file = path("run.mcap");
   const auto rec_log = path("recorder.log");
   qcar::idl::Process rec(bin + "/qcar-recorder",
