@@ -14,6 +14,12 @@ PACKAGES=(
   libceres-dev libzstd-dev
   gnuplot-nox
 )
+# Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
+# renders the diagnosis report in its test. Installed from Debian only when
+# the commands are missing: a machine with another Node.js build keeps it
+# (Debian's npm package conflicts with non-Debian nodejs packages).
+command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1 || PACKAGES+=(nodejs npm)
+command -v chromium >/dev/null 2>&1 || PACKAGES+=(chromium)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -12,4 +12,6 @@ if(TARGET qcar)
   add_dependencies(dds_integration_test qcar)
 endif()
 include(GoogleTest)
-gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+# Timing-sensitive (real processes, liveliness leases on 2 shared cores):
+# run alone, never beside the CPU-heavy diagnosis tests.
+gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

@@ -24,5 +24,5 @@ if(BUILD_TESTING)
     QCAR_REPLAY_BIN="$<TARGET_FILE:qcar-replay>"
     QCAR_PROFILES_FILE="${PROJECT_SOURCE_DIR}/idl/qcar_profiles.xml")
   include(GoogleTest)
-  gtest_discover_tests(recorder_app_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  gtest_discover_tests(recorder_app_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 endif()

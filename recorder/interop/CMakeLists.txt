@@ -40,4 +40,4 @@ set_tests_properties(mcap_interop_npm_ci PROPERTIES FIXTURES_SETUP mcap_interop_
 
 include(GoogleTest)
 gtest_discover_tests(mcap_interop_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "mcap_interop."
-                     PROPERTIES FIXTURES_REQUIRED mcap_interop_npm TIMEOUT 60)
+                     PROPERTIES FIXTURES_REQUIRED mcap_interop_npm TIMEOUT 60 RUN_SERIAL TRUE)
