@@ -22,19 +22,20 @@ if(BUILD_TESTING)
   add_executable(diagnose_stats_test test/stats_test.cpp)
   target_link_libraries(diagnose_stats_test PRIVATE qcar::diagnose GTest::gtest_main)
   include(GoogleTest)
-  gtest_discover_tests(diagnose_stats_test PROPERTIES LABELS "diagnose;unit")
+  gtest_discover_tests(diagnose_stats_test PROPERTIES LABELS diagnose)
 
   add_executable(diagnose_pipeline_test test/pipeline_test.cpp)
   target_link_libraries(diagnose_pipeline_test PRIVATE qcar::diagnose qcar::sim CLI11::CLI11
                         nlohmann_json::nlohmann_json GTest::gtest_main)
-  gtest_discover_tests(diagnose_pipeline_test PROPERTIES LABELS "diagnose" TIMEOUT 300)
+  gtest_discover_tests(diagnose_pipeline_test PROPERTIES LABELS diagnose TIMEOUT 300)
 
   # Hidden-effect tests: each generates a record and runs a full diagnosis
-  # (tens of seconds each on 2 cores); label "diagnose_slow".
+  # (tens of seconds each on 2 cores); label diagnose_slow
+  # (`ctest -L diagnose` runs every diagnose test, `-LE diagnose_slow` skips these).
   add_executable(diagnose_hidden_effect_test test/hidden_effect_test.cpp)
   target_link_libraries(diagnose_hidden_effect_test PRIVATE qcar::diagnose GTest::gtest_main)
   gtest_discover_tests(diagnose_hidden_effect_test DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS "diagnose;diagnose_slow" TIMEOUT 600)
+                       PROPERTIES LABELS diagnose_slow TIMEOUT 600)
 endif()
 
 # Benchmark of a full diagnosis (issue 5, item 10); also a scenario driver.

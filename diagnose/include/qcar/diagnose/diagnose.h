@@ -59,7 +59,10 @@ struct Options {
   /// "At the noise floor": held-out RMS <= floor_ratio x noise floor on every channel.
   double floor_ratio = 1.25;
   /// "White": structured fraction (mean autocorrelation over the lags) <= this.
-  double max_structured = 0.3;
+  /// Together with floor_ratio this bounds the correlated power left to
+  /// about 0.7 noise variances; sensor quantisation while the body is stuck
+  /// and input noise passed on by the model are correlated too.
+  double max_structured = 0.45;
   int lags = 20;              ///< Ljung-Box lags
   FitOptions fit;
   /// Restrict the catalogue (empty = every applicable candidate).
