@@ -379,6 +379,11 @@ Params load_params_file(const std::string& path) {
 
 Params reference_params() { return parse_params(reference_toml_text(), "built-in reference set"); }
 
+Params load_params(const std::string& path, const std::string& preset) {
+  Params p = path.empty() ? reference_params() : load_params_file(path);
+  return apply_preset(std::move(p), preset_from_string(preset));
+}
+
 Params apply_preset(Params p, Preset preset) {
   if (preset == Preset::PaperDesign && !p.paper_design_applied) {
     p.passive.tyre_stiffness = p.paper_design.tyre_stiffness;

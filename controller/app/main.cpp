@@ -38,11 +38,9 @@ int main(int argc, char** argv) {
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   try {
-    o.params = params_file.empty() ? qcar::config::reference_params() : qcar::config::load_params_file(params_file);
-    o.params = qcar::config::apply_preset(o.params, qcar::config::preset_from_string(preset));
+    o.params = qcar::config::load_params(params_file, preset);
     if (rate > 0) o.params.simulation.control_rate = rate;
-    o.timing = qos == "lockstep" ? qi::Timing::Lockstep : qos == "realtime" ? qi::Timing::Realtime
-                                                                            : qi::Timing::RealtimeReliable;
+    o.timing = qi::timing_from_string(qos);
     o.transport = qi::transport_from_string(transport);
     o.exit_when_plant_finishes = !stay;
   } catch (const std::exception& e) {

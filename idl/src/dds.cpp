@@ -47,6 +47,13 @@ Transport transport_from_string(const std::string& s) {
   throw std::invalid_argument("unknown transport '" + s + "' (expected shm, udp or datasharing)");
 }
 
+Timing timing_from_string(const std::string& s) {
+  if (s == "lockstep") return Timing::Lockstep;
+  if (s == "realtime") return Timing::Realtime;
+  if (s == "realtime_reliable") return Timing::RealtimeReliable;
+  throw std::invalid_argument("unknown QoS set '" + s + "' (expected lockstep, realtime or realtime_reliable)");
+}
+
 std::string to_string(Transport t) {
   switch (t) {
     case Transport::Shm: return "shm";

@@ -47,8 +47,7 @@ int main(int argc, char** argv) {
   prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive a launching `qcar run`
   try {
     if (lockstep && realtime) throw CLI::ValidationError("--lockstep and --realtime exclude each other");
-    o.params = params_file.empty() ? qcar::config::reference_params() : qcar::config::load_params_file(params_file);
-    o.params = qcar::config::apply_preset(o.params, qcar::config::preset_from_string(preset));
+    o.params = qcar::config::load_params(params_file, preset);
     if (rate > 0) o.params.simulation.control_rate = rate;
     o.mode = qcar::plant::mode_from_string(mode);
     o.domain = domain;

@@ -41,9 +41,7 @@ int main(int argc, char** argv) {
   prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive a launching `qcar run`
   try {
     o.transport = qi::transport_from_string(transport);
-    o.timing = timing == "lockstep" ? qi::Timing::Lockstep
-               : timing == "realtime" ? qi::Timing::Realtime
-                                      : qi::Timing::RealtimeReliable;
+    o.timing = qi::timing_from_string(timing);
     o.writer.chunk_duration_ns = static_cast<std::uint64_t>(chunk_ms * 1e6);
     o.writer.sync = sync;
     if (uncompressed) o.writer.compression = "";

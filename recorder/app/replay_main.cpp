@@ -35,9 +35,7 @@ int main(int argc, char** argv) {
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   try {
     o.transport = qi::transport_from_string(transport);
-    o.timing = timing == "lockstep" ? qi::Timing::Lockstep
-               : timing == "realtime" ? qi::Timing::Realtime
-                                      : qi::Timing::RealtimeReliable;
+    o.timing = qi::timing_from_string(timing);
     qi::install_stop_handlers();
     qi::load_profiles(qi::find_profiles_file(profiles));
     const auto r = qcar::recorder_app::replay(o);

@@ -20,8 +20,7 @@ int exit_code() { return g_exit_code; }
 
 config::Params load_cli_params(const std::string& params_file, const std::string& preset) {
   try {
-    config::Params p = params_file.empty() ? config::reference_params() : config::load_params_file(params_file);
-    return config::apply_preset(std::move(p), config::preset_from_string(preset));
+    return config::load_params(params_file, preset);
   } catch (const config::ConfigError& e) {
     throw UsageError(e.what());
   }

@@ -40,6 +40,11 @@ Params parse_params(std::string_view toml_text, const std::string& origin);
 /// PaperDesign (kt and V replaced; the linear model then uses input_gain).
 Params apply_preset(Params params, Preset preset);
 
+/// The file (or the reference set when `path` is empty) with the named
+/// preset ("table" | "paper-design") applied: what every --params/--preset
+/// pair of the command-line tools means. Throws ConfigError.
+Params load_params(const std::string& path, const std::string& preset);
+
 /// Writes `params` as a TOML file in the reference layout (all sections,
 /// including [effects]); load_params_file reads it back unchanged.
 std::string to_toml(const Params& params);

@@ -63,6 +63,8 @@ std::string to_string(Transport t);
 
 /// Timing mode of a run: selects the endpoint profile set.
 enum class Timing { Lockstep, Realtime, RealtimeReliable };
+/// lockstep|realtime|realtime_reliable (the --qos / --timing values), throws std::invalid_argument
+Timing timing_from_string(const std::string& s);
 std::string profile_set(Timing t);  ///< "lockstep" | "realtime" | "realtime_reliable"
 
 /// The profile file to load: `flag` if not empty, else $QCAR_PROFILES, else
