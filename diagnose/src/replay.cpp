@@ -47,13 +47,7 @@ const std::vector<double>& measured_channel(const recorder::MeasuredData& m, Cha
 }
 
 std::vector<double> hermite_slopes(const std::vector<double>& t, const std::vector<double>& y) {
-  const std::size_t n = y.size();
-  std::vector<double> d(n, 0.0);
-  if (n < 2) return d;
-  d[0] = (y[1] - y[0]) / (t[1] - t[0]);
-  d[n - 1] = (y[n - 1] - y[n - 2]) / (t[n - 1] - t[n - 2]);
-  for (std::size_t i = 1; i + 1 < n; ++i) d[i] = (y[i + 1] - y[i - 1]) / (t[i + 1] - t[i - 1]);
-  return d;
+  return plant::centred_slopes(t, y);  // the interpolant qcar simulate --inputs uses too
 }
 
 ReplayInput make_replay_input(const recorder::MeasuredData& m, plant::Mode mode) {
@@ -61,13 +55,13 @@ ReplayInput make_replay_input(const recorder::MeasuredData& m, plant::Mode mode)
   in.mode = mode;
   in.t = m.col("t");
   in.xr = m.col("xr");
-  in.dxr = hermite_slopes(in.t, in.xr);
+  in.dxr = plant::centred_slopes(in.t, in.xr);
   if (mode == plant::Mode::Active) {
     if (!m.has("ua"))
       throw recorder::FormatError(fmt::format("{}: mode active needs a 'ua' column", m.origin));
     in.ua = m.col("ua");
     in.hold_ua = m.input_hold == recorder::InputHold::Zoh;
-    in.dua = in.hold_ua ? std::vector<double>(in.t.size(), 0.0) : hermite_slopes(in.t, in.ua);
+    in.dua = in.hold_ua ? std::vector<double>(in.t.size(), 0.0) : plant::centred_slopes(in.t, in.ua);
   } else {
     in.ua.assign(in.t.size(), 0.0);
     in.dua.assign(in.t.size(), 0.0);
