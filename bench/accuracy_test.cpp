@@ -20,8 +20,11 @@ struct Trace {
 
 Trace trace(config::Params p, plant::Mode mode, bool pa, bool tight) {
   if (tight) {
+    // CVODE at tight tolerances, also for a linear rig (whose default is
+    // its exact discrete-time solution): the two are checked against each other.
     p.simulation.rtol = 1e-10;
     p.simulation.atol_position = 1e-13;
+    p.simulation.exact_linear = false;
   }
   auto src = road::make_road(road::RoadSpec::parse("iso:D:100:1"), p, 1000.0);
   const auto road = bench::sample_road(*src);

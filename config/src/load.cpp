@@ -304,6 +304,10 @@ Params from_toml(const toml::value& root, const std::string& origin) {
     p.simulation.rtol = s.positive_or("rtol", 1e-6);
     p.simulation.atol_position = s.positive_or("atol_position", 1e-9);
     p.simulation.max_step = s.non_negative_or("max_step", 0.0);
+    p.simulation.method = s.string_or("method", "bdf");
+    if (p.simulation.method != "adams" && p.simulation.method != "bdf")
+      s.fail("method", fmt::format("'{}' is not one of adams, bdf", p.simulation.method));
+    p.simulation.exact_linear = s.boolean_or("exact_linear", true);
     s.finish();
   }
   {

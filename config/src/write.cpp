@@ -108,7 +108,9 @@ std::string to_toml(const Params& p) {
     << "control_rate = " << num(p.simulation.control_rate) << "\n"
     << "rtol = " << num(p.simulation.rtol) << "\n"
     << "atol_position = " << num(p.simulation.atol_position) << "\n"
-    << "max_step = " << num(p.simulation.max_step) << "\n";
+    << "max_step = " << num(p.simulation.max_step) << "\n"
+    << "method = \"" << p.simulation.method << "\"\n"
+    << "exact_linear = " << boolean(p.simulation.exact_linear) << "\n";
   const auto& e = p.effects;
   o << "\n[effects]\n"
     << "damper_compression_coefficient = " << num(e.damper_compression_coefficient) << "\n"

@@ -198,6 +198,7 @@ std::string region_words(const std::vector<Concentration>& rs, const std::string
 }
 
 std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, const std::vector<Concentration>& rs) {
+  if (!c.failure.empty()) return c.failure;
   std::string where;
   if (c.name == "body_friction") where = region_words(rs, "body-velocity reversals");
   else if (c.name == "damper_asymmetry") where = region_words(rs, "compression strokes");
@@ -251,7 +252,8 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   if (!fr.ok) {
     r.heldout_cost = S_prev;
     r.rms_after = rms_prev;
-    r.evidence = "not fitted: " + fr.message;
+    r.failure = "not fitted: " + fr.message;
+    r.evidence = r.failure;
     r.seconds = seconds_since(t0);
     return r;
   }
@@ -268,7 +270,8 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   } catch (const std::exception& e) {
     r.heldout_cost = S_prev;
     r.rms_after = rms_prev;
-    r.evidence = std::string("held-out simulation failed: ") + e.what();
+    r.failure = std::string("held-out simulation failed: ") + e.what();
+    r.evidence = r.failure;
     r.seconds = seconds_since(t0);
     return r;
   }
@@ -385,13 +388,18 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       cx.data.sigma[c] = std::hypot(cx.data.sigma[c], p);
     }
   }
-  // Budgets: a trial point may take 5 times the baseline's integrator steps.
+  // Budgets: a trial point may take 5 times the baseline's integrator
+  // steps - counted as at least 5 CVODE steps per row, which is what the
+  // integrated model typically takes: a linear baseline is solved exactly,
+  // one step per row, while its nonlinear extensions are integrated.
   constexpr long kStepBudgetFactor = 5;
+  constexpr long kTypicalStepsPerRow = 5;
+  const long base_steps = std::max(base_tr.stats.steps, kTypicalStepsPerRow * static_cast<long>(n));
   cx.data.max_steps = kStepBudgetFactor *
-                          static_cast<long>(static_cast<double>(base_tr.stats.steps) *
+                          static_cast<long>(static_cast<double>(base_steps) *
                                             static_cast<double>(cx.seg.train_rows) / static_cast<double>(n)) +
                       10000;
-  cx.full_max_steps = kStepBudgetFactor * base_tr.stats.steps + 10000;
+  cx.full_max_steps = kStepBudgetFactor * base_steps + 10000;
   res.baseline = summarise(cx, base_tr);
   res.regions = regions(cx, base_tr, baseline);
   const double S0 = total(weighted_ssr(base_tr, cx.data, cx.seg.heldout_begin, n));

@@ -15,8 +15,10 @@
 #include <cstdlib>
 #include <cmath>
 #include <deque>
+#include <optional>
 #include <stdexcept>
 
+#include "exact_linear.h"
 #include "qcar/plant/friction.h"
 #include "qcar/plant/rig_model.h"
 
@@ -95,8 +97,13 @@ struct Rig::Impl {
   long events = 0;
   std::deque<Sample> history;
   std::string last_error;
+  /// The exact discrete-time solution, for a linear rig (exact_linear.h).
+  std::optional<detail::ExactLinear> exact;
+  long exact_steps = 0;
 
-  Impl(const config::Params& p, Mode m) : params(p), mode(m), model(p, m), n(model.size()) {}
+  Impl(const config::Params& p, Mode m) : params(p), mode(m), model(p, m), n(model.size()) {
+    if (p.simulation.exact_linear && model.is_linear()) exact.emplace(model);
+  }
 
   void check(int flag, const char* what) const {
     if (flag < 0)
@@ -149,8 +156,9 @@ struct Rig::Impl {
     std::copy(eq.begin(), eq.end(), ydata());
     std::copy(at.begin(), at.end(), N_VGetArrayPointer(atol.get()));
 
-    mem.reset(CVodeCreate(CV_BDF, ctx.get()));
-    if (!mem) throw std::runtime_error("Rig(): CVodeCreate(CV_BDF) failed");
+    const int lmm = params.simulation.method == "bdf" ? CV_BDF : CV_ADAMS;
+    mem.reset(CVodeCreate(lmm, ctx.get()));
+    if (!mem) throw std::runtime_error("Rig(): CVodeCreate(" + params.simulation.method + ") failed");
     check(CVodeSetErrHandlerFn(mem.get(), &Impl::err_cb, this), "CVodeSetErrHandlerFn");
     check(CVodeInit(mem.get(), &Impl::rhs_cb, 0.0, y.get()), "CVodeInit");
     check(CVodeSetUserData(mem.get(), this), "CVodeSetUserData");
@@ -239,7 +247,7 @@ struct Rig::Impl {
     s.vw = o.vw;
     s.xr = in.xr.value(t);
     if (mode == Mode::Active) {
-      s.xs = yy[0];
+      s.xs = in.spool.analytic ? in.spool.value(t) : yy[0];
       s.p1 = yy[1];
       s.p2 = yy[2];
       s.ua = o.ua;
@@ -266,6 +274,8 @@ struct Rig::Impl {
     std::copy(eq.begin(), eq.end(), ydata());
     in.xr = Hermite::hold(t0, t0, xr0);
     in.ua = Hermite::hold(t0, t0, 0.0);
+    // At rest the valve is at null: the held-command spool formula from xs = 0.
+    in.spool = Spool{mode == Mode::Active, t0, 0.0, 0.0, model.spool_time_constant()};
     phase = Phase{};
     if (model.has_friction()) {
       const auto o = model.outputs(t0, ydata(), in, phase);
@@ -278,6 +288,7 @@ struct Rig::Impl {
     }
     base = IntegratorStats{};
     events = 0;
+    exact_steps = 0;
     last_error.clear();
     fill_state(t0);
     history.clear();
@@ -293,16 +304,47 @@ struct Rig::Impl {
     if (mode == Mode::Active && ua.t1 != t1)
       throw std::invalid_argument(fmt::format(
           "Rig::advance(): ua interval ends at {} s, road interval at {} s", ua.t1, t1));
-    // A held command that changes at t0 makes the right-hand side jump
-    // (xs' of eq. 15): the integrator's history is not valid across it, so
-    // restart there. (Tested: cheaper than letting the error test find the
-    // jump, and the only way a tight tolerance gets past it.) A C1 input
-    // (road, smooth measured ua) needs no restart.
-    const bool ua_jump = mode == Mode::Active && (ua.value(t0) != in.ua.value(t0) ||
-                                                  ua.slope(t0) != in.ua.slope(t0));
+    if (exact) {
+      // Linear rig: its exact solution over the interval (exact_linear.h).
+      in.xr = xr;
+      in.ua = ua;
+      if (!exact->advance(ydata(), xr))
+        throw std::runtime_error(fmt::format(
+            "Rig::advance({}): the exact linear solution from {:.9g} s to {:.9g} s is not "
+            "finite (road input xr = {} .. {}, slopes {} .. {})",
+            to_string(mode), t0, t1, xr.y0, xr.y1, xr.d0, xr.d1));
+      ++exact_steps;
+      fill_state(t1);
+      record(xr.slope(t1));
+      return;
+    }
+    bool restart_here = false;
+    if (mode == Mode::Active) {
+      const double xs0 = state.xs;  // spool position at t0, whichever form gave it
+      const bool held = ua.y0 == ua.y1 && ua.d0 == 0.0 && ua.d1 == 0.0;
+      if (held) {
+        // Zero-order hold: eq. 15 solved exactly (Spool), so a command that
+        // jumps at t0 needs no restart. Leaving the integrated form changes
+        // y[0]'s equation (to y[0]' = 0): restart then only.
+        restart_here = !in.spool.analytic;
+        in.spool = Spool{true, t0, xs0, model.spool_target(ua.y0), model.spool_time_constant()};
+        if (restart_here) ydata()[0] = xs0;
+      } else {
+        // A smooth command: eq. 15 integrated. One that is not C1 with the
+        // previous interval makes the right-hand side jump at t0, and the
+        // integrator's history is not valid across it: restart there.
+        if (in.spool.analytic) {
+          ydata()[0] = xs0;
+          restart_here = true;
+        } else {
+          restart_here = ua.value(t0) != in.ua.value(t0) || ua.slope(t0) != in.ua.slope(t0);
+        }
+        in.spool.analytic = false;
+      }
+    }
     in.xr = xr;
     in.ua = ua;
-    if (ua_jump) restart(t0);
+    if (restart_here) restart(t0);
     double t = t0;
     while (t < t1) {
       // The input changes at t1 (next control period): never step past it.
@@ -381,6 +423,7 @@ IntegratorStats Rig::stats() const {
   s.error_test_failures += impl_->base.error_test_failures;
   s.nonlinear_iterations += impl_->base.nonlinear_iterations;
   s.restarts = impl_->base.restarts;
+  s.steps += impl_->exact_steps;  // one exact step per interval on a linear rig
   s.root_events = impl_->events;
   return s;
 }

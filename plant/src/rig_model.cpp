@@ -65,6 +65,28 @@ RigModel::RigModel(const config::Params& p, Mode mode) : p_(p), mode_(mode) {
 
 bool RigModel::has_friction() const { return friction::active(p_.friction); }
 
+bool RigModel::is_linear() const {
+  const auto& e = p_.effects;
+  return mode_ == Mode::Passive && !has_friction() && ks3_ == 0.0 &&
+         (bd_comp_ == 0.0 || bd_comp_ == bd_) && !e.tyre_liftoff;
+}
+
+double Spool::value(double t) const { return xs_inf + (xs0 - xs_inf) * std::exp(-(t - t0) / tau); }
+
+namespace {
+/// Valve voltage seen by the spool: G P ea (eq. 32) limited; valve_deadband effect.
+double valve_voltage(double ea, double GP, double ulim, double db, double* limited) {
+  double u = std::clamp(GP * ea, -ulim, ulim);
+  if (limited) *limited = u;
+  if (db > 0.0) u = (u > 0 ? 1.0 : (u < 0 ? -1.0 : 0.0)) * std::max(std::abs(u) - db, 0.0);
+  return u;
+}
+}  // namespace
+
+double RigModel::spool_target(double ua) const {
+  return ka_ * valve_voltage(ua, GP_, ulim_, db_, nullptr);
+}
+
 std::vector<double> RigModel::equilibrium(double xr0) const {
   std::vector<double> y(size(), 0.0);
   const int b = body_index();
@@ -137,14 +159,18 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
     tan_angle = T(tan_theta_);
     aux->fhyd = T(0.0);
   } else {
-    const T& xs = y[0];
     const T& P1 = y[1];
     const T& P2 = y[2];
     // Valve voltage: G P ea (eq. 32), limited; valve_deadband effect.
-    double u = std::clamp(GP_ * in.ua.value(t), -ulim_, ulim_);
-    aux->ua = u;
-    if (db_ > 0.0) u = (u > 0 ? 1.0 : (u < 0 ? -1.0 : 0.0)) * std::max(std::abs(u) - db_, 0.0);
-    ydot[0] = (ka_ * u - xs) / tau_;  // eq. 15
+    const double u = valve_voltage(in.ua.value(t), GP_, ulim_, db_, &aux->ua);
+    T xs;
+    if (in.spool.analytic) {
+      xs = T(in.spool.value(t));  // eq. 15 solved exactly under the held command
+      ydot[0] = T(0.0);           // y[0] is frozen
+    } else {
+      xs = y[0];
+      ydot[0] = (ka_ * u - xs) / tau_;  // eq. 15
+    }
     // eqs. 16-17, switched on the spool direction; tank pressure 0.
     T Q1, Q2;
     if (value(xs) >= 0.0) {

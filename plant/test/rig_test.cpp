@@ -139,7 +139,7 @@ TEST(RigModel, ValveFlowSymmetry) {
   RigModel m(p, Mode::Active);
   const double Psa = p.actuator.supply_pressure, Kfa = p.servovalve.flow_constant;
   const double k = p.actuator.chamber_volume / p.actuator.bulk_modulus, Ria = p.actuator.leakage_resistance;
-  RigInputs in{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)};
+  RigInputs in{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0), {}};
   auto flows = [&](double xs, double P1, double P2) {
     double y[7] = {xs, P1, P2, 0, 0, 0, 0}, f[7];
     m.rhs(0.0, y, in, Phase{}, f);
@@ -381,7 +381,7 @@ TEST(RigModel, JacobianMatchesFiniteDifferences) {
         y[1] += 1.5e6;
         y[2] -= 0.7e6;
       }
-      const RigInputs in{Hermite{0, 0.01, 0.01, 0.012, 0.1, 0.3}, Hermite::hold(0, 0.01, 0.4)};
+      const RigInputs in{Hermite{0, 0.01, 0.01, 0.012, 0.1, 0.3}, Hermite::hold(0, 0.01, 0.4), {}};
       Phase ph;
       ph.stuck = stuck;
       std::vector<double> J(n * n), f1(n), f2(n);
@@ -417,7 +417,7 @@ TEST(RigModel, OptionAndEffectTermsMatchFormulas) {
     y[4] = vb;
     y[6] = p.passive.wheel_mass * vw;  // pw with Xr = 0
     std::vector<double> f(7);
-    m.rhs(0.0, y.data(), RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f.data());
+    m.rhs(0.0, y.data(), RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0), {}}, Phase{}, f.data());
     return f;
   };
   const double Mb = base.passive.body_mass, Ac = base.actuator.area, Bva = base.actuator.viscous_damping;
@@ -459,14 +459,14 @@ TEST(RigModel, OptionAndEffectTermsMatchFormulas) {
     RigModel m(p, Mode::Passive);
     const double Mw = p.passive.wheel_mass + p.passive.tyre_mass;
     double y[4] = {0, 0, 0, Mw * vw}, f[4];
-    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f);
+    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0), {}}, Phase{}, f);
     EXPECT_NEAR(f[2], vw, 1e-15);
   }
   auto passive_accel = [&](const config::Params& p, double dv) {
     RigModel m(p, Mode::Passive);
     // Xw - Xb = d, Xw' - Xb' = dv with Xb' = 0.
     double y[4] = {0.0, 0.0, d, p.passive.wheel_mass * dv}, f[4];
-    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0)}, Phase{}, f);
+    m.rhs(0.0, y, RigInputs{Hermite::hold(0, 1, 0), Hermite::hold(0, 1, 0), {}}, Phase{}, f);
     return f[1];
   };
   const double ks = base.passive.spring_stiffness, bd = base.passive.damper_coefficient;
@@ -578,6 +578,71 @@ TEST(Rig, TyreLiftoffLimitsTyrePull) {
     else
       EXPECT_LT(min_ft, -2 * lim);
   }
+}
+
+}  // namespace
+}  // namespace qcar::plant
+
+namespace qcar::plant {
+namespace {
+
+// The linear passive rig's exact discrete-time solution (exact_linear.h)
+// against CVODE at tight tolerances, on a road with steps in value and
+// slope between the intervals' Hermite pieces and uneven interval lengths.
+TEST(Rig, ExactLinearSolutionMatchesTightCvode) {
+  auto p = table();
+  ASSERT_TRUE(p.simulation.exact_linear);
+  auto q = p;
+  q.simulation.exact_linear = false;
+  q.simulation.rtol = 1e-11;
+  q.simulation.atol_position = 1e-14;
+  Rig exact(p, Mode::Passive), cvode(q, Mode::Passive);
+  const Fn xr = [](double t) { return 0.03 * std::sin(11.0 * t) + (t > 0.2 ? 0.02 : 0.0); };
+  const Fn vr = [](double t) { return 0.33 * std::cos(11.0 * t); };
+  double worst = 0, peak = 0;
+  double t = 0;
+  for (int k = 0; t < 1.0; ++k) {
+    const double t1 = t + (k % 3 == 0 ? 1e-3 : 2.5e-3);
+    const Hermite road{t, t1, xr(t), xr(t1), vr(t), vr(t1)};
+    exact.advance(road, Hermite{});
+    cvode.advance(road, Hermite{});
+    worst = std::max({worst, std::abs(exact.state().xb - cvode.state().xb),
+                      std::abs(exact.state().xw - cvode.state().xw)});
+    peak = std::max(peak, std::abs(exact.state().xw));
+    t = t1;
+  }
+  EXPECT_GT(peak, 0.01);
+  EXPECT_LT(worst, 1e-9) << "exact vs CVODE rtol 1e-11";
+  EXPECT_EQ(exact.stats().rhs_evals, 0);  // no integrator involved
+  EXPECT_GT(cvode.stats().rhs_evals, 0);
+}
+
+// A held command: eq. 15 solved exactly (Spool) gives what CVODE gives
+// integrating eq. 15 with the command as an input (restarted at each jump).
+TEST(Rig, HeldCommandSpoolMatchesIntegratedSpool) {
+  auto p = table();
+  p.friction.model = config::FrictionModel::General;
+  p.simulation.rtol = 1e-10;
+  p.simulation.atol_position = 1e-13;
+  Rig held(p, Mode::Active), integrated(p, Mode::Active);
+  double worst_x = 0, worst_xs = 0, peak_xs = 0;
+  for (int k = 0; k < 600; ++k) {
+    const double t = k * 1e-3, t1 = (k + 1) * 1e-3;
+    const double ua = 0.8 * std::sin(7.0 * t) + (k % 50 < 25 ? 0.3 : -0.3);
+    const Hermite road{t, t1, 0.0, 0.0, 0.0, 0.0};
+    held.advance(road, Hermite::hold(t, t1, ua));
+    // The same constant, but not marked as a hold (a smooth input whose
+    // slopes are 1e-300 V/s): the rig integrates eq. 15.
+    integrated.advance(road, Hermite{t, t1, ua, ua, 1e-300, 1e-300});
+    worst_x = std::max({worst_x, std::abs(held.state().xb - integrated.state().xb),
+                        std::abs(held.state().xw - integrated.state().xw)});
+    worst_xs = std::max(worst_xs, std::abs(held.state().xs - integrated.state().xs));
+    peak_xs = std::max(peak_xs, std::abs(held.state().xs));
+  }
+  EXPECT_GT(peak_xs, 1e-5);
+  EXPECT_LT(worst_xs, 1e-9 * peak_xs / 1e-5);
+  EXPECT_LT(worst_x, 1e-8);
+  EXPECT_LT(held.stats().restarts, integrated.stats().restarts);
 }
 
 }  // namespace

@@ -145,6 +145,14 @@ struct Simulation {
   double rtol;          ///< CVODE relative tolerance (default 1e-6)
   double atol_position; ///< [m] absolute tolerance on displacements (default 1e-9)
   double max_step;      ///< [s] 0 = CVODE's choice
+  /// CVODE linear multistep family: "adams" (Adams-Moulton, orders 1-12) or
+  /// "bdf" (orders 1-5, for stiff parameter sets). Both with Newton and the
+  /// dense solver; CVODE's error control holds the tolerances with either.
+  std::string method;   ///< default "bdf"
+  /// A rig whose equations are linear (passive, no friction, no nonlinear
+  /// effect) is advanced by its exact discrete-time solution over each
+  /// interval instead of CVODE (default true).
+  bool exact_linear;
 };
 
 /// [effects] Model extensions found by `qcar diagnose` (optional section).

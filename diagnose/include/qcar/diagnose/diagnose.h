@@ -99,6 +99,7 @@ struct CandidateReport {
   bool significant = false;
   std::vector<double> rms_before, rms_after;  ///< per channel, held-out
   std::string evidence;
+  std::string failure;  ///< why it could not be fitted or judged (empty when it was)
   long simulations = 0;
   int iterations = 0;
   double seconds = 0;

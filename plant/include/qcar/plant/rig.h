@@ -28,13 +28,19 @@
 // Body-bearing friction Ffric (eqs. 9-10, Stribeck): see friction.h; the
 // equations with every option and [effects] term: rig_model.h.
 //
-// Integration: CVODE BDF, Newton with a dense direct solver and the exact
-// Jacobian (forward-mode differentiation of the one right-hand side).
-// Each advance() stops exactly at its end time (CVodeSetStopTime); a held
-// command that changes there restarts the integrator (the right-hand side
-// jumps), a C1 input does not. Stick/slip transitions are located by root
+// Integration: CVODE ([simulation] method: BDF by default, or Adams), Newton
+// with a dense direct solver and the exact Jacobian (forward-mode
+// differentiation of the one right-hand side). Each advance() stops exactly
+// at its end time (CVodeSetStopTime). Under a held command (zero-order
+// hold: Hermite::hold) the spool follows eq. 15's exact solution (Spool in
+// rig_model.h), so a command that jumps between periods needs no restart;
+// a smooth command is integrated with eq. 15, and restarts the integrator
+// only where it is not C1. Stick/slip transitions are located by root
 // finding (g = s Xb' slipping, |F_applied| - breakaway stuck) and restart
-// the integrator in the new phase. Same calls, bit-identical results.
+// the integrator in the new phase. A linear rig (RigModel::is_linear: the
+// passive rig without friction or nonlinear effects) is advanced by its
+// exact discrete-time solution instead ([simulation] exact_linear).
+// Same calls, bit-identical results.
 
 #include <cstdint>
 #include <memory>

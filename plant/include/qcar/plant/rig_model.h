@@ -37,10 +37,24 @@
 
 namespace qcar::plant {
 
+/// The spool position under a held command (zero-order hold): eq. 15 with
+/// u constant over the interval has the exact solution
+///   xs(t) = xs_inf + (xs0 - xs_inf) exp(-(t - t0) / tau_a),  xs_inf = ka u.
+/// With it the spool leaves the integrated state, and a command that jumps
+/// at a period boundary puts only a kink into xs (a jump into P1'', P2'')
+/// instead of a jump into the right-hand side (which would force a
+/// restart of the integrator every period).
+struct Spool {
+  bool analytic = false;  ///< xs from the formula (y[0] frozen) instead of eq. 15 integrated
+  double t0 = 0, xs0 = 0, xs_inf = 0, tau = 1;
+  double value(double t) const;
+};
+
 /// Inputs over one interval.
 struct RigInputs {
   Hermite xr;  ///< road displacement [m]
   Hermite ua;  ///< command ea [V] (the valve sees G P ea, limited)
+  Spool spool; ///< active rig under a held command: the exact spool (eq. 15)
 };
 
 /// Body-bearing friction phase.
@@ -72,6 +86,15 @@ class RigModel {
   /// Index of Xb in y (Xb', Xw, pw follow).
   int body_index() const { return mode_ == Mode::Active ? 3 : 0; }
   bool has_friction() const;
+  /// True when the equations are linear in (y, Xr): the passive rig without
+  /// friction and without a nonlinear effect (spring_cubic, damper
+  /// asymmetry, tyre lift-off). Then y' = A y + B Xr(t) exactly.
+  bool is_linear() const;
+  /// Spool target ka u of eq. 15 for a command ea held at `ua` [m]
+  /// (u = G P ea limited, with the valve_deadband effect).
+  double spool_target(double ua) const;
+  /// The spool time constant tau_a [s] (eq. 15).
+  double spool_time_constant() const { return tau_; }
 
   /// Static equilibrium with the road at xr0 (null point P1 = P2 = Psa/2).
   std::vector<double> equilibrium(double xr0) const;
