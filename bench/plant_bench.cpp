@@ -37,6 +37,8 @@ void report(benchmark::State& state, const plant::Rig& rig, double sim_seconds, 
   state.counters["jac"] = static_cast<double>(st.jac_evals);
   state.counters["events"] = static_cast<double>(st.root_events);
   state.counters["restarts"] = static_cast<double>(st.restarts);
+  state.counters["err_fails"] = static_cast<double>(st.error_test_failures);
+  state.counters["newton"] = static_cast<double>(st.nonlinear_iterations);
 }
 
 void BM_Passive(benchmark::State& state) {
