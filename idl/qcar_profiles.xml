@@ -67,72 +67,90 @@
       </rtps>
     </participant>
 
-    <!-- Lockstep: reliable, volatile, keep-last deep enough that nothing is overwritten before it is taken. -->
+    <!-- Lockstep: reliable. Writers KEEP_ALL (at most 1024 samples of their one instance: a process writes
+         only its own rig's key) and TRANSIENT_LOCAL, so that
+         - a reader that matches after the first samples (discovery order: the plant may match its
+           controller before the recorder, and run ~100 periods meanwhile on a loaded machine) still gets
+           them from the writer's history;
+         - a slow reader (the recorder) back-pressures the loop instead of losing samples: write() waits up
+           to max_blocking_time (2 s) for the oldest sample to be acknowledged; a dead reader stops counting
+           when its participant's 250 ms lease expires, long before;
+         - a reader that refused samples (its history full) is asked for them again within the 20 ms
+           heartbeat period once it has room.
+         What a writer still holds unacknowledged when its process ends is lost (Fast DDS does not wait on
+         delete): a reader must not lag more than it can catch up while the plant's last status goes out.
+         Readers KEEP_ALL (at most 256 samples per rig): a consumer slower than its writer (a controller fed by
+         qcar-replay) refuses what it has no room for and gets it again, in order, instead of having it
+         overwritten; VOLATILE (a controller joining late answers only new measurements) except the plant's
+         road reader, which takes the road window published before it matched. -->
     <data_writer profile_name="lockstep.road.w">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
-        <resourceLimitsQos><max_samples>256</max_samples><max_instances>4</max_instances><max_samples_per_instance>64</max_samples_per_instance><allocated_samples>256</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="lockstep.road.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
-        <resourceLimitsQos><max_samples>256</max_samples><max_instances>4</max_instances><max_samples_per_instance>64</max_samples_per_instance><allocated_samples>256</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>
     <data_writer profile_name="lockstep.road.w.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
-        <resourceLimitsQos><max_samples>256</max_samples><max_instances>4</max_instances><max_samples_per_instance>64</max_samples_per_instance><allocated_samples>256</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="lockstep.road.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
-        <resourceLimitsQos><max_samples>256</max_samples><max_instances>4</max_instances><max_samples_per_instance>64</max_samples_per_instance><allocated_samples>256</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
     </data_reader>
     <data_writer profile_name="lockstep.measurement.w">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="lockstep.measurement.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -143,21 +161,22 @@
     </data_reader>
     <data_writer profile_name="lockstep.measurement.w.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="lockstep.measurement.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -168,21 +187,22 @@
     </data_reader>
     <data_writer profile_name="lockstep.command.w">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
         <ownership><kind>EXCLUSIVE</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="lockstep.command.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -194,22 +214,23 @@
     </data_reader>
     <data_writer profile_name="lockstep.command.w.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
         <ownership><kind>EXCLUSIVE</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="lockstep.command.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -221,19 +242,20 @@
     </data_reader>
     <data_writer profile_name="lockstep.state.w">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="lockstep.state.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -243,20 +265,21 @@
     </data_reader>
     <data_writer profile_name="lockstep.state.w.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>1</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
-        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod></times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="lockstep.state.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
-        <resourceLimitsQos><max_samples>32</max_samples><max_instances>4</max_instances><max_samples_per_instance>8</max_samples_per_instance><allocated_samples>32</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>1024</max_samples><max_instances>4</max_instances><max_samples_per_instance>256</max_samples_per_instance><allocated_samples>64</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>

@@ -55,7 +55,11 @@ int main(int argc, char** argv) {
     qcar::recorder_app::RecorderResult r;
     {
       qcar::recorder_app::RecorderNode node(o);
-      std::fprintf(stderr, "qcar-recorder: recording domain %d to %s\n", o.domain, o.out.c_str());
+      // The readiness line `qcar run` waits for before it starts the writers:
+      // every reader exists (enabled) and the file is open.
+      std::fprintf(stderr, "%s domain %d, recording to %s\n", qcar::recorder_app::kReadyLine, o.domain,
+                   o.out.c_str());
+      std::fflush(stderr);
       r = node.run();
     }
     for (const auto& t : r.topics)

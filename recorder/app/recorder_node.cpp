@@ -5,6 +5,8 @@
 #include <fastdds/dds/core/status/BaseStatus.hpp>
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 
@@ -58,22 +60,47 @@ struct Tap : TapBase {
   std::map<std::uint64_t, std::uint64_t> last_seq;  // per rig key
 
   /// The reader takes the consumer profile's QoS (so it matches the same
-  /// writers) with a history deep enough to ride out the recorder's own
-  /// scheduling delays: KEEP_LAST `depth` per instance.
-  Tap(idl::Participant& p, dds::Subscriber* sub, const std::string& topic, const std::string& profile,
-      std::int32_t depth, mc::Writer& w, std::uint16_t schema)
+  /// writers), with the writer profile's durability (a TRANSIENT_LOCAL
+  /// writer hands its history to a reader that matches after its first
+  /// samples, so discovery order loses nothing) and a history deep enough to
+  /// ride out the recorder's own scheduling delays. Against a RELIABLE writer
+  /// the history is KEEP_ALL bounded by `depth` samples per instance: when it is full the
+  /// reader refuses (does not acknowledge) new samples, and a KEEP_ALL writer
+  /// waits for the recorder instead of dropping (back-pressure, no loss).
+  /// Against a BEST_EFFORT writer nothing can wait: KEEP_LAST `depth`.
+  Tap(idl::Participant& p, dds::Subscriber* sub, dds::Publisher* pub, const std::string& topic,
+      const std::string& profile, const std::string& writer_profile, std::int32_t depth, mc::Writer& w,
+      std::uint16_t schema)
       : payload(type.m_typeSize) {
     c.topic = topic;
     dds::DataReaderQos q;
     if (sub->get_datareader_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
       throw idl::DdsError(fmt::format("qcar-recorder: no data_reader profile '{}' for topic {}", profile, topic));
+    dds::DataWriterQos wq;
+    if (!writer_profile.empty()) {
+      if (pub->get_datawriter_qos_from_profile(writer_profile, wq) != ReturnCode_t::RETCODE_OK)
+        throw idl::DdsError(
+            fmt::format("qcar-recorder: no data_writer profile '{}' for topic {}", writer_profile, topic));
+      q.durability().kind = wq.durability().kind;
+    }
+    const bool reliable_writer =
+        writer_profile.empty() ? q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS
+                               : wq.reliability().kind == dds::RELIABLE_RELIABILITY_QOS;
     const auto instances = std::max<std::int32_t>(1, q.resource_limits().max_instances);
-    q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-    q.history().depth = std::max(q.history().depth, depth);
-    q.resource_limits().max_samples_per_instance = q.history().depth;
-    q.resource_limits().max_samples = q.history().depth * instances;
+    if (reliable_writer && q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS) {
+      q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
+      q.history().depth = 1;
+      q.resource_limits().max_samples_per_instance = depth;
+      q.resource_limits().max_samples = depth * instances;
+    } else {
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = std::max(q.history().depth, depth);
+      q.resource_limits().max_samples_per_instance = q.history().depth;
+      q.resource_limits().max_samples = q.history().depth * instances;
+    }
     q.resource_limits().allocated_samples = std::min(q.resource_limits().max_samples, 1024);
-    q.deadline().period = eprosima::fastrtps::c_TimeInfinite;  // the recorder only listens
+    q.deadline().period = eprosima::fastrtps::c_TimeInfinite;    // the recorder only listens
+    q.lifespan().duration = eprosima::fastrtps::c_TimeInfinite;  // and keeps what it has, however late
     auto* t = p.topic<PS>(topic);
     auto* dr = sub->create_datareader(t, q);
     if (!dr)
@@ -141,6 +168,7 @@ struct RecorderNode::Impl {
   RecorderOptions o;
   idl::Participant participant;
   dds::Subscriber* sub = nullptr;  // the recorder's own readers (deeper history than the consumers')
+  dds::Publisher* pub = nullptr;   // only to read the writer profiles (durability, reliability)
   mc::Writer writer;
   std::vector<std::unique_ptr<TapBase>> taps;
   dds::WaitSet waitset;
@@ -151,12 +179,15 @@ struct RecorderNode::Impl {
       sub->delete_datareader(t->reader());
     }
     participant.get()->delete_subscriber(sub);
+    participant.get()->delete_publisher(pub);
   }
 
   explicit Impl(RecorderOptions opt)
       : o(std::move(opt)), participant(o.domain, o.transport, o.name),
-        sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)), writer(o.out, o.writer) {
+        sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)),
+        pub(participant.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT)), writer(o.out, o.writer) {
     if (!sub) throw idl::DdsError("qcar-recorder: create_subscriber failed");
+    if (!pub) throw idl::DdsError("qcar-recorder: create_publisher failed");
     for (const auto& t : o.topics) {
       const auto k = known_topics();
       if (std::find(k.begin(), k.end(), t) == k.end())
@@ -179,22 +210,24 @@ struct RecorderNode::Impl {
       if (!wanted(spec.topic)) continue;
       const std::string profile =
           spec.key ? idl::endpoint_profile(set, spec.key, false, o.transport) : std::string("qcar.status.r");
+      const std::string wprofile =
+          spec.key ? idl::endpoint_profile(set, spec.key, true, o.transport) : std::string("qcar.status.w");
       const std::string topic = spec.topic;
       if (topic == idl::topic::road)
         taps.push_back(std::make_unique<Tap<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>>(
-            participant, sub, topic, profile, depth, writer, schema("qcar::msg::RoadSample")));
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::RoadSample")));
       else if (topic == idl::topic::measurement)
         taps.push_back(std::make_unique<Tap<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>>(
-            participant, sub, topic, profile, depth, writer, schema("qcar::msg::Measurement")));
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Measurement")));
       else if (topic == idl::topic::command)
         taps.push_back(std::make_unique<Tap<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>>(
-            participant, sub, topic, profile, depth, writer, schema("qcar::msg::ActuatorCommand")));
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::ActuatorCommand")));
       else if (topic == idl::topic::state)
         taps.push_back(std::make_unique<Tap<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>>(
-            participant, sub, topic, profile, depth, writer, schema("qcar::msg::PlantState")));
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::PlantState")));
       else
         taps.push_back(std::make_unique<Tap<qcar::msg::Status, qcar::msg::StatusPubSubType>>(
-            participant, sub, topic, profile, depth, writer, schema("qcar::msg::Status")));
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Status")));
     }
     for (auto& t : taps) {
       auto& cond = t->reader()->get_statuscondition();

@@ -17,6 +17,10 @@
 
 namespace qcar::recorder_app {
 
+/// The line qcar-recorder prints on stderr once every reader exists and the
+/// file is open (what `qcar run` waits for before starting the writers).
+inline constexpr const char* kReadyLine = "qcar-recorder: ready:";
+
 /// The IDL text of idl/qcar.idl (embedded at build time).
 const char* qcar_idl_text();
 

@@ -241,3 +241,85 @@ TEST_F(RecorderApp, ReplayRefusesCorruptAndForeignFiles) {
   Child b({QCAR_REPLAY_BIN, file, "--topics", "qcar/nope", "--profiles", QCAR_PROFILES_FILE});
   EXPECT_EQ(b.wait_exit(20s), 2);
 }
+
+// Issue 4 item 3: the recorder keeps up with a 10 kHz total message rate
+// in real time (best-effort writers: nothing waits for it) with zero losses.
+// Four topics at 2.5 kHz each for 3 s, written by this process with the
+// real-time writer profiles; the file must hold every message, in order,
+// with no sequence gap and no DDS sample-lost in its metadata.
+TEST_F(RecorderApp, KeepsUpWithTenKilohertzInRealTimeWithoutLoss) {
+  const int domain = qi::private_domain(53);
+  const auto out = (dir_ / "10khz.mcap").string();
+  Child rec({QCAR_RECORDER_BIN, "--out", out, "--domain", std::to_string(domain), "--timing", "realtime",
+             "--profiles", QCAR_PROFILES_FILE, "--topics", "qcar/road,qcar/measurement,qcar/command,qcar/state"});
+  ASSERT_GT(rec.pid, 0);
+  const auto tr = qi::Transport::Shm;
+  const double per_topic_hz = 2500, seconds = 3;
+  const auto n = static_cast<std::uint64_t>(per_topic_hz * seconds);
+  {
+    qi::Participant p(domain, tr, "recorder-10khz-pub");
+    auto road = p.writer<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>(
+        qi::topic::road, qi::endpoint_profile("realtime", "road", true, tr));
+    auto meas = p.writer<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>(
+        qi::topic::measurement, qi::endpoint_profile("realtime", "measurement", true, tr));
+    auto cmd = p.writer<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>(
+        qi::topic::command, qi::endpoint_profile("realtime", "command", true, tr), 10u);
+    auto state = p.writer<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>(
+        qi::topic::state, qi::endpoint_profile("realtime", "state", true, tr));
+    ASSERT_TRUE(road.wait_matched(1, 20s) && meas.wait_matched(1, 20s) && cmd.wait_matched(1, 20s) &&
+                state.wait_matched(1, 20s))
+        << "qcar-recorder never matched";
+    std::this_thread::sleep_for(1s);  // the readers' side of discovery (best effort: nothing is resent)
+    const auto period = std::chrono::duration<double>(1.0 / per_topic_hz);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::uint64_t k = 0; k < n; ++k) {
+      const double t = static_cast<double>(k) / per_topic_hz;
+      qcar::msg::RoadSample r;
+      r.rig(1);
+      r.seq(k);
+      r.t(t);
+      road.write(r);
+      qcar::msg::Measurement m;
+      m.rig(1);
+      m.seq(k);
+      m.t(t);
+      meas.write(m);
+      qcar::msg::ActuatorCommand c;
+      c.rig(1);
+      c.seq(k);
+      c.t(t);
+      c.ua(1e-3 * static_cast<double>(k));
+      cmd.write(c);
+      qcar::msg::PlantState s;
+      s.rig(1);
+      s.seq(k);
+      s.t(t);
+      state.write(s);
+      std::this_thread::sleep_until(t0 + (static_cast<double>(k) + 1) * period);
+    }
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("published %llu messages on 4 topics in %.3f s (%.0f msg/s)\n",
+                static_cast<unsigned long long>(4 * n), took, 4.0 * static_cast<double>(n) / took);
+    EXPECT_LT(took, seconds * 1.25) << "the publisher itself could not hold 10 kHz";
+    std::this_thread::sleep_for(500ms);
+  }
+  ::kill(rec.pid, SIGTERM);
+  ASSERT_EQ(rec.wait_exit(20s), 0);
+  std::printf("qcar-recorder CPU: %.3f s for %llu messages (%.1f us per message, start-up included)\n", rec.cpu_s,
+              static_cast<unsigned long long>(4 * n), 1e6 * rec.cpu_s / (4.0 * static_cast<double>(n)));
+  const auto f = mc::read_all(mc::load_file(out), out);
+  ASSERT_EQ(f.metadata.size(), 1u);
+  const auto& md = f.metadata[0].metadata;
+  for (const char* topic : {"qcar/road", "qcar/measurement", "qcar/command", "qcar/state"}) {
+    SCOPED_TRACE(topic);
+    const std::string t = topic;
+    std::printf("%-18s messages %s, seq gaps %s, DDS sample-lost %s, max lag %s s\n", topic,
+                md.at(t + ".messages").c_str(), md.at(t + ".seq_gaps").c_str(), md.at(t + ".dds_sample_lost").c_str(),
+                md.at(t + ".max_lag_s").c_str());
+    EXPECT_EQ(md.at(t + ".messages"), std::to_string(n));
+    EXPECT_EQ(md.at(t + ".seq_gaps"), "0");
+    EXPECT_EQ(md.at(t + ".seq_backwards"), "0");
+    EXPECT_EQ(md.at(t + ".dds_sample_lost"), "0");
+  }
+  EXPECT_EQ(f.messages.size(), 4 * n);
+}
