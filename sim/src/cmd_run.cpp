@@ -6,6 +6,14 @@
 // (SIGINT) or SIGTERM stops every child (SIGTERM, then SIGKILL after a
 // grace period); the children also die with their parent (PR_SET_PDEATHSIG);
 // a child that crashes stops the run with its log's tail on stderr.
+//
+// With recording on ([record] in the scenario or --record FILE), qcar-recorder
+// is started FIRST and the others only once it has printed its ready line
+// (every reader exists; the lockstep writers are TRANSIENT_LOCAL, so samples
+// written before discovery completes reach it from their history), and it
+// is stopped LAST, with SIGTERM after every other child has ended, so the
+// file gets its summary and footer. The run summary names the file and
+// gives per-topic counts and losses from the file's own metadata.
 #include <unistd.h>
 
 #include <chrono>
@@ -15,6 +23,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <optional>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -24,6 +34,7 @@
 #include "qcar/config/load.h"
 #include "qcar/idl/dds.h"
 #include "qcar/idl/launch.h"
+#include "qcar/recorder/mcap.h"
 #include "qcar/recorder/measured_csv.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
@@ -44,8 +55,59 @@ struct RunOptions {
   int domain = -1;
   std::string transport;
   std::string profiles;
+  std::string record;  ///< --record FILE.mcap
   bool json = false;
 };
+
+/// What the recorder wrote, read back from the closed file's summary and its
+/// "qcar.recorder" metadata (per-topic messages and losses).
+struct RecordingSummary {
+  std::string file;
+  std::uint64_t messages = 0, bytes = 0;
+  struct Topic {
+    std::uint64_t messages = 0, seq_gaps = 0, seq_backwards = 0, dds_lost = 0;
+    std::uint64_t missing = 0;  ///< measurement/state: plant periods not in the file
+    std::uint64_t lost = 0;     ///< max(seq_gaps + dds_lost, missing)
+    double max_lag_s = 0;
+  };
+  std::map<std::string, Topic> topics;
+};
+
+RecordingSummary read_recording(const std::string& file) {
+  namespace mc = recorder::mcap;
+  RecordingSummary r;
+  r.file = file;
+  const auto bytes = mc::load_file(file);
+  r.bytes = bytes.size();
+  const mc::IndexedReader reader(mc::ByteSpan(bytes.data(), bytes.size()), file);
+  if (reader.statistics()) r.messages = reader.statistics()->message_count;
+  bool found = false;
+  for (const auto& mi : reader.metadata_indexes()) {
+    if (mi.name != "qcar.recorder") continue;
+    found = true;
+    const auto md = reader.read_metadata(mi);
+    const auto get = [&](const std::string& key) -> std::string {
+      const auto it = md.metadata.find(key);
+      if (it == md.metadata.end())
+        throw std::runtime_error(fmt::format("qcar run: {}: metadata qcar.recorder has no '{}'", file, key));
+      return it->second;
+    };
+    for (const auto& [key, value] : md.metadata) {
+      const auto dot = key.rfind(".messages");
+      if (dot == std::string::npos || dot + 9 != key.size()) continue;
+      const std::string topic = key.substr(0, dot);
+      RecordingSummary::Topic t;
+      t.messages = std::stoull(value);
+      t.seq_gaps = std::stoull(get(topic + ".seq_gaps"));
+      t.seq_backwards = std::stoull(get(topic + ".seq_backwards"));
+      t.dds_lost = std::stoull(get(topic + ".dds_sample_lost"));
+      t.max_lag_s = std::stod(get(topic + ".max_lag_s"));
+      r.topics[topic] = t;
+    }
+  }
+  if (!found) throw std::runtime_error(fmt::format("qcar run: {}: no qcar.recorder metadata (losses)", file));
+  return r;
+}
 
 std::string tail(const std::string& path, std::size_t lines = 15) {
   std::ifstream f(path);
@@ -148,9 +210,35 @@ void run_scenario(const RunOptions& ro) {
   for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
   Child& plant = children.back();
 
+  // The recorder: not in `children` (started first, stopped last).
+  const bool recording = sc.record.enabled || !ro.record.empty();
+  std::string record_file;
+  Child rec;
+  if (recording) {
+    if (!ro.record.empty()) {
+      record_file = ro.record;  // a command-line path: as given
+    } else {
+      const fs::path f = sc.record.file.empty() ? fs::path("run.mcap") : fs::path(sc.record.file);
+      record_file = (f.is_relative() && !ro.out.empty() ? dir / f : f).string();
+    }
+    rec.role = "recorder";
+    rec.binary = idl::find_binary("qcar-recorder");
+    rec.log = (dir / "recorder.log").string();
+    rec.args = {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", sc.transport,
+                "--timing", sc.timing, "--out", record_file, "--name", "recorder"};
+    if (!sc.record.topics.empty()) {
+      std::string list;
+      for (const auto& t : sc.record.topics) list += (list.empty() ? "" : ",") + t;
+      rec.args.insert(rec.args.end(), {"--topics", list});
+    }
+    if (sc.record.chunk_ms > 0) rec.args.insert(rec.args.end(), {"--chunk-ms", fmt::format("{}", sc.record.chunk_ms)});
+  }
+
   fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
              sc.origin, plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport,
              domain);
+
+  if (recording) fmt::print(stderr, "qcar run: recording to {} (qcar-recorder first, stopped last)\n", record_file);
 
   idl::g_stop = false;
   idl::install_stop_handlers();
@@ -170,13 +258,47 @@ void run_scenario(const RunOptions& ro) {
     c.proc = idl::Process(c.binary, c.args, c.log);
     c.started = true;
   };
+  // Last: SIGTERM closes the file (summary, footer); a recorder that does not
+  // end within 10 s is killed, and the file left as a crash would.
+  std::string rec_failure;
+  auto stop_recorder = [&] {
+    if (!rec.started || !rec.proc.running()) return;
+    rec.proc.signal(SIGTERM);
+    if (!rec.proc.wait(std::chrono::seconds(10))) {
+      rec.proc.stop(std::chrono::milliseconds(0));
+      rec_failure = "qcar-recorder did not close the file within 10 s of SIGTERM (killed)";
+    }
+  };
+  // The recorder's readiness: its ready line in its log (every reader exists,
+  // the file is open), or its end (a bad path, a full disk: reported at once).
+  auto wait_recorder_ready = [&] {
+    const auto end = Clock::now() + std::chrono::seconds(30);
+    for (;;) {
+      {
+        std::ifstream f(rec.log);
+        for (std::string l; std::getline(f, l);)
+          if (l.rfind("qcar-recorder: ready:", 0) == 0) return std::string();
+      }
+      if (!rec.proc.running())
+        return fmt::format("qcar-recorder exited with code {} before it was ready",
+                           rec.proc.exit_code().value_or(-1));
+      if (idl::g_stop) return std::string("interrupted");
+      if (Clock::now() > end) return std::string("qcar-recorder not ready within 30 s");
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
 
   std::string failure;
   int plant_code = -1;
   try {
-    for (auto& c : children)
-      if (c.start <= 0) start(c);
-    for (;;) {
+    if (recording) {
+      start(rec);
+      failure = wait_recorder_ready();
+    }
+    if (failure.empty())
+      for (auto& c : children)
+        if (c.start <= 0) start(c);
+    for (; failure.empty();) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       const double t = elapsed();
       if (idl::g_stop) {
@@ -207,6 +329,10 @@ void run_scenario(const RunOptions& ro) {
           break;
         }
       if (!failure.empty()) break;
+      if (rec.started && !rec.proc.running()) {
+        failure = fmt::format("qcar-recorder exited with code {} during the run", rec.proc.exit_code().value_or(-1));
+        break;
+      }
       if (t > timeout) {
         failure = fmt::format("timed out after {:.0f} s (run.timeout)", timeout);
         break;
@@ -220,12 +346,17 @@ void run_scenario(const RunOptions& ro) {
         c.proc.wait(std::max(left, std::chrono::milliseconds(0)));
       }
     stop_all();
+    stop_recorder();
   } catch (...) {
     stop_all();
+    stop_recorder();
     throw;
   }
   const double wall = elapsed();
+  if (failure.empty() && !rec_failure.empty()) failure = rec_failure;
   if (!failure.empty()) {
+    if (rec.started && fs::exists(rec.log) && rec.proc.exit_code().value_or(0) != 0)
+      fmt::print(stderr, "qcar run: recorder log ({}):\n{}", rec.log, tail(rec.log));
     for (auto& c : children)
       if (c.started && fs::exists(c.log) && (c.proc.exit_code().value_or(0) != 0 || &c == &plant))
         fmt::print(stderr, "qcar run: {} log ({}):\n{}", c.role, c.log, tail(c.log));
@@ -266,6 +397,36 @@ void run_scenario(const RunOptions& ro) {
   j["response"] = to_json(m);
   j["plant"] = counters;
   j["wall_time_s"] = wall;
+  std::optional<RecordingSummary> recsum;
+  if (recording) {
+    recsum = read_recording(record_file);
+    // One measurement and one plant state per period: what the file lacks of
+    // them is lost, whether or not the recorder could see it (samples a
+    // writer still held when its process ended never reached it).
+    const auto periods = counters.value("periods", std::uint64_t{0});
+    nlohmann::json topics = nlohmann::json::object();
+    std::uint64_t lost = 0;
+    for (auto& [name, t] : recsum->topics) {
+      std::uint64_t topic_lost = t.seq_gaps + t.dds_lost;
+      nlohmann::json jt = {{"messages", t.messages},           {"seq_gaps", t.seq_gaps},
+                           {"seq_backwards", t.seq_backwards}, {"dds_sample_lost", t.dds_lost},
+                           {"max_lag_s", t.max_lag_s}};
+      if (name == idl::topic::measurement || name == idl::topic::state) {
+        const std::uint64_t distinct = t.messages - std::min(t.messages, t.seq_backwards);
+        t.missing = periods > distinct ? periods - distinct : 0;
+        jt["missing"] = t.missing;
+        topic_lost = std::max(topic_lost, t.missing);
+      }
+      t.lost = topic_lost;
+      jt["lost"] = topic_lost;
+      topics[name] = jt;
+      // qcar/status is a keep-last-1 heartbeat (only a process's newest state
+      // matters; a superseded one may be overwritten): shown, not summed.
+      if (name != idl::topic::status) lost += topic_lost;
+    }
+    j["recording"] = {{"file", fs::absolute(record_file).string()}, {"messages", recsum->messages},
+                      {"bytes", recsum->bytes}, {"lost", lost}, {"topics", topics}};
+  }
   if (!temp_dir) write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
 
   if (ro.json) {
@@ -284,6 +445,17 @@ void run_scenario(const RunOptions& ro) {
                counters.value("fallback_periods", 0), counters.value("rejected_samples", 0));
     fmt::print("  timing              {} periods, plant loop {:.3f} s ({:.0f} steps/s), wall {:.3f} s\n",
                counters.value("periods", 0), counters.value("wall_s", 0.0), counters.value("steps_per_s", 0.0), wall);
+    if (recsum) {
+      fmt::print("  recording           {}: {} messages, {} bytes\n", recsum->file, recsum->messages, recsum->bytes);
+      for (const auto& [name, t] : recsum->topics)
+        fmt::print("    {:<18} {:>8} messages, lost {} ({} by seq gaps, {} by DDS sample-lost{}), {} repeated, "
+                   "max lag {:.1f} ms\n",
+                   name, t.messages, t.lost, t.seq_gaps, t.dds_lost,
+                   name == idl::topic::measurement || name == idl::topic::state
+                       ? fmt::format(", {} periods missing", t.missing)
+                       : std::string(),
+                   t.seq_backwards, t.max_lag_s * 1e3);
+    }
     if (!temp_dir) fmt::print("  wrote {} and {}\n", signals, (dir / "summary.json").string());
   }
   if (temp_dir) fs::remove_all(dir);
@@ -302,6 +474,8 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--transport", opt->transport, "shm | udp | datasharing (overrides run.transport)")
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
   sub->add_option("--profiles", opt->profiles, "QoS profiles XML (default: $QCAR_PROFILES or the shipped file)");
+  sub->add_option("--record", opt->record,
+                  "Record every qcar topic (or [record].topics) to FILE.mcap with qcar-recorder (turns [record] on)");
   sub->add_flag("--json", opt->json, "Print the summary as JSON");
   sub->callback([opt] { run_scenario(*opt); });
 }

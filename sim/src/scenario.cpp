@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <toml.hpp>
 
+#include "qcar/idl/dds.h"
+
 namespace qcar::sim {
 
 namespace {
@@ -61,6 +63,12 @@ double non_negative(const toml::value& v, const std::string& key, const std::str
 
 Scenario default_scenario() { return Scenario{}; }
 
+const std::vector<std::string>& recordable_topics() {
+  static const std::vector<std::string> topics = {idl::topic::road, idl::topic::measurement, idl::topic::command,
+                                                  idl::topic::state, idl::topic::status};
+  return topics;
+}
+
 Scenario parse_scenario(const std::string& text, const std::string& origin) {
   toml::value root;
   try {
@@ -71,7 +79,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
   }
   Scenario sc;
   sc.origin = origin;
-  check_keys(root, {"run", "road", "controller"}, "", origin);
+  check_keys(root, {"run", "road", "controller", "record"}, "", origin);
   bool controllers_given = false;
   if (root.contains("run")) {
     const auto& run = root.at("run");
@@ -127,6 +135,34 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
         else if (k == "stop") cs.stop = non_negative(v, key, origin, false);
       }
       sc.controllers.push_back(cs);
+    }
+  }
+  if (root.contains("record")) {
+    const auto& rec = root.at("record");
+    if (!rec.is_table()) fail(origin, "record", "must be a table");
+    check_keys(rec, {"file", "topics", "chunk_ms"}, "record.", origin);
+    sc.record.enabled = true;
+    for (const auto& [k, v] : rec.as_table()) {
+      const std::string key = "record." + k;
+      if (k == "file") {
+        sc.record.file = string(v, key, origin);
+        if (sc.record.file.empty()) fail(origin, key, "must not be empty");
+      } else if (k == "chunk_ms") {
+        sc.record.chunk_ms = non_negative(v, key, origin, true);
+      } else if (k == "topics") {
+        if (!v.is_array()) fail(origin, key, "must be an array of topic names");
+        std::set<std::string> known(recordable_topics().begin(), recordable_topics().end());
+        for (const auto& t : v.as_array()) {
+          const auto name = string(t, key, origin);
+          if (!known.count(name)) {
+            std::string list;
+            for (const auto& n : recordable_topics()) list += (list.empty() ? "" : ", ") + n;
+            fail(origin, key, fmt::format("unknown topic '{}' (known: {})", name, list));
+          }
+          sc.record.topics.push_back(name);
+        }
+        if (sc.record.topics.empty()) fail(origin, key, "must name at least one topic (omit the key for all)");
+      }
     }
   }
   if (!controllers_given && sc.mode == plant::Mode::Passive) sc.controllers = {ControllerSpec{"passive"}};

@@ -6,6 +6,9 @@
 //            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s]
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
 //   [[controller]]  law = "pa"|"passive", strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
+//   [record] file (.mcap; relative to --out DIR, else to the working directory; default run.mcap),
+//            topics = ["qcar/measurement", ...] (default: every qcar topic), chunk_ms [ms] (default 100)
+//            The table's presence turns recording on (qcar-recorder, started before the others).
 //
 // Every key is optional; an unknown key, a wrong type or a bad value throws
 // ScenarioError naming the key (e.g. "controller[1].strength").
@@ -32,6 +35,17 @@ struct ControllerSpec {
   double stop = -1;   ///< [s] SIGTERM at this time (< 0: never)
 };
 
+/// [record]: qcar-recorder started by `qcar run` (see docs/scenario.md).
+struct RecordSpec {
+  bool enabled = false;             ///< the scenario has a [record] table (or --record was given)
+  std::string file;                 ///< as written; empty: run.mcap
+  std::vector<std::string> topics;  ///< empty: every qcar topic
+  double chunk_ms = 0;              ///< <= 0: the recorder's default (100 ms)
+};
+
+/// The topics qcar-recorder can record (the values [record].topics accepts).
+const std::vector<std::string>& recordable_topics();
+
 struct Scenario {
   std::string name = "default";
   std::string origin = "built-in default";
@@ -45,6 +59,7 @@ struct Scenario {
   double timeout = 0;   ///< [s]; <= 0: derived from the duration
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
+  RecordSpec record;
 };
 
 /// The built-in default: active rig, PA controller, the step road, lockstep.
