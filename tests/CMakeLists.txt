@@ -7,7 +7,7 @@ target_compile_definitions(dds_integration_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
 # The binaries under test are built before the test.
-add_dependencies(dds_integration_test qcar-plant qcar-road qcar-controller)
+add_dependencies(dds_integration_test qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay)
 if(TARGET qcar)
   add_dependencies(dds_integration_test qcar)
 endif()

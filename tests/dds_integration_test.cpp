@@ -11,7 +11,10 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <cstring>
 #include <limits>
+#include <map>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -22,6 +25,7 @@
 #include "qcar/config/load.h"
 #include "qcar/idl/dds.h"
 #include "qcar/idl/launch.h"
+#include "qcar/recorder/mcap.h"
 #include "qcar/recorder/measured_csv.h"
 #include "qcar/sim/closed_loop.h"
 
@@ -361,6 +365,10 @@ TEST(Scenario, MalformedScenarioIsRefusedNamingTheKey) {
                        Case{"[run]\nmode = \"active\"\nspeed = 3\n", "run.speed"},
                        Case{"[road]\nprofile = \"iso:Q:100\"\n", "road.profile"},
                        Case{"[[controller]]\nlaw = \"pid\"\n", "controller[0].law"},
+                       Case{"[record]\nfiel = \"x.mcap\"\n", "record.fiel"},
+                       Case{"[record]\ntopics = [\"qcar/nope\"]\n", "record.topics"},
+                       Case{"[record]\nchunk_ms = -5\n", "record.chunk_ms"},
+                       Case{"record = 3\n", "record"},
                        Case{"[run\n", "not valid TOML"}}) {
     SCOPED_TRACE(c.text);
     std::ofstream(dir / "bad.toml") << c.text;
@@ -369,4 +377,297 @@ TEST(Scenario, MalformedScenarioIsRefusedNamingTheKey) {
     EXPECT_EQ(code, 2) << slurp(dir / "run.log");
     EXPECT_NE(slurp(dir / "run.log").find(c.key), std::string::npos) << slurp(dir / "run.log");
   }
+}
+
+namespace {
+
+namespace mc = qcar::recorder::mcap;
+
+/// The messages of one topic in a recording, decoded with the generated type.
+template <class T, class PS>
+std::vector<T> recorded(const std::string& file, const std::string& topic) {
+  const auto bytes = mc::load_file(file);
+  const auto f = mc::read_all(mc::ByteSpan(bytes.data(), bytes.size()), file);
+  EXPECT_FALSE(f.scan.truncated) << file << ": " << f.scan.truncation;
+  std::set<std::uint16_t> ids;
+  for (const auto& [id, ch] : f.channels)
+    if (ch.topic == topic) ids.insert(id);
+  PS type;
+  std::vector<T> out;
+  for (const auto& m : f.messages) {
+    if (!ids.count(m.channel_id)) continue;
+    eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(m.data.size()));
+    std::copy(m.data.begin(), m.data.end(), payload.data);
+    payload.length = static_cast<std::uint32_t>(m.data.size());
+    T sample;
+    EXPECT_TRUE(type.deserialize(&payload, &sample)) << topic << " message " << out.size();
+    out.push_back(sample);
+  }
+  return out;
+}
+
+std::map<std::string, std::string> recorder_metadata(const std::string& file) {
+  const auto bytes = mc::load_file(file);
+  const auto f = mc::read_all(mc::ByteSpan(bytes.data(), bytes.size()), file);
+  for (const auto& m : f.metadata)
+    if (m.name == "qcar.recorder") return m.metadata;
+  ADD_FAILURE() << file << ": no qcar.recorder metadata";
+  return {};
+}
+
+std::uint64_t bits(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+/// Seq 0, 1, 2, ... in order with none missing (repeats of the previous one
+/// allowed: the plant asks again while the controller joins); returns how
+/// many distinct seqs.
+template <class T>
+std::uint64_t contiguous_from_zero(const std::vector<T>& v, const char* what) {
+  if (v.empty()) {
+    ADD_FAILURE() << what << ": none recorded";
+    return 0;
+  }
+  EXPECT_EQ(v.front().seq(), 0u) << what << ": the first sample is missing";
+  std::uint64_t distinct = 1;
+  for (std::size_t i = 1; i < v.size(); ++i) {
+    if (v[i].seq() < v[i - 1].seq() || v[i].seq() > v[i - 1].seq() + 1) {
+      ADD_FAILURE() << what << ": seq " << v[i].seq() << " after " << v[i - 1].seq() << " (message " << i << ")";
+      return distinct;
+    }
+    if (v[i].seq() != v[i - 1].seq()) ++distinct;
+  }
+  return distinct;
+}
+
+/// Every seq 0..n-1 present, in order.
+template <class T>
+void expect_complete_in_order(const std::vector<T>& v, std::uint64_t n, const char* what) {
+  EXPECT_EQ(contiguous_from_zero(v, what), n) << what;
+}
+
+}  // namespace
+
+// Issue 4 "Done when" and item 1: `qcar run` with a [record] table starts
+// qcar-recorder before the others and stops it last; the file holds every
+// measurement, command and plant state of the run (from seq 0, none lost),
+// the measurements equal the plant's signals.csv bit for bit, and the run's
+// summary.json names the file with per-topic counts and zero losses.
+TEST(Record, QcarRunRecordsEveryMessageOfTheRun) {
+  TempDir dir;
+  const int domain = qi::private_domain(171);
+  std::ofstream(dir / "rec.toml") << "[run]\nname = \"recorded\"\nduration = 1.2\n"
+                                     "[record]\nfile = \"rec.mcap\"\nchunk_ms = 50\n";
+  qi::Process run(bin("qcar"), {"run", dir / "rec.toml", "--out", dir / "out", "--domain", std::to_string(domain),
+                                "--profiles", QCAR_PROFILES_FILE},
+                  dir / "run.log");
+  ASSERT_EQ(wait_ok(run, 100s), 0) << slurp(dir / "run.log");
+  const std::string file = dir / "out/rec.mcap";
+  ASSERT_TRUE(fs::exists(file)) << slurp(dir / "run.log");
+  const auto d = qcar::recorder::read_measured_csv(dir / "out/signals.csv");
+  const std::uint64_t n = d.rows();
+  ASSERT_EQ(n, 1201u);
+  const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(file, qi::topic::measurement);
+  const auto cmds = recorded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(file, qi::topic::command);
+  const auto states = recorded<msg::PlantState, msg::PlantStatePubSubType>(file, qi::topic::state);
+  expect_complete_in_order(meas, n, "measurements");
+  expect_complete_in_order(cmds, n, "commands");
+  expect_complete_in_order(states, n, "plant states");
+  for (const auto& m : meas) {
+    ASSERT_EQ(bits(m.xb()), bits(d.col("xb")[m.seq()])) << "measurement " << m.seq();
+    ASSERT_EQ(bits(m.ab()), bits(d.col("ab")[m.seq()])) << "measurement " << m.seq();
+  }
+  for (const auto& c : cmds) ASSERT_EQ(bits(c.ua()), bits(d.col("ua")[c.seq()])) << "command " << c.seq();
+  const auto md = recorder_metadata(file);
+  const auto sum = nlohmann::json::parse(slurp(dir / "out/summary.json"));
+  ASSERT_TRUE(sum.contains("recording")) << sum.dump(2);
+  const auto& rec = sum["recording"];
+  EXPECT_EQ(rec["file"].get<std::string>(), fs::absolute(file).string());
+  EXPECT_EQ(rec["lost"].get<int>(), 0);
+  for (const char* t : {qi::topic::measurement, qi::topic::command, qi::topic::state, qi::topic::road}) {
+    SCOPED_TRACE(t);
+    const auto& jt = rec["topics"][t];
+    EXPECT_EQ(jt["seq_gaps"].get<int>(), 0);
+    EXPECT_EQ(jt["dds_sample_lost"].get<int>(), 0);
+    EXPECT_EQ(jt["lost"].get<int>(), 0);
+    EXPECT_EQ(std::to_string(jt["messages"].get<std::uint64_t>()), md.at(std::string(t) + ".messages"));
+  }
+  EXPECT_EQ(rec["topics"][qi::topic::measurement]["messages"].get<std::uint64_t>(), meas.size());
+  std::printf("recorded: %zu measurements, %zu commands, %zu states for %llu periods; %s messages in %s bytes\n",
+              meas.size(), cmds.size(), states.size(), static_cast<unsigned long long>(n),
+              std::to_string(rec["messages"].get<std::uint64_t>()).c_str(),
+              std::to_string(rec["bytes"].get<std::uint64_t>()).c_str());
+  const auto text = slurp(dir / "run.log");
+  EXPECT_NE(text.find("recording           " + file), std::string::npos) << text;
+  EXPECT_NE(text.find("qcar/measurement"), std::string::npos) << text;
+}
+
+namespace {
+
+struct LockstepRun {
+  qi::Process road, ctl, plant;
+  LockstepRun(int domain, const TempDir& dir, double duration)
+      : road(bin("qcar-road"), common(domain), dir / "road.log"),
+        ctl(bin("qcar-controller"), common(domain), dir / "controller.log"),
+        plant(bin("qcar-plant"),
+              common(domain) + std::vector<std::string>{"--duration", std::to_string(duration), "--out",
+                                                        dir / "sig.csv", "--summary", dir / "sum.json"},
+              dir / "plant.log") {}
+};
+
+/// A recorder too slow for lockstep: reader history 16 samples, 50 ms
+/// pause after every wake-up (at most ~320 samples/s per topic).
+qi::Process slow_recorder(int domain, const TempDir& dir, const std::string& file) {
+  return qi::Process(bin("qcar-recorder"),
+                     common(domain) + std::vector<std::string>{"--out", file, "--history", "16", "--batch-us", "50000",
+                                                               "--topics", "qcar/measurement,qcar/state"},
+                     dir / "recorder.log");
+}
+
+bool wait_ready(const TempDir& dir, qi::Process& rec) {
+  const auto end = std::chrono::steady_clock::now() + 30s;
+  while (std::chrono::steady_clock::now() < end && rec.running()) {
+    if (slurp(dir / "recorder.log").find("qcar-recorder: ready:") != std::string::npos) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
+}  // namespace
+
+// Issue 4 item 3, lockstep: a recorder slower than the loop back-pressures
+// it (KEEP_ALL writers wait for its acknowledgements) instead of losing
+// samples: while the plant runs, every measurement and state reaches the
+// file, none lost, and the loop goes at the recorder's pace. (What the
+// plant's writers still hold when it exits - at most their 1024-sample
+// history and what is in flight - is lost: Fast DDS does not wait for
+// acknowledgements when a writer is deleted; the test bounds it.)
+TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
+  TempDir dir;
+  const int domain = qi::private_domain(181);
+  auto rec = slow_recorder(domain, dir, dir / "slow.mcap");
+  ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
+  LockstepRun run(domain, dir, 3.0);
+  ASSERT_EQ(wait_ok(run.plant, 90s), 0) << slurp(dir / "plant.log");
+  wait_ok(run.ctl, 10s);
+  wait_ok(run.road, 10s);
+  rec.signal(SIGTERM);
+  ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+  const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
+  const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(dir / "slow.mcap", qi::topic::measurement);
+  const auto states = recorded<msg::PlantState, msg::PlantStatePubSubType>(dir / "slow.mcap", qi::topic::state);
+  const auto nm = contiguous_from_zero(meas, "measurements");
+  const auto ns = contiguous_from_zero(states, "plant states");
+  const auto md = recorder_metadata(dir / "slow.mcap");
+  EXPECT_EQ(md.at("qcar/measurement.seq_gaps"), "0");
+  EXPECT_EQ(md.at("qcar/measurement.dds_sample_lost"), "0");
+  EXPECT_EQ(md.at("qcar/state.seq_gaps"), "0");
+  EXPECT_EQ(md.at("qcar/state.dds_sample_lost"), "0");
+  const double steps_per_s = sum["steps_per_s"].get<double>();
+  std::printf("slow recorder (<= ~320 samples/s per topic): plant loop %.3f s (%.0f steps/s); recorded %llu "
+              "measurements, %llu states of 3001 periods, none missing before the last %llu\n",
+              sum["wall_s"].get<double>(), steps_per_s, static_cast<unsigned long long>(nm),
+              static_cast<unsigned long long>(ns), static_cast<unsigned long long>(3001 - std::min(nm, ns)));
+  // Held back to about the recorder's pace (unrecorded, this loop runs at thousands of steps/s),
+  EXPECT_LT(steps_per_s, 700.0);
+  // and only the exit's tail missing: the writers' history plus the recorder's own (16 per topic).
+  EXPECT_GE(nm, 3001u - 1024u - 16u - 64u);
+  EXPECT_GE(ns, 3001u - 1024u - 16u - 64u);
+}
+
+// A recorder SIGKILLed while it holds the lockstep loop back does not hang
+// the plant: its participant's lease (250 ms) expires, the writers stop
+// waiting for it, and the run completes with every period.
+TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
+  TempDir dir;
+  const int domain = qi::private_domain(191);
+  auto rec = slow_recorder(domain, dir, dir / "killed.mcap");
+  ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
+  LockstepRun run(domain, dir, 3.0);
+  std::this_thread::sleep_for(1500ms);
+  ASSERT_TRUE(run.plant.running()) << "the slow recorder did not hold the plant back";
+  rec.signal(SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  ASSERT_EQ(wait_ok(run.plant, 60s), 0) << slurp(dir / "plant.log");
+  const double after = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  wait_ok(run.ctl, 10s);
+  wait_ok(run.road, 10s);
+  const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
+  EXPECT_EQ(sum["periods"].get<int>(), 3001);
+  EXPECT_FALSE(sum["interrupted"].get<bool>());
+  std::printf("plant finished %.3f s after the recorder was killed (%d periods)\n", after, sum["periods"].get<int>());
+  // The killed recorder's file is readable up to its last complete chunk.
+  const auto bytes = mc::load_file(dir / "killed.mcap");
+  EXPECT_NO_THROW(mc::read_all(mc::ByteSpan(bytes.data(), bytes.size()), dir / "killed.mcap"));
+}
+
+// Issue 4 item 4: replaying the recorded measurements into a fresh,
+// unchanged qcar-controller reproduces the recorded commands bit for bit.
+// 1. a lockstep run (road, PA controller, active plant over the step at
+//    1 s) recorded by qcar-recorder; 2. qcar-replay of its qcar/measurement
+//    (reliable lockstep QoS, as fast as possible: KEEP_ALL readers and
+//    writers deliver every one, in order) into a new qcar-controller while a
+//    second qcar-recorder records its qcar/command.
+TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForBit) {
+  TempDir dir;
+  const int domain = qi::private_domain(201);
+  const std::string first = dir / "run.mcap", second = dir / "replayed.mcap";
+  {
+    qi::Process rec(bin("qcar-recorder"),
+                    common(domain) + std::vector<std::string>{"--out", first, "--topics", "qcar/measurement,qcar/command"},
+                    dir / "recorder.log");
+    ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
+    LockstepRun run(domain, dir, 1.6);
+    ASSERT_EQ(wait_ok(run.plant, 60s), 0) << slurp(dir / "plant.log");
+    wait_ok(run.ctl, 10s);
+    wait_ok(run.road, 10s);
+    rec.signal(SIGTERM);
+    ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+  }
+  const int d2 = qi::private_domain(211);
+  {
+    qi::Process rec(bin("qcar-recorder"),
+                    common(d2) + std::vector<std::string>{"--out", second, "--topics", "qcar/command"},
+                    dir / "recorder.log");
+    ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
+    qi::Process ctl(bin("qcar-controller"), common(d2), dir / "controller2.log");
+    qi::Process rep(bin("qcar-replay"),
+                    common(d2) + std::vector<std::string>{first, "--topics", "qcar/measurement",
+                                                          "--as-fast-as-possible", "--wait-readers", "1"},
+                    dir / "replay.log");
+    ASSERT_EQ(wait_ok(rep, 60s), 0) << slurp(dir / "replay.log");
+    // Until the last command is recorded (the controller answers after the replay ends).
+    const auto original = recorded<msg::Measurement, msg::MeasurementPubSubType>(first, qi::topic::measurement);
+    ASSERT_FALSE(original.empty());
+    std::this_thread::sleep_for(1s);
+    EXPECT_TRUE(ctl.running()) << slurp(dir / "controller2.log");
+    ctl.signal(SIGTERM);
+    wait_ok(ctl, 10s);
+    rec.signal(SIGTERM);
+    ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+  }
+  const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(first, qi::topic::measurement);
+  const auto want = recorded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(first, qi::topic::command);
+  const auto got = recorded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(second, qi::topic::command);
+  expect_complete_in_order(meas, 1601, "recorded measurements");
+  expect_complete_in_order(want, 1601, "recorded commands");
+  expect_complete_in_order(got, 1601, "commands answering the replay");
+  // One answer per seq (repeats answer a repeated measurement with the same command).
+  std::map<std::uint64_t, const msg::ActuatorCommand*> ref;
+  for (const auto& c : want) ref.emplace(c.seq(), &c);
+  std::size_t compared = 0, nonzero = 0;
+  for (const auto& c : got) {
+    const auto it = ref.find(c.seq());
+    ASSERT_NE(it, ref.end()) << "command " << c.seq() << " answers no recorded measurement";
+    ASSERT_EQ(bits(c.ua()), bits(it->second->ua()))
+        << "command " << c.seq() << ": ua " << c.ua() << " vs recorded " << it->second->ua();
+    ASSERT_EQ(bits(c.t()), bits(it->second->t())) << "command " << c.seq();
+    ++compared;
+    if (c.ua() != 0) ++nonzero;
+  }
+  std::printf("replay: %zu commands compared bit for bit with the recording (%zu recorded, %zu non-zero ua)\n",
+              compared, want.size(), nonzero);
+  EXPECT_GT(nonzero, 1000u) << "the comparison means something only if the law acts";
 }
