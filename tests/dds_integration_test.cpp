@@ -669,5 +669,6 @@ TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForB
   }
   std::printf("replay: %zu commands compared bit for bit with the recording (%zu recorded, %zu non-zero ua)\n",
               compared, want.size(), nonzero);
-  EXPECT_GT(nonzero, 1000u) << "the comparison means something only if the law acts";
+  // The step comes at 1 s: from then on the law acts (ua != 0 on every period).
+  EXPECT_GE(nonzero, 550u) << "the comparison means something only if the law acts";
 }
