@@ -2,8 +2,11 @@
 # container, so shared memory and data-sharing are not available between them).
 # The XML QoS profiles are mounted read-only from the repository and named by
 # QCAR_PROFILES, so editing idl/qcar_profiles.xml needs no rebuild.
-#   docker compose -f docker/compose.yaml up --build
-# Signals land in ./docker/out/signals.csv (the plant writes them at the end).
+#   docker compose -f docker/compose.yaml up --build --abort-on-container-exit --exit-code-from plant
+# Signals land in ./docker/out/signals.csv (the plant writes them at the end)
+# and the recording in ./docker/out/run.mcap: --abort-on-container-exit stops
+# the other services with SIGTERM once the plant has finished, and SIGTERM
+# makes qcar-recorder close the file with its summary and footer.
 x-qcar: &qcar
   image: qcar:latest
   build:
@@ -25,15 +28,33 @@ services:
     <<: *qcar
     command: ["qcar-controller", "--law", "pa", "--strength", "10", "--domain", "42", "--transport", "udp",
               "--qos", "lockstep"]
+  recorder:
+    <<: *qcar
+    volumes:
+      - ../idl/qcar_profiles.xml:/etc/qcar/qcar_profiles.xml:ro
+      - ./out:/out
+    command: ["qcar-recorder", "--out", "/out/run.mcap", "--domain", "42", "--transport", "udp",
+              "--timing", "lockstep"]
+    # Started before the plant: the file exists once qcar-recorder has opened it
+    # (its readers follow at once; the lockstep writers are TRANSIENT_LOCAL, so
+    # samples sent before discovery completes still reach it).
+    healthcheck:
+      test: ["CMD-SHELL", "test -s /out/run.mcap"]
+      interval: 1s
+      timeout: 1s
+      retries: 30
+    stop_grace_period: 10s
   plant:
     <<: *qcar
-    depends_on: [road, controller]
+    depends_on:
+      road: {condition: service_started}
+      controller: {condition: service_started}
+      recorder: {condition: service_healthy}
     volumes:
       - ../idl/qcar_profiles.xml:/etc/qcar/qcar_profiles.xml:ro
       - ./out:/out
     command: ["qcar-plant", "--mode", "active", "--domain", "42", "--transport", "udp", "--lockstep",
               "--duration", "15", "--out", "/out/signals.csv", "--summary", "/out/plant-summary.json"]
-  # recorder: added once qcar-recorder exists (records qcar/state and qcar/measurement to MCAP).
 
 networks:
   qcar: {}
