@@ -30,7 +30,7 @@ target_compile_definitions(mcap_interop_test PRIVATE
   QCAR_READ_MCAP="${QCAR_INTEROP_NPM_DIR}/read_mcap.mjs"
   QCAR_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/qcar.idl"
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-# The real-recording test runs `qcar run` under qcar-recorder (bin/ of this build).
+# The real-recording test runs `qcar run --record` (bin/ of this build: qcar starts qcar-recorder).
 add_dependencies(mcap_interop_test qcar qcar-plant qcar-road qcar-controller qcar-recorder)
 
 add_test(NAME mcap_interop_npm_ci
@@ -40,4 +40,4 @@ set_tests_properties(mcap_interop_npm_ci PROPERTIES FIXTURES_SETUP mcap_interop_
 
 include(GoogleTest)
 gtest_discover_tests(mcap_interop_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "mcap_interop."
-                     PROPERTIES FIXTURES_REQUIRED mcap_interop_npm TIMEOUT 60 RUN_SERIAL TRUE)
+                     PROPERTIES FIXTURES_REQUIRED mcap_interop_npm TIMEOUT 150 RUN_SERIAL TRUE)

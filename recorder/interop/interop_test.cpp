@@ -671,8 +671,10 @@ std::size_t expect_same_as_qcar(const json& out, const mc::McapFile& own) {
   return compared;
 }
 
-// `qcar run` of a 1 s default scenario, recorded by qcar-recorder on the
-// run's domain: the npm readers decode the whole file, as qcar reads it.
+// Issue 4's "Done when": `qcar run --record FILE` of the default scenario
+// (no scenario file: active rig, PA, the step road, lockstep), which starts
+// qcar-recorder before the other processes and stops it last: the npm
+// readers decode the whole file, as qcar reads it, and it holds every period.
 TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   using namespace std::chrono_literals;
   const std::string bin = QCAR_BIN_DIR;
@@ -680,30 +682,12 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   // parallel test's rig never shares this run's domain.
   const int domain = 201 + static_cast<int>(::getpid() % 32);
   const auto file = path("run.mcap");
-  const auto rec_log = path("recorder.log");
-  qcar::idl::Process rec(bin + "/qcar-recorder",
-                         {"--domain", std::to_string(domain), "--out", file, "--timing", "lockstep", "--duration", "60"},
-                         rec_log);
-  for (auto t0 = std::chrono::steady_clock::now();
-       read_text(rec_log).find("recording domain") == std::string::npos;) {
-    ASSERT_TRUE(rec.running()) << read_text(rec_log);
-    ASSERT_LT(std::chrono::steady_clock::now() - t0, 15s) << "qcar-recorder did not start: " << read_text(rec_log);
-    std::this_thread::sleep_for(50ms);
-  }
-  {
-    std::ofstream(path("short.toml")) << "[run]\nduration = 1.0\n";
-  }
   const auto run_log = path("run.log");
-  qcar::idl::Process run(bin + "/qcar", {"run", path("short.toml"), "--domain", std::to_string(domain), "--out", path("run")},
-                         run_log);
-  const auto run_code = run.wait(30s);
-  ASSERT_TRUE(run_code.has_value()) << "qcar run did not finish in 30 s: " << read_text(run_log);
+  qcar::idl::Process run(bin + "/qcar",
+                         {"run", "--record", file, "--domain", std::to_string(domain), "--out", path("run")}, run_log);
+  const auto run_code = run.wait(100s);
+  ASSERT_TRUE(run_code.has_value()) << "qcar run did not finish in 100 s: " << read_text(run_log);
   ASSERT_EQ(*run_code, 0) << read_text(run_log);
-  std::this_thread::sleep_for(300ms);  // the last samples on their way to the recorder
-  rec.signal(SIGINT);
-  const auto rec_code = rec.wait(15s);
-  ASSERT_TRUE(rec_code.has_value()) << read_text(rec_log);
-  ASSERT_EQ(*rec_code, 0) << read_text(rec_log);
 
   const auto summary = json::parse(read_text(path("run") + "/summary.json"));
   const auto periods = summary.at("plant").at("periods").get<std::size_t>();
@@ -715,7 +699,7 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
   const json out = read_with_node(file);
   EXPECT_EQ(out.at("reader"), "indexed");
   EXPECT_EQ(out.at("message_count").get<std::size_t>(), own.messages.size());
-  std::cout << "qcar run (1 s, " << periods << " periods) recorded by qcar-recorder: " << own.messages.size()
+  std::cout << "qcar run --record (default scenario, " << periods << " periods): " << own.messages.size()
             << " messages in " << out.at("chunks") << " chunks; @mcap/core + omgidl-serialization decoded "
             << out.at("message_count") << ":";
   for (const auto& c : out.at("channels")) {
@@ -731,9 +715,9 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
 
   // The recording is the run: the recorder's own counts (its metadata), and
   // every period's measurement and plant state (seq 0 .. periods-1, as the
-  // npm readers decode them) but those the recorder counted lost. (The plant
-  // may send a measurement twice, e.g. seq 0 again while the controller
-  // joins: recorded as seen on the wire, counted as seq_backwards.)
+  // npm readers decode them), none lost. (The plant may send a measurement
+  // twice, e.g. seq 0 again while the controller joins: recorded as seen on
+  // the wire, counted as seq_backwards.)
   const json* meta = nullptr;
   for (const auto& m : stream.at("metadata"))
     if (m.at("name") == "qcar.recorder") meta = &m.at("metadata");
@@ -746,9 +730,16 @@ TEST_F(McapInterop, RecordedQcarRunDecodesCompletely) {
     std::set<std::uint64_t> seqs;
     for (const auto& m : channel_json(out, topic).at("messages")) seqs.insert(m.at("data").at("seq").get<std::uint64_t>());
     ASSERT_FALSE(seqs.empty());
-    EXPECT_LT(*seqs.rbegin(), periods);
-    EXPECT_EQ(seqs.size() + lost, periods) << "distinct seq recorded " << seqs.size() << ", lost " << lost;
+    EXPECT_EQ(*seqs.begin(), 0u);
+    EXPECT_EQ(*seqs.rbegin(), periods - 1);
+    EXPECT_EQ(lost, 0u);
+    EXPECT_EQ(std::stoull(meta->at(std::string(topic) + ".dds_sample_lost").get<std::string>()), 0u);
+    EXPECT_EQ(seqs.size(), periods) << "distinct seq recorded " << seqs.size() << ", lost " << lost;
   }
+  // qcar run's summary names the file and gives the same counts.
+  ASSERT_TRUE(summary.contains("recording")) << summary.dump(2);
+  EXPECT_EQ(summary.at("recording").at("lost").get<std::size_t>(), 0u);
+  EXPECT_EQ(summary.at("recording").at("messages").get<std::size_t>(), own.messages.size());
 }
 #endif  // QCAR_BIN_DIR
 
