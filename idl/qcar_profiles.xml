@@ -24,6 +24,9 @@
         <transport_id>qcar_shm</transport_id>
         <type>SHM</type>
         <segment_size>2097152</segment_size>
+        <!-- 8192 messages queued per listening port (default 512 = ~50 ms at 10 kHz): a recorder whose
+             receive thread the scheduler holds off for ~100 ms on a loaded machine loses nothing. -->
+        <port_queue_capacity>8192</port_queue_capacity>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>qcar_udp</transport_id>

@@ -57,7 +57,8 @@ struct Tap : TapBase {
   std::uint16_t channel = 0;
   T sample;
   eprosima::fastrtps::rtps::SerializedPayload_t payload;
-  std::map<std::uint64_t, std::uint64_t> last_seq;  // per rig key
+  std::map<std::uint64_t, std::uint64_t> last_seq;  // payload seq per rig key
+  std::map<eprosima::fastrtps::rtps::GUID_t, std::int64_t> last_sn;  // RTPS sequence number per writer
 
   /// The reader takes the consumer profile's QoS (so it matches the same
   /// writers), with the writer profile's durability (a TRANSIENT_LOCAL
@@ -129,6 +130,14 @@ struct Tap : TapBase {
       w.write(mc::MessageView{channel, seq32, log_ns, pub_ns, mc::ByteSpan(payload.data, payload.length)});
       ++c.messages;
       ++n;
+      // Losses: a jump in the writer's own RTPS sequence numbers (every
+      // write() gets the next one) is a sample this reader never got,
+      // whatever the payload means.
+      const auto& id = info.sample_identity;
+      const std::int64_t sn = id.sequence_number().to64long();
+      if (const auto it = last_sn.find(id.writer_guid()); it != last_sn.end() && sn > it->second + 1)
+        c.seq_gaps += static_cast<std::uint64_t>(sn - it->second - 1);
+      last_sn[id.writer_guid()] = sn;
       const double lag = log_ns >= pub_ns ? static_cast<double>(log_ns - pub_ns) * 1e-9 : 0.0;
       c.max_lag_s = std::max(c.max_lag_s, lag);
       lag_sum += lag;
@@ -136,7 +145,9 @@ struct Tap : TapBase {
         const std::uint64_t key = sample.rig(), seq = sample.seq();
         const auto it = last_seq.find(key);
         if (it != last_seq.end()) {
-          if (seq > it->second + 1) c.seq_gaps += seq - it->second - 1;
+          // The payload's seq jumping is the writer's doing (a controller that
+          // did not answer a period), not a loss: counted apart.
+          if (seq > it->second + 1) c.seq_skips += seq - it->second - 1;
           if (seq <= it->second) ++c.seq_backwards;
         }
         last_seq[key] = seq;
@@ -271,6 +282,7 @@ RecorderResult RecorderNode::run() {
     losses[t->c.topic + ".messages"] = std::to_string(t->c.messages);
     losses[t->c.topic + ".seq_gaps"] = std::to_string(t->c.seq_gaps);
     losses[t->c.topic + ".seq_backwards"] = std::to_string(t->c.seq_backwards);
+    losses[t->c.topic + ".seq_skips"] = std::to_string(t->c.seq_skips);
     losses[t->c.topic + ".dds_sample_lost"] = std::to_string(t->c.dds_lost);
     losses[t->c.topic + ".max_lag_s"] = fmt::format("{:.6f}", t->c.max_lag_s);
     losses[t->c.topic + ".mean_lag_s"] = fmt::format("{:.6f}", t->c.mean_lag_s);

@@ -4,7 +4,8 @@
 // generated type support (the CDR bytes of the wire: encapsulation + body;
 // qcar's plain types serialize deterministically) and writes them to MCAP
 // through qcar::recorder::mcap::Writer. Losses are counted per topic from
-// sequence gaps (per rig key) and from DDS's sample-lost status, and written
+// gaps in each writer's RTPS sequence numbers and from DDS's sample-lost
+// status (payload seq repeats and skips per rig are counted apart), and written
 // into the file's metadata ("qcar.recorder" record) when it closes.
 #include <cstdint>
 #include <map>
@@ -40,8 +41,9 @@ struct RecorderOptions {
 struct TopicCounters {
   std::string topic;
   std::uint64_t messages = 0;
-  std::uint64_t seq_gaps = 0;       ///< samples missing between consecutive seq of one rig
-  std::uint64_t seq_backwards = 0;  ///< seq not after the previous one (writer restarted)
+  std::uint64_t seq_gaps = 0;       ///< samples lost: gaps in a writer's RTPS sequence numbers
+  std::uint64_t seq_backwards = 0;  ///< payload seq not after the previous one of its rig (sent again)
+  std::uint64_t seq_skips = 0;      ///< payload seq jumping ahead (the writer skipped, e.g. an unanswered period)
   std::uint64_t dds_lost = 0;       ///< DDS sample-lost status total
   double max_lag_s = 0;             ///< log_time - publish_time
   double mean_lag_s = 0;

@@ -65,7 +65,7 @@ struct RecordingSummary {
   std::string file;
   std::uint64_t messages = 0, bytes = 0;
   struct Topic {
-    std::uint64_t messages = 0, seq_gaps = 0, seq_backwards = 0, dds_lost = 0;
+    std::uint64_t messages = 0, seq_gaps = 0, seq_backwards = 0, seq_skips = 0, dds_lost = 0;
     std::uint64_t missing = 0;  ///< measurement/state: plant periods not in the file
     std::uint64_t lost = 0;     ///< max(seq_gaps + dds_lost, missing)
     double max_lag_s = 0;
@@ -102,6 +102,8 @@ RecordingSummary read_recording(const std::string& file) {
       t.seq_backwards = std::stoull(get(topic + ".seq_backwards"));
       t.dds_lost = std::stoull(get(topic + ".dds_sample_lost"));
       t.max_lag_s = std::stod(get(topic + ".max_lag_s"));
+      if (const auto it = md.metadata.find(topic + ".seq_skips"); it != md.metadata.end())
+        t.seq_skips = std::stoull(it->second);
       r.topics[topic] = t;
     }
   }
@@ -409,7 +411,8 @@ void run_scenario(const RunOptions& ro) {
     for (auto& [name, t] : recsum->topics) {
       std::uint64_t topic_lost = t.seq_gaps + t.dds_lost;
       nlohmann::json jt = {{"messages", t.messages},           {"seq_gaps", t.seq_gaps},
-                           {"seq_backwards", t.seq_backwards}, {"dds_sample_lost", t.dds_lost},
+                           {"seq_backwards", t.seq_backwards}, {"seq_skips", t.seq_skips},
+                           {"dds_sample_lost", t.dds_lost},
                            {"max_lag_s", t.max_lag_s}};
       if (name == idl::topic::measurement || name == idl::topic::state) {
         const std::uint64_t distinct = t.messages - std::min(t.messages, t.seq_backwards);
@@ -449,12 +452,12 @@ void run_scenario(const RunOptions& ro) {
       fmt::print("  recording           {}: {} messages, {} bytes\n", recsum->file, recsum->messages, recsum->bytes);
       for (const auto& [name, t] : recsum->topics)
         fmt::print("    {:<18} {:>8} messages, lost {} ({} by seq gaps, {} by DDS sample-lost{}), {} repeated, "
-                   "max lag {:.1f} ms\n",
+                   "{} skipped by the writer, max lag {:.1f} ms\n",
                    name, t.messages, t.lost, t.seq_gaps, t.dds_lost,
                    name == idl::topic::measurement || name == idl::topic::state
                        ? fmt::format(", {} periods missing", t.missing)
                        : std::string(),
-                   t.seq_backwards, t.max_lag_s * 1e3);
+                   t.seq_backwards, t.seq_skips, t.max_lag_s * 1e3);
     }
     if (!temp_dir) fmt::print("  wrote {} and {}\n", signals, (dir / "summary.json").string());
   }
