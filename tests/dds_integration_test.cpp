@@ -672,3 +672,18 @@ TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForB
   // The step comes at 1 s: from then on the law acts (ua != 0 on every period).
   EXPECT_GE(nonzero, 550u) << "the comparison means something only if the law acts";
 }
+
+// A recording that cannot be written fails `qcar run` at once, before any
+// other process is started, with the recorder's reason.
+TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
+  TempDir dir;
+  qi::Process run(bin("qcar"), {"run", "--record", dir / "no/such/dir/x.mcap", "--out", dir / "out", "--domain",
+                                std::to_string(qi::private_domain(221)), "--profiles", QCAR_PROFILES_FILE},
+                  dir / "run.log");
+  EXPECT_EQ(wait_ok(run, 30s), 1) << slurp(dir / "run.log");
+  const auto text = slurp(dir / "run.log");
+  EXPECT_NE(text.find("cannot create"), std::string::npos) << text;
+  EXPECT_NE(text.find("before it was ready"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(dir / "out/plant.log")) << "the plant was started";
+  EXPECT_FALSE(fs::exists(dir / "out/road.log")) << "the road was started";
+}

@@ -177,26 +177,41 @@ std::vector<std::string> known_topics() {
 
 struct RecorderNode::Impl {
   RecorderOptions o;
+  mc::Writer writer;  // first: a path that cannot be written fails before any DDS entity exists
   idl::Participant participant;
   dds::Subscriber* sub = nullptr;  // the recorder's own readers (deeper history than the consumers')
   dds::Publisher* pub = nullptr;   // only to read the writer profiles (durability, reliability)
-  mc::Writer writer;
   std::vector<std::unique_ptr<TapBase>> taps;
   dds::WaitSet waitset;
 
-  ~Impl() {
+  ~Impl() { release(); }
+  /// Deletes the readers, the subscriber and the publisher (before the
+  /// participant, which refuses to go while they exist).
+  void release() {
     for (auto& t : taps) {
       waitset.detach_condition(t->reader()->get_statuscondition());
       sub->delete_datareader(t->reader());
     }
-    participant.get()->delete_subscriber(sub);
-    participant.get()->delete_publisher(pub);
+    taps.clear();
+    if (sub) participant.get()->delete_subscriber(sub);
+    if (pub) participant.get()->delete_publisher(pub);
+    sub = nullptr;
+    pub = nullptr;
   }
 
   explicit Impl(RecorderOptions opt)
-      : o(std::move(opt)), participant(o.domain, o.transport, o.name),
+      : o(std::move(opt)), writer(o.out, o.writer), participant(o.domain, o.transport, o.name),
         sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)),
-        pub(participant.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT)), writer(o.out, o.writer) {
+        pub(participant.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT)) {
+    try {
+      create_readers();
+    } catch (...) {
+      release();
+      throw;
+    }
+  }
+
+  void create_readers() {
     if (!sub) throw idl::DdsError("qcar-recorder: create_subscriber failed");
     if (!pub) throw idl::DdsError("qcar-recorder: create_publisher failed");
     for (const auto& t : o.topics) {
