@@ -535,6 +535,18 @@ bool wait_ready(const TempDir& dir, qi::Process& rec) {
   return false;
 }
 
+/// With `rec` started: waits for its ready line, runs road + controller +
+/// plant (lockstep) for `duration` s, then stops the recorder last (SIGTERM).
+void run_recorded(int domain, const TempDir& dir, qi::Process& rec, double duration) {
+  ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
+  LockstepRun run(domain, dir, duration);
+  ASSERT_EQ(wait_ok(run.plant, 90s), 0) << slurp(dir / "plant.log");
+  wait_ok(run.ctl, 10s);
+  wait_ok(run.road, 10s);
+  rec.signal(SIGTERM);
+  ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+}
+
 }  // namespace
 
 // Issue 4 item 3, lockstep: a recorder slower than the loop back-pressures
@@ -548,13 +560,7 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
   TempDir dir;
   const int domain = qi::private_domain(181);
   auto rec = slow_recorder(domain, dir, dir / "slow.mcap");
-  ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
-  LockstepRun run(domain, dir, 3.0);
-  ASSERT_EQ(wait_ok(run.plant, 90s), 0) << slurp(dir / "plant.log");
-  wait_ok(run.ctl, 10s);
-  wait_ok(run.road, 10s);
-  rec.signal(SIGTERM);
-  ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+  ASSERT_NO_FATAL_FAILURE(run_recorded(domain, dir, rec, 3.0));
   const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
   const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(dir / "slow.mcap", qi::topic::measurement);
   const auto states = recorded<msg::PlantState, msg::PlantStatePubSubType>(dir / "slow.mcap", qi::topic::state);
@@ -618,13 +624,7 @@ TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForB
     qi::Process rec(bin("qcar-recorder"),
                     common(domain) + std::vector<std::string>{"--out", first, "--topics", "qcar/measurement,qcar/command"},
                     dir / "recorder.log");
-    ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
-    LockstepRun run(domain, dir, 1.6);
-    ASSERT_EQ(wait_ok(run.plant, 60s), 0) << slurp(dir / "plant.log");
-    wait_ok(run.ctl, 10s);
-    wait_ok(run.road, 10s);
-    rec.signal(SIGTERM);
-    ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+    ASSERT_NO_FATAL_FAILURE(run_recorded(domain, dir, rec, 1.6));
   }
   const int d2 = qi::private_domain(211);
   {
