@@ -308,6 +308,7 @@ Params from_toml(const toml::value& root, const std::string& origin) {
     if (p.simulation.method != "adams" && p.simulation.method != "bdf")
       s.fail("method", fmt::format("'{}' is not one of adams, bdf", p.simulation.method));
     p.simulation.exact_linear = s.boolean_or("exact_linear", true);
+    p.simulation.stick_force_resolution = s.positive_or("stick_force_resolution", 1e-3);
     s.finish();
   }
   {

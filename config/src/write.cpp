@@ -110,7 +110,8 @@ std::string to_toml(const Params& p) {
     << "atol_position = " << num(p.simulation.atol_position) << "\n"
     << "max_step = " << num(p.simulation.max_step) << "\n"
     << "method = \"" << p.simulation.method << "\"\n"
-    << "exact_linear = " << boolean(p.simulation.exact_linear) << "\n";
+    << "exact_linear = " << boolean(p.simulation.exact_linear) << "\n"
+    << "stick_force_resolution = " << num(p.simulation.stick_force_resolution) << "\n";
   const auto& e = p.effects;
   o << "\n[effects]\n"
     << "damper_compression_coefficient = " << num(e.damper_compression_coefficient) << "\n"

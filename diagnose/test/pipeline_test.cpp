@@ -100,6 +100,33 @@ TEST(Replay, AgreesWithSimulateInputsBitForBit) {
   }
 }
 
+// A trial point of the friction fit on the 20 s benchmark record whose
+// applied force sits at the breakaway level: once it alternated stick and
+// slip phases of zero length (4.7 million root events, 18 s for one
+// replay); the force resolution keeps it to real stick/slip transitions.
+TEST(Replay, FrictionAtTheBreakawayLevelDoesNotChatter) {
+  GenerateSpec g;
+  g.truth = config::reference_params();
+  g.truth.step_road.profile = {{1, 1, 0}, {4, -1, 0}, {7, 0, 0}};
+  g.truth.step_road.duration = 8.0;
+  g.truth = with_hidden_effect(g.truth, "body_friction", 1000.0, g.ua_rms);
+  g.duration = 8.0;
+  g.rate = 1000.0;
+  g.seed = 1;
+  const auto m = generate(g);
+  auto p = config::reference_params();
+  p.friction.model = config::FrictionModel::Stribeck;
+  p.friction.coulomb_force = 19.09;
+  p.friction.static_force = p.friction.breakaway_force = 33.36;
+  p.friction.stribeck_speed = 0.02972;
+  p.friction.viscous_coefficient = 35.26;
+  p.simulation.rtol = 1e-5;
+  const auto tr = replay(p, make_replay_input(m, plant::Mode::Passive));
+  EXPECT_GT(tr.stats.root_events, 10);    // it does stick and slip
+  EXPECT_LT(tr.stats.root_events, 2000);  // ... but not in zero-length phases
+  EXPECT_LT(tr.stats.steps, 20 * static_cast<long>(m.rows()));
+}
+
 TEST(BadInput, ModeThatDoesNotMatchTheColumnsIsRefused) {
   auto m = friction_record(3.0);
   EXPECT_THROW(resolve_mode(m, std::string("active")), InputError);  // file says passive

@@ -215,19 +215,23 @@ struct Rig::Impl {
     yy[vb] = 0.0;  // the event is at Xb' = 0 (within the root tolerance)
     const auto o = model.outputs(t, yy, in, phase);
     const auto& fr = params.friction;
-    // Directions in which a slip from Xb' = 0 is consistent.
-    const bool up = o.net_up > 0, down = o.net_down < 0;
-    const int along = o.f_applied >= 0 ? 1 : -1;
-    auto consistent = [&](int s) { return s > 0 ? up : down; };
+    // The force that would drive the body slipping up / down from Xb' = 0
+    // against the slipping friction (> 0: that slip is consistent). A slip
+    // needs more than the force resolution: a body whose drive is at the
+    // level of rounding stays held, instead of alternating phases of zero
+    // length (stick/slip chatter) where the applied force sits at breakaway.
+    const double eps = params.simulation.stick_force_resolution;
+    const double push_up = o.net_up, push_down = -o.net_down;
+    const int best = push_up >= push_down ? 1 : -1;
     if (phase.stuck) {
-      // Breakaway (the root function asks for a consistent direction).
+      // Breakaway: the root function found |F_applied| above the breakaway
+      // force and a direction whose push exceeds the resolution.
       phase.stuck = false;
-      phase.direction = consistent(along) ? along : (consistent(-along) ? -along : along);
+      phase.direction = best;
     } else if (friction::holds(fr, o.f_applied)) {
       phase.stuck = true;  // the body stops and the bearing holds it
-    } else if (consistent(along) || consistent(-along)) {
-      // Velocity reversal without sticking.
-      phase.direction = consistent(along) ? along : -along;
+    } else if (std::max(push_up, push_down) > eps) {
+      phase.direction = best;  // velocity reversal (or continued slip) without sticking
     } else {
       phase.stuck = true;  // no direction can slip: the friction holds the body
     }

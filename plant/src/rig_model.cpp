@@ -293,7 +293,9 @@ double RigModel::root(double t, const double* y, const RigInputs& in, const Phas
     // Breakaway needs |F_applied| above the breakaway force AND a direction
     // in which slipping is consistent (the body accelerates that way against
     // the slipping friction; eq. 9's Coulomb term can forbid both).
-    const double consistent = std::max(aux.net_up, -aux.net_down);
+    // The push must exceed [simulation] stick_force_resolution (see Rig's
+    // event handling): no breakaway into a slip that ends at once.
+    const double consistent = std::max(aux.net_up, -aux.net_down) - p_.simulation.stick_force_resolution;
     return std::min(std::abs(aux.f_applied) - p_.friction.breakaway_force, consistent);
   }
   return ph.direction * y[body_index() + 1];

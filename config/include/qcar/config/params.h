@@ -153,6 +153,12 @@ struct Simulation {
   /// effect) is advanced by its exact discrete-time solution over each
   /// interval instead of CVODE (default true).
   bool exact_linear;
+  /// [N] Least net force that makes a body at Xb' = 0 slip (breakaway or
+  /// continued slip); below it the bearing holds. A numerical resolution
+  /// that keeps stick/slip phases from alternating with zero length where
+  /// the applied force sits at the breakaway level (default 1e-3 N: an
+  /// acceleration of ~4e-6 m/s^2 on the body).
+  double stick_force_resolution;
 };
 
 /// [effects] Model extensions found by `qcar diagnose` (optional section).
