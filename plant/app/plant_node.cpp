@@ -367,6 +367,13 @@ PlantResult PlantNode::Impl::run() {
   c.periods = res.samples.size();
   c.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   res.counters = c;
+  // Samples the reliable (lockstep) writers still hold unacknowledged - a
+  // recorder behind by up to the history depth - would go with the
+  // participant: let them drain first, bounded (a dead reader is dropped
+  // within the participant lease anyway).
+  const eprosima::fastrtps::Duration_t kDrain(5, 0);
+  meas_w.get()->wait_for_acknowledgments(kDrain);
+  state_w.get()->wait_for_acknowledgments(kDrain);
   set_state(res.interrupted ? msg::ProcessState::FAILED : msg::ProcessState::FINISHED);
   // Let the status reach late readers before the participant goes.
   status_w.get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 300000000));

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -100,6 +101,10 @@ struct Rig::Impl {
   /// The exact discrete-time solution, for a linear rig (exact_linear.h).
   std::optional<detail::ExactLinear> exact;
   long exact_steps = 0;
+  static constexpr int kMaxEventsWithoutProgress = 64;
+  static constexpr double kMinPhase = 1e-9;  ///< [s] a stick/slip phase shorter than this makes no progress
+  double last_event_t = -std::numeric_limits<double>::infinity();
+  int events_here = 0;
 
   Impl(const config::Params& p, Mode m) : params(p), mode(m), model(p, m), n(model.size()) {
     if (p.simulation.exact_linear && model.is_linear()) exact.emplace(model);
@@ -225,7 +230,7 @@ struct Rig::Impl {
     const int best = push_up >= push_down ? 1 : -1;
     if (phase.stuck) {
       // Breakaway: the root function found |F_applied| above the breakaway
-      // force and a direction whose push exceeds the resolution.
+      // force and a direction whose push exceeds twice the resolution.
       phase.stuck = false;
       phase.direction = best;
     } else if (friction::holds(fr, o.f_applied)) {
@@ -235,7 +240,23 @@ struct Rig::Impl {
     } else {
       phase.stuck = true;  // no direction can slip: the friction holds the body
     }
+    // A slip starts with the smallest velocity the integrator resolves (its
+    // absolute tolerance on Xb') in its direction, so that the slip's root
+    // function s Xb' starts positive: from exactly 0 CVODE could take the
+    // rounding of the first step for the end of the slip, again and again.
+    if (!phase.stuck) yy[vb] = phase.direction * N_VGetArrayPointer(atol.get())[vb];
     ++events;
+    // Transitions that keep coming without letting time advance (phases
+    // shorter than kMinPhase) would loop for ever: fail instead.
+    if (t - last_event_t > kMinPhase) {
+      events_here = 0;
+    } else if (++events_here > kMaxEventsWithoutProgress) {
+      throw std::runtime_error(fmt::format(
+          "Rig::advance({}): {} stick/slip transitions within {} s at t = {:.12g} s "
+          "(applied force {:.6g} N, breakaway {:.6g} N): the friction chatters",
+          to_string(mode), events_here, kMinPhase * events_here, t, o.f_applied, fr.breakaway_force));
+    }
+    last_event_t = t;
     restart(t);
   }
 
@@ -292,6 +313,8 @@ struct Rig::Impl {
     }
     base = IntegratorStats{};
     events = 0;
+    last_event_t = -std::numeric_limits<double>::infinity();
+    events_here = 0;
     exact_steps = 0;
     last_error.clear();
     fill_state(t0);

@@ -293,9 +293,12 @@ double RigModel::root(double t, const double* y, const RigInputs& in, const Phas
     // Breakaway needs |F_applied| above the breakaway force AND a direction
     // in which slipping is consistent (the body accelerates that way against
     // the slipping friction; eq. 9's Coulomb term can forbid both).
-    // The push must exceed [simulation] stick_force_resolution (see Rig's
-    // event handling): no breakaway into a slip that ends at once.
-    const double consistent = std::max(aux.net_up, -aux.net_down) - p_.simulation.stick_force_resolution;
+    // The push must exceed twice [simulation] stick_force_resolution, while
+    // a slip continues through Xb' = 0 above once it (Rig's event
+    // handling): with this hysteresis no breakaway turns into a slip that
+    // ends at once.
+    const double consistent =
+        std::max(aux.net_up, -aux.net_down) - 2.0 * p_.simulation.stick_force_resolution;
     return std::min(std::abs(aux.f_applied) - p_.friction.breakaway_force, consistent);
   }
   return ph.direction * y[body_index() + 1];
