@@ -151,6 +151,16 @@ class SimulationCost : public ceres::CostFunction {
     const std::vector<double> z(parameters[0], parameters[0] + np);
     if (jacobians == nullptr || jacobians[0] == nullptr) return cached_residuals(z, res);
     const std::size_t nr = static_cast<std::size_t>(num_residuals());
+    {
+      // Ceres may ask for the Jacobian at the same point twice (its line
+      // search along the bounds' projected path): each costs np simulations.
+      std::lock_guard<std::mutex> lock(cache_mutex_);
+      if (jac_ok_ && z == jac_z_) {
+        std::copy(jac_r_.begin(), jac_r_.end(), res);
+        std::copy(jac_J_.begin(), jac_J_.end(), jacobians[0]);
+        return true;
+      }
+    }
     std::vector<std::vector<double>> cols(np, std::vector<double>(nr));
     std::vector<double> steps(np);
     std::vector<char> ok(np + 1, 0);
@@ -172,6 +182,11 @@ class SimulationCost : public ceres::CostFunction {
     double* J = jacobians[0];
     for (std::size_t i = 0; i < nr; ++i)
       for (std::size_t j = 0; j < np; ++j) J[i * np + j] = (cols[j][i] - res[i]) / steps[j];
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    jac_z_ = z;
+    jac_r_.assign(res, res + nr);
+    jac_J_.assign(J, J + nr * np);
+    jac_ok_ = true;
     return true;
   }
 
@@ -185,6 +200,8 @@ class SimulationCost : public ceres::CostFunction {
   mutable std::mutex cache_mutex_;
   mutable bool cache_ok_ = false;
   mutable std::vector<double> cache_z_, cache_r_;
+  mutable bool jac_ok_ = false;
+  mutable std::vector<double> jac_z_, jac_r_, jac_J_;
 };
 
 }  // namespace
@@ -255,6 +272,7 @@ FitResult fit_extension(const config::Params& base_in, const Extension& ext, con
       fr.train_cost = 2 * summary.final_cost;
     }
     fr.message = summary.BriefReport();
+    if (std::getenv("QCAR_DIAGNOSE_DEBUG")) std::fprintf(stderr, "fit: %s\n", fr.message.c_str());
   }
   fr.values = ext.values(fr.z);
   fr.simulations = sims;

@@ -43,7 +43,11 @@ struct FitData {
 struct FitOptions {
   int threads = 2;
   int max_iterations = 15;
-  double fd_step = 3e-3;          ///< forward-difference step in z
+  /// Forward-difference step in z (1 % in a log parameter). Smaller steps
+  /// see the residual's rounding by stick/slip event timing instead of its
+  /// slope: at 3e-3 the friction fit stalled at 1.3x the noise floor on 20 s
+  /// of 1 kHz data, at 1e-2 it reaches the floor in 12 iterations.
+  double fd_step = 1e-2;
   double function_tolerance = 1e-5;
   double parameter_tolerance = 1e-4;
   /// Integrator tolerance while fitting (coarser than the final evaluation);
