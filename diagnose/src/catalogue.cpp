@@ -61,6 +61,38 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
       for (double f2 : {0.5, 1.5, 3.0}) c.starts.push_back({std::log(f1), std::log(f2), 0.0, 0.0});
     out.push_back(std::move(c));
   }
+  {  // Body-bearing friction, the paper's general model (eq. 9) with its stuck phase:
+     //   F = s Ce exp(|Xb'|/e1) + mu Mw Xw'' / tan(a) + D Xb',  breakaway Fb
+     // (eq. 10 is its mu = 0 case). The same cause as above in the paper's
+     // own form: its Coulomb term follows the wheel's acceleration, which
+     // no function of Xb' alone can stand in for.
+    const auto& f = base.friction;
+    Candidate c;
+    c.name = "body_friction";
+    c.description = "body-bearing friction, the paper's general model (eq. 9: Stribeck exponential, "
+                    "Coulomb term mu Mw Xw''/tan(alpha), viscous, stick up to breakaway)";
+    c.params = {log_param("stribeck_level", "N", std::max(f.stribeck_level, 1e-3), 1e-3, 1e2),
+                log_param("stribeck_speed", "m/s", std::abs(f.stribeck_velocity), 1e-2, 1e2),
+                log_param("coulomb_coefficient", "-", std::max(f.coulomb_coefficient, 1e-3), 1e-3, 1e2),
+                log_param("viscous_coefficient", "N s/m", std::max(f.viscous_coefficient, 1e-3), 1e-4, 1e2),
+                log_param("breakaway_force", "N", std::max(f.breakaway_force, 1e-3), 1e-3, 1e2)};
+    c.apply = [](config::Params& p, const std::vector<double>& v) {
+      p.friction.model = config::FrictionModel::General;
+      p.friction.stribeck_level = v[0];
+      p.friction.stribeck_velocity = -v[1];  // e1 < 0: decays with |Xb'|
+      p.friction.stribeck_speed = v[1];
+      p.friction.coulomb_coefficient = v[2];
+      p.friction.viscous_coefficient = v[3];
+      p.friction.breakaway_force = v[4];
+      p.friction.static_force = v[4];
+      p.friction.coulomb_force = v[0];
+    };
+    // A grid over the level, the Coulomb coefficient and the breakaway force.
+    for (double f1 : {0.5, 1.0, 1.6})
+      for (double f2 : {0.2, 1.0, 4.0})
+        for (double f3 : {0.6, 1.0, 1.5}) c.starts.push_back({std::log(f1), 0.0, std::log(f2), 0.0, std::log(f3)});
+    out.push_back(std::move(c));
+  }
   if (!active) {
     Candidate c;
     c.name = "damper_asymmetry";

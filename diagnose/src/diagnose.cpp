@@ -500,7 +500,9 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     const std::size_t b = order[0];
     chosen.effects = {&cat[b]};
     z_chosen = round1[b].z;
-    used[b] = 1;
+    // One form per cause: the other forms of the same effect are not stacked on it.
+    for (std::size_t i = 0; i < cat.size(); ++i)
+      if (cat[i].name == cat[b].name) used[i] = 1;
     S_cur = round1[b].heldout_cost;
     bic_cur = round1[b].bic;
     rms_cur = round1[b].rms_after;
@@ -538,7 +540,8 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       const std::size_t i = next[best];
       chosen.effects.push_back(&cat[i]);
       z_chosen = trial[best].z;
-      used[i] = 1;
+      for (std::size_t j = 0; j < cat.size(); ++j)
+        if (cat[j].name == cat[i].name) used[j] = 1;
       S_cur = trial[best].heldout_cost;
       bic_cur = trial[best].bic;
       rms_cur = trial[best].rms_after;
