@@ -25,6 +25,14 @@ config::Params with_hidden_effect(config::Params p, const std::string& e, double
     p.friction.breakaway_force = p.friction.static_force;
     p.friction.stribeck_speed = 0.7 * p.friction.stribeck_speed;
     p.friction.viscous_coefficient = 1.5 * p.friction.viscous_coefficient;
+  } else if (e == "body_friction_general") {
+    // The paper's general model (eq. 9) with every term 20 % off the set's values.
+    p.friction.model = config::FrictionModel::General;
+    p.friction.stribeck_level = 1.2 * p.friction.stribeck_level;
+    p.friction.stribeck_velocity = 0.83 * p.friction.stribeck_velocity;
+    p.friction.coulomb_coefficient = 1.2 * p.friction.coulomb_coefficient;
+    p.friction.viscous_coefficient = 1.2 * p.friction.viscous_coefficient;
+    p.friction.breakaway_force = 1.2 * p.friction.breakaway_force;
   } else if (e == "damper_asymmetry") {
     p.effects.damper_compression_coefficient = 2.0 * p.passive.damper_coefficient;
   } else if (e == "spring_nonlinearity") {

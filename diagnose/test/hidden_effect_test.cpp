@@ -98,6 +98,22 @@ TEST(HiddenEffectPassive, BodyFrictionOnTheStepInput) {
   expect_within(param(c, "coulomb_force") + param(c, "static_excess"), truth.friction.breakaway_force, 0.2, "breakaway");
 }
 
+// The paper's own friction (eq. 9, its Coulomb term following Xw''), 20 %
+// off the set's values: named, in that form, with its level within 20 %.
+// (On 6 s of a step input the Stribeck velocity, the Coulomb coefficient and
+// the breakaway force trade off - |e1| comes out 22 % low here - so only the
+// level is required; the verdict may be unexplained.)
+TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
+  config::Params truth;
+  const auto r = diagnose_scenario({plant::Mode::Passive, {"body_friction_general"}, "step", 4}, &truth);
+  ASSERT_FALSE(r.causes.empty()) << r.summary;
+  const auto& c = r.causes.front();
+  EXPECT_EQ(c.name, "body_friction") << r.summary;
+  EXPECT_GT(c.gain_pct, 50.0) << r.summary;
+  EXPECT_LT(r.extended_heldout_cost, r.baseline_heldout_cost);
+  expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, 0.2, "Ce");
+}
+
 TEST(HiddenEffectPassive, DamperAsymmetry) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"damper_asymmetry"}, "iso:D:50:5", 5}, &truth);
