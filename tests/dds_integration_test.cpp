@@ -578,9 +578,9 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
               static_cast<unsigned long long>(ns), static_cast<unsigned long long>(3001 - std::min(nm, ns)));
   // Held back to about the recorder's pace (unrecorded, this loop runs at thousands of steps/s),
   EXPECT_LT(steps_per_s, 700.0);
-  // and only the exit's tail missing: the writers' history plus the recorder's own (16 per topic).
-  EXPECT_GE(nm, 3001u - 1024u - 16u - 64u);
-  EXPECT_GE(ns, 3001u - 1024u - 16u - 64u);
+  // and nothing missing: the plant drains its writers' history before it exits.
+  EXPECT_EQ(nm, 3001u);
+  EXPECT_EQ(ns, 3001u);
 }
 
 // A recorder SIGKILLed while it holds the lockstep loop back does not hang
