@@ -1,6 +1,7 @@
 // qcar-road's DDS adapter (see road_node.h).
 #include "road_node.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -20,6 +21,8 @@ struct RoadNode::Impl {
   idl::Reader<msg::Status> status_r;
   std::deque<msg::RoadSample> window;  // published, not yet consumed by the plant
   std::uint64_t next_seq = 0;
+  std::uint64_t plant_seq = 0;  ///< the plant's period from its status
+  bool plant_done = false;
   Clock::time_point last_status{};
   msg::ProcessState pstate = msg::ProcessState::STARTING;
 
@@ -50,12 +53,19 @@ struct RoadNode::Impl {
     status_w.write(s);
   }
 
-  bool plant_finished() {
+  /// Takes the statuses that arrived: the plant's period and whether it finished.
+  void poll_status() {
     msg::Status s;
-    bool finished = false;
-    while (status_r.take(s))
-      if (std::string(s.role()) == "plant" && s.state() == msg::ProcessState::FINISHED) finished = true;
-    return finished;
+    while (status_r.take(s)) {
+      if (std::string(s.role()) != "plant") continue;
+      plant_seq = std::max(plant_seq, s.seq());
+      if (s.state() == msg::ProcessState::FINISHED) plant_done = true;
+    }
+  }
+
+  bool plant_finished() {
+    poll_status();
+    return plant_done;
   }
 
   void publish_up_to(std::uint64_t last) {
@@ -97,7 +107,18 @@ struct RoadNode::Impl {
         while (!window.empty() && window.front().seq() < consumed) window.pop_front();
         publish_up_to(consumed + o.window);
       } else if (Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-        for (const auto& s : window) road_w.write(s);  // the plant may have missed them: again
+        // No measurement for 500 ms. The plant's status (its own topic, 10 Hz)
+        // also says which period it is at: a measurement stream that never
+        // reaches this reader (once seen under load: the plant waited for
+        // the sample after the first window for ever) must not stall the run.
+        poll_status();
+        if (plant_seq > consumed) {
+          consumed = plant_seq;
+          while (!window.empty() && window.front().seq() < consumed) window.pop_front();
+          publish_up_to(consumed + o.window);
+        } else {
+          for (const auto& s : window) road_w.write(s);  // the plant may have missed them: again
+        }
         last_progress = Clock::now();
       }
       publish_status();
