@@ -83,6 +83,13 @@ struct RoadNode::Impl {
     }
   }
 
+  /// The plant is at period `consumed`: drop the samples before it from the
+  /// window and publish ahead to the window's length.
+  void slide_window(std::uint64_t consumed) {
+    while (!window.empty() && window.front().seq() < consumed) window.pop_front();
+    publish_up_to(consumed + o.window);
+  }
+
   std::uint64_t run() {
     pstate = msg::ProcessState::WAITING;
     publish_status(true);
@@ -104,8 +111,7 @@ struct RoadNode::Impl {
         }
       if (progressed) {
         last_progress = Clock::now();
-        while (!window.empty() && window.front().seq() < consumed) window.pop_front();
-        publish_up_to(consumed + o.window);
+        slide_window(consumed);
       } else if (Clock::now() - last_progress > std::chrono::milliseconds(500)) {
         // No measurement for 500 ms. The plant's status (its own topic, 10 Hz)
         // also says which period it is at: a measurement stream that never
@@ -114,8 +120,7 @@ struct RoadNode::Impl {
         poll_status();
         if (plant_seq > consumed) {
           consumed = plant_seq;
-          while (!window.empty() && window.front().seq() < consumed) window.pop_front();
-          publish_up_to(consumed + o.window);
+          slide_window(consumed);
         } else {
           for (const auto& s : window) road_w.write(s);  // the plant may have missed them: again
         }
