@@ -453,6 +453,12 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   double S_cur = S0, bic_cur = bic0;
   std::vector<double> rms_cur = rms0;
   std::vector<char> used(cat.size(), 0);
+  // One form per cause: choosing a candidate also retires the other forms of
+  // the same effect, which are not stacked on it.
+  auto use = [&](std::size_t i) {
+    for (std::size_t j = 0; j < cat.size(); ++j)
+      if (cat[j].name == cat[i].name) used[j] = 1;
+  };
   // Continues the fit of the model so far from where it stopped, so that a
   // later effect is credited only with what it adds, not with the earlier
   // effects' unfinished convergence.
@@ -500,9 +506,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     const std::size_t b = order[0];
     chosen.effects = {&cat[b]};
     z_chosen = round1[b].z;
-    // One form per cause: the other forms of the same effect are not stacked on it.
-    for (std::size_t i = 0; i < cat.size(); ++i)
-      if (cat[i].name == cat[b].name) used[i] = 1;
+    use(b);
     S_cur = round1[b].heldout_cost;
     bic_cur = round1[b].bic;
     rms_cur = round1[b].rms_after;
@@ -540,8 +544,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       const std::size_t i = next[best];
       chosen.effects.push_back(&cat[i]);
       z_chosen = trial[best].z;
-      for (std::size_t j = 0; j < cat.size(); ++j)
-        if (cat[j].name == cat[i].name) used[j] = 1;
+      use(i);
       S_cur = trial[best].heldout_cost;
       bic_cur = trial[best].bic;
       rms_cur = trial[best].rms_after;
