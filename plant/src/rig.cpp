@@ -347,27 +347,22 @@ struct Rig::Impl {
     }
     bool restart_here = false;
     if (mode == Mode::Active) {
-      const double xs0 = state.xs;  // spool position at t0, whichever form gave it
+      // Zero-order hold: eq. 15 solved exactly (Spool), so a command that
+      // jumps at t0 needs no restart. A smooth command: eq. 15 integrated,
+      // and one that is not C1 with the previous interval makes the
+      // right-hand side jump at t0, where the integrator's history is not
+      // valid: restart there. Switching between the two forms changes
+      // y[0]'s equation: restart, with y[0] at the spool's position.
       const bool held = ua.y0 == ua.y1 && ua.d0 == 0.0 && ua.d1 == 0.0;
-      if (held) {
-        // Zero-order hold: eq. 15 solved exactly (Spool), so a command that
-        // jumps at t0 needs no restart. Leaving the integrated form changes
-        // y[0]'s equation (to y[0]' = 0): restart then only.
-        restart_here = !in.spool.analytic;
+      const double xs0 = state.xs;  // spool position at t0, whichever form gave it
+      const bool switched = held != in.spool.analytic;
+      if (switched) ydata()[0] = xs0;
+      restart_here = switched ||
+                     (!held && (ua.value(t0) != in.ua.value(t0) || ua.slope(t0) != in.ua.slope(t0)));
+      if (held)
         in.spool = Spool{true, t0, xs0, model.spool_target(ua.y0), model.spool_time_constant()};
-        if (restart_here) ydata()[0] = xs0;
-      } else {
-        // A smooth command: eq. 15 integrated. One that is not C1 with the
-        // previous interval makes the right-hand side jump at t0, and the
-        // integrator's history is not valid across it: restart there.
-        if (in.spool.analytic) {
-          ydata()[0] = xs0;
-          restart_here = true;
-        } else {
-          restart_here = ua.value(t0) != in.ua.value(t0) || ua.slope(t0) != in.ua.slope(t0);
-        }
+      else
         in.spool.analytic = false;
-      }
     }
     in.xr = xr;
     in.ua = ua;
