@@ -18,6 +18,7 @@ add_custom_command(
 
 add_library(qcar_idl
   src/dds.cpp
+  src/shm.cpp
   src/validate.cpp
   src/launch.cpp
   ${QCAR_IDL_GEN})

@@ -1,5 +1,6 @@
 // The DDS helper layer: profiles, participants, checked entity creation.
 #include "qcar/idl/dds.h"
+#include "qcar/idl/shm.h"
 
 #include <unistd.h>
 
@@ -266,6 +267,22 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-int private_domain(int offset) { return 1 + static_cast<int>((getpid() + offset) % 200); }
+int private_domain(int offset) {
+  // Start where the pid points (parallel tests start apart), then take the
+  // first domain without a live SHM port, clearing what dead runs left there
+  // (see shm.h: a stale port can silently swallow a live peer's messages).
+  static std::once_flag swept;
+  std::call_once(swept, [] { shm::remove_dead_segments(); });
+  const int start = static_cast<int>((getpid() + offset) % 200);
+  for (int k = 0; k < 200; ++k) {
+    const int domain = 1 + (start + k) % 200;
+    if (!shm::domain_has_files(domain)) return domain;
+    if (shm::domain_idle(domain)) {
+      shm::clear_domain(domain);
+      if (!shm::domain_has_files(domain)) return domain;
+    }
+  }
+  return 1 + start;  // every domain busy: share one, as before
+}
 
 }  // namespace qcar::idl

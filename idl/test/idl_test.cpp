@@ -1,13 +1,20 @@
 // The DDS helper layer in one process, on a private domain: profiles load,
 // entities come from profile names, samples go through bit for bit, bad
 // profile names and bad samples are refused with errors naming them.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+#include <utime.h>
+
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "qcar/idl/dds.h"
+#include "qcar/idl/shm.h"
 #include "qcar/idl/validate.h"
 
 namespace qi = qcar::idl;
@@ -132,4 +139,54 @@ TEST(Validate, RefusesNonFiniteAndOutOfRangeValues) {
 
 TEST(Profiles, MissingFileIsRefused) {
   EXPECT_THROW(qi::find_profiles_file("/nonexistent/qcar_profiles.xml"), qi::DdsError);
+}
+
+namespace {
+
+// A port file of domain 230 (ports 64900..65149) as a dead or live process
+// leaves it: the segment, its lock file, aged `age_s` seconds.
+std::string fake_port_file(const std::string& suffix, int age_s) {
+  const std::string path = qi::shm::directory() + "/fastrtps_port64910" + suffix;
+  const int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  EXPECT_GE(fd, 0) << path;
+  ::close(fd);
+  const utimbuf t{::time(nullptr) - age_s, ::time(nullptr) - age_s};
+  ::utime(path.c_str(), &t);
+  return path;
+}
+
+}  // namespace
+
+TEST(Shm, DeadPortFilesAreClearedAndLiveOnesKept) {
+  constexpr int domain = 230;
+  namespace fs = std::filesystem;
+  const auto seg = fake_port_file("", 60);
+  const auto lock = fake_port_file("_el", 60);
+  EXPECT_TRUE(qi::shm::domain_has_files(domain));
+  {  // a live listener holds the lock: the domain is busy, nothing is removed
+    const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC);
+    ASSERT_EQ(::flock(fd, LOCK_SH), 0);
+    EXPECT_FALSE(qi::shm::domain_idle(domain));
+    EXPECT_TRUE(qi::shm::clear_domain(domain).empty());
+    EXPECT_TRUE(fs::exists(seg));
+    ::close(fd);
+  }
+  fake_port_file("_el", 1);  // just created: may be a participant starting
+  EXPECT_FALSE(qi::shm::domain_idle(domain));
+  fake_port_file("_el", 60);
+  EXPECT_TRUE(qi::shm::domain_idle(domain));  // lock free and old: its owner is dead
+  EXPECT_EQ(qi::shm::clear_domain(domain).size(), 2u);
+  EXPECT_FALSE(fs::exists(seg));
+  EXPECT_FALSE(fs::exists(lock));
+  EXPECT_FALSE(qi::shm::domain_has_files(domain));
+}
+
+TEST_F(DdsTest, PrivateDomainSkipsADomainWithALiveParticipant) {
+  const int d = qi::private_domain(41);
+  qi::Participant p(d, qi::Transport::Shm, "idl_test_live");
+  auto w = p.writer<msg::Measurement, msg::MeasurementPubSubType>(
+      qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", true, qi::Transport::Shm));
+  EXPECT_TRUE(qi::shm::domain_has_files(d));
+  EXPECT_FALSE(qi::shm::domain_idle(d));
+  EXPECT_NE(qi::private_domain(41), d);
 }

@@ -244,7 +244,10 @@ bool Reader<T>::wait_matched(int n, std::chrono::milliseconds timeout) const {
 extern std::atomic<bool> g_stop;
 void install_stop_handlers();
 
-/// A private domain id for tests and `qcar run`: 1 + (pid + offset) % 200.
+/// A private domain id for tests and `qcar run`, in 1..200: from
+/// 1 + (pid + offset) % 200 on, the first domain where no live process holds a
+/// shared-memory port; the dead files of the chosen domain are removed
+/// (qcar/idl/shm.h).
 int private_domain(int offset = 0);
 
 }  // namespace qcar::idl
