@@ -1,14 +1,17 @@
 // Plant speed: simulated seconds per wall second (counter x_realtime) on the
 // scenario of scenario.h - ISO 8608 class D road at 100 km/h, 1 kHz periods.
 //   passive:          the passive rig (eqs. 7-8)
-//   active_general:   the active rig with the general friction model (eq. 9)
-//                     under the PA law (command held per period)
-//   active_open_loop: the active rig with friction, valve at null
+//   ActiveGeneralFrictionPA/<method>: the active rig with the general
+//                     friction model (eq. 9) under the PA law (command held
+//                     per period), integrated by ARKODE ERK (the default) or
+//                     CVODE BDF
+//   ActiveGeneralFrictionOpenLoop/<method>: the same, valve at null
 // Default tolerances ([simulation] rtol, atol_position); bench_accuracy_test
 // checks that they keep Xb, Xw within 1e-6 m of an rtol = 1e-10 run.
 #include <benchmark/benchmark.h>
 
 #include <ctime>
+#include <string>
 
 #include "qcar/config/load.h"
 #include "scenario.h"
@@ -53,11 +56,17 @@ void BM_Passive(benchmark::State& state) {
   report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
 }
 
-void BM_ActiveGeneralFrictionPA(benchmark::State& state) {
+/// The active rig with the general friction model, integrated by `method`
+/// (bdf, adams: CVODE; erk: ARKODE's explicit Runge-Kutta) at the default
+/// tolerances, or at `rtol` when it is given, under the PA law or open loop
+/// (valve at null).
+void active_general(benchmark::State& state, const std::string& method, bool pa, double rtol = 0) {
   auto p = config::reference_params();
   p.friction.model = config::FrictionModel::General;
+  p.simulation.method = method;
+  if (rtol > 0) p.simulation.rtol = rtol;
   const auto road = iso_d_100(p);
-  auto law = controller::make_law("pa", p);
+  auto law = pa ? controller::make_law("pa", p) : nullptr;
   plant::Rig rig(p, plant::Mode::Active);
   const double c0 = cpu_seconds();
   for (auto _ : state) {
@@ -66,23 +75,23 @@ void BM_ActiveGeneralFrictionPA(benchmark::State& state) {
   }
   report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
 }
-
-void BM_ActiveGeneralFrictionOpenLoop(benchmark::State& state) {
-  auto p = config::reference_params();
-  p.friction.model = config::FrictionModel::General;
-  const auto road = iso_d_100(p);
-  plant::Rig rig(p, plant::Mode::Active);
-  const double c0 = cpu_seconds();
-  for (auto _ : state) {
-    bench::run(rig, road, nullptr);
-    benchmark::DoNotOptimize(rig.state().xb);
-  }
-  report(state, rig, road.back().t - road.front().t, cpu_seconds() - c0);
+void BM_ActiveGeneralFrictionPA(benchmark::State& state, const char* method) {
+  active_general(state, method, true);
 }
-
+/// CVODE BDF at rtol = 1e-6: cheaper than at the default, but not within
+/// 1e-6 m of a tight run on every road (docs/parameters.md).
+void BM_ActiveGeneralFrictionPA_bdf_rtol_1e6(benchmark::State& state) {
+  active_general(state, "bdf", true, 1e-6);
+}
+void BM_ActiveGeneralFrictionOpenLoop(benchmark::State& state, const char* method) {
+  active_general(state, method, false);
+}
 }  // namespace
 
 BENCHMARK(BM_Passive)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ActiveGeneralFrictionPA)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ActiveGeneralFrictionOpenLoop)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ActiveGeneralFrictionPA, bdf, "bdf")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ActiveGeneralFrictionPA, erk, "erk")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ActiveGeneralFrictionPA_bdf_rtol_1e6)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ActiveGeneralFrictionOpenLoop, bdf, "bdf")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ActiveGeneralFrictionOpenLoop, erk, "erk")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

@@ -301,12 +301,12 @@ Params from_toml(const toml::value& root, const std::string& origin) {
   {
     auto s = optional_section(root, "simulation", origin);
     p.simulation.control_rate = s.positive_or("control_rate", 1000.0);
-    p.simulation.rtol = s.positive_or("rtol", 1e-6);
+    p.simulation.rtol = s.positive_or("rtol", 1e-7);
     p.simulation.atol_position = s.positive_or("atol_position", 1e-9);
     p.simulation.max_step = s.non_negative_or("max_step", 0.0);
-    p.simulation.method = s.string_or("method", "bdf");
-    if (p.simulation.method != "adams" && p.simulation.method != "bdf")
-      s.fail("method", fmt::format("'{}' is not one of adams, bdf", p.simulation.method));
+    p.simulation.method = s.string_or("method", "erk");
+    if (p.simulation.method != "adams" && p.simulation.method != "bdf" && p.simulation.method != "erk")
+      s.fail("method", fmt::format("'{}' is not one of adams, bdf, erk", p.simulation.method));
     p.simulation.exact_linear = s.boolean_or("exact_linear", true);
     p.simulation.stick_force_resolution = s.positive_or("stick_force_resolution", 1e-3);
     s.finish();

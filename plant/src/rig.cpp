@@ -1,14 +1,13 @@
-// Rig: the RigModel integrated with CVODE (BDF, Newton, dense direct solver,
-// exact Jacobian), with stick/slip events of the body bearings located by
-// CVODE's root finding.
+// Rig: the RigModel integrated with CVODE (BDF or Adams, Newton, dense
+// direct solver, exact Jacobian) or ARKODE's explicit Runge-Kutta (ERKStep;
+// see integrator.h), with the stick/slip events of the body bearings located
+// by SUNDIALS's root finding.
 
 #include "qcar/plant/rig.h"
 
-#include <cvode/cvode.h>
 #include <fmt/format.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <algorithm>
@@ -20,6 +19,7 @@
 #include <stdexcept>
 
 #include "exact_linear.h"
+#include "integrator.h"
 #include "qcar/plant/friction.h"
 #include "qcar/plant/rig_model.h"
 
@@ -40,36 +40,16 @@ namespace {
 struct ContextDeleter {
   void operator()(SUNContext c) const { SUNContext_Free(&c); }
 };
-struct CvodeDeleter {
-  void operator()(void* m) const { CVodeFree(&m); }
-};
 struct VectorDeleter {
   void operator()(N_Vector v) const { N_VDestroy(v); }
 };
-struct MatrixDeleter {
-  void operator()(SUNMatrix m) const { SUNMatDestroy(m); }
-};
-struct SolverDeleter {
-  void operator()(SUNLinearSolver s) const { SUNLinSolFree(s); }
-};
 using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
-using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
 using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
-using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
-using SolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, SolverDeleter>;
 
 /// A displacement sample for the sensor_delay history (Hermite in between).
 struct Sample {
   double t, xr, vr, xb, vb, xw, vw;
 };
-
-/// CVODE's name of a return flag (the library mallocs the string).
-std::string flag_name(int flag) {
-  char* s = CVodeGetReturnFlagName(flag);
-  std::string name = s ? s : "unknown flag";
-  std::free(s);
-  return name;
-}
 
 double hermite(double t, double t0, double t1, double y0, double d0, double y1, double d1) {
   return Hermite{t0, t1, y0, y1, d0, d1}.value(t);
@@ -83,18 +63,16 @@ struct Rig::Impl {
   RigModel model;
   int n;
 
-  // Declaration order = reverse destruction order: cvode_mem goes first.
+  // Declaration order = reverse destruction order: the integrator goes first.
   ContextPtr ctx;
   VectorPtr y;
   VectorPtr atol;
-  MatrixPtr A;
-  SolverPtr LS;
-  CvodePtr mem;
+  std::unique_ptr<detail::Integrator> integ;
 
   RigInputs in;
   Phase phase;
   State state;
-  IntegratorStats base;  ///< counters of finished CVODE runs (before a ReInit)
+  IntegratorStats base;  ///< counters of finished integrator runs (before a restart)
   long events = 0;
   std::deque<Sample> history;
   std::string last_error;
@@ -110,16 +88,16 @@ struct Rig::Impl {
     if (p.simulation.exact_linear && model.is_linear()) exact.emplace(model);
   }
 
-  void check(int flag, const char* what) const {
-    if (flag < 0)
-      throw std::runtime_error(fmt::format("Rig({}): {} failed: {}{}", to_string(mode), what,
-                                           flag_name(flag),
-                                           last_error.empty() ? "" : " - " + last_error));
+  /// A SUNDIALS failure as an exception naming the call, the flag and the
+  /// library's own message.
+  void fail(const std::string& what, const std::string& flag) const {
+    throw std::runtime_error(fmt::format("Rig({}): {} failed: {}{}", to_string(mode), what, flag,
+                                         last_error.empty() ? "" : " - " + last_error));
   }
 
   double* ydata() const { return N_VGetArrayPointer(y.get()); }
 
-  // CVODE callbacks: never throw; non-finite values are a recoverable error.
+  // SUNDIALS callbacks: never throw; non-finite values are a recoverable error.
   static int rhs_cb(sunrealtype t, N_Vector yv, N_Vector ydot, void* user) {
     auto* self = static_cast<Impl*>(user);
     const double* yy = N_VGetArrayPointer(yv);
@@ -140,8 +118,10 @@ struct Rig::Impl {
   }
   static int root_cb(sunrealtype t, N_Vector yv, sunrealtype* g, void* user) {
     auto* self = static_cast<Impl*>(user);
-    g[0] = self->model.root(t, N_VGetArrayPointer(yv), self->in, self->phase);
-    return std::isfinite(g[0]) ? 0 : -1;
+    self->model.roots(t, N_VGetArrayPointer(yv), self->in, self->phase, g);
+    for (int i = 0; i < RigModel::kRoots; ++i)
+      if (!std::isfinite(g[i])) return -1;
+    return 0;
   }
   static void err_cb(int code, const char* module, const char* function, char* msg, void* user) {
     auto* self = static_cast<Impl*>(user);
@@ -156,34 +136,35 @@ struct Rig::Impl {
     y.reset(N_VNew_Serial(n, ctx.get()));
     atol.reset(N_VNew_Serial(n, ctx.get()));
     if (!y || !atol) throw std::runtime_error("Rig(): N_VNew_Serial failed");
+    // Fused vector operations (one pass for a linear combination of many
+    // vectors, instead of a chain of pairwise sums): the integrators' vectors
+    // are cloned from y, so they inherit it. On a state of a few components
+    // the per-call overhead is what a step costs.
+    if (N_VEnableFusedOps_Serial(y.get(), SUNTRUE) != 0)
+      throw std::runtime_error("Rig(): N_VEnableFusedOps_Serial failed");
     const auto eq = model.equilibrium(0.0);
     const auto at = model.abs_tolerances();
     std::copy(eq.begin(), eq.end(), ydata());
     std::copy(at.begin(), at.end(), N_VGetArrayPointer(atol.get()));
 
-    const int lmm = params.simulation.method == "bdf" ? CV_BDF : CV_ADAMS;
-    mem.reset(CVodeCreate(lmm, ctx.get()));
-    if (!mem) throw std::runtime_error("Rig(): CVodeCreate(" + params.simulation.method + ") failed");
-    check(CVodeSetErrHandlerFn(mem.get(), &Impl::err_cb, this), "CVodeSetErrHandlerFn");
-    check(CVodeInit(mem.get(), &Impl::rhs_cb, 0.0, y.get()), "CVodeInit");
-    check(CVodeSetUserData(mem.get(), this), "CVodeSetUserData");
-    check(CVodeSVtolerances(mem.get(), params.simulation.rtol, atol.get()), "CVodeSVtolerances");
-    A.reset(SUNDenseMatrix(n, n, ctx.get()));
-    if (!A) throw std::runtime_error("Rig(): SUNDenseMatrix failed");
-    LS.reset(SUNLinSol_Dense(y.get(), A.get(), ctx.get()));
-    if (!LS) throw std::runtime_error("Rig(): SUNLinSol_Dense failed");
-    check(CVodeSetLinearSolver(mem.get(), LS.get(), A.get()), "CVodeSetLinearSolver");
-    check(CVodeSetJacFn(mem.get(), &Impl::jac_cb), "CVodeSetJacFn");
-    check(CVodeSetMaxNumSteps(mem.get(), 200000), "CVodeSetMaxNumSteps");
-    if (params.simulation.max_step > 0)
-      check(CVodeSetMaxStep(mem.get(), params.simulation.max_step), "CVodeSetMaxStep");
-    if (model.has_friction()) {
-      check(CVodeRootInit(mem.get(), 1, &Impl::root_cb), "CVodeRootInit");
-      check(CVodeSetNoInactiveRootWarn(mem.get()), "CVodeSetNoInactiveRootWarn");
-    }
+    make_integrator();
   }
 
-  /// Adds the counters of the current CVODE run to `base` (before a ReInit).
+  /// A new integrator: nothing of a previous run (step size, error history)
+  /// carries over, so a reset rig repeats its run bit for bit.
+  void make_integrator() {
+    const detail::Settings settings{params.simulation.method, params.simulation.rtol,
+                                    params.simulation.max_step,
+                                    model.has_friction() ? RigModel::kRoots : 0};
+    const detail::Callbacks cb{&Impl::rhs_cb, &Impl::jac_cb, &Impl::root_cb, &Impl::err_cb, this};
+    integ.reset();
+    integ = detail::make_integrator(settings, cb, ctx.get(), y.get(), atol.get(),
+                                    [this](int, const std::string& what, const std::string& flag) {
+                                      fail(what, flag);
+                                    });
+  }
+
+  /// Adds the counters of the current integrator run to `base` (before a restart).
   void bank_counters() {
     const auto s = current_counters();
     base.steps += s.steps;
@@ -192,24 +173,21 @@ struct Rig::Impl {
     base.error_test_failures += s.error_test_failures;
     base.nonlinear_iterations += s.nonlinear_iterations;
   }
-  IntegratorStats current_counters() const {
-    IntegratorStats s;
-    check(CVodeGetNumSteps(mem.get(), &s.steps), "CVodeGetNumSteps");
-    check(CVodeGetNumRhsEvals(mem.get(), &s.rhs_evals), "CVodeGetNumRhsEvals");
-    check(CVodeGetNumJacEvals(mem.get(), &s.jac_evals), "CVodeGetNumJacEvals");
-    check(CVodeGetNumErrTestFails(mem.get(), &s.error_test_failures), "CVodeGetNumErrTestFails");
-    check(CVodeGetNumNonlinSolvIters(mem.get(), &s.nonlinear_iterations),
-          "CVodeGetNumNonlinSolvIters");
-    return s;
-  }
+  IntegratorStats current_counters() const { return integ->counters(); }
 
   void restart(double t) {
     bank_counters();
     ++base.restarts;
-    check(CVodeReInit(mem.get(), t, y.get()), "CVodeReInit");
+    start_at(t);
+  }
+
+  /// The integrator from (t, y) afresh, watching the current phase's root.
+  void start_at(double t) {
+    integ->restart(t, y.get());
     if (model.has_friction()) {
-      int dir = RigModel::root_direction(phase);
-      check(CVodeSetRootDirection(mem.get(), &dir), "CVodeSetRootDirection");
+      int dir[RigModel::kRoots];
+      RigModel::root_directions(phase, dir);
+      integ->set_root_directions(dir);
     }
   }
 
@@ -306,11 +284,8 @@ struct Rig::Impl {
       const auto o = model.outputs(t0, ydata(), in, phase);
       phase.stuck = friction::holds(params.friction, o.f_applied);  // at rest: held
     }
-    check(CVodeReInit(mem.get(), t0, y.get()), "CVodeReInit");
-    if (model.has_friction()) {
-      int dir = RigModel::root_direction(phase);
-      check(CVodeSetRootDirection(mem.get(), &dir), "CVodeSetRootDirection");
-    }
+    make_integrator();
+    start_at(t0);
     base = IntegratorStats{};
     events = 0;
     last_event_t = -std::numeric_limits<double>::infinity();
@@ -370,15 +345,15 @@ struct Rig::Impl {
     double t = t0;
     while (t < t1) {
       // The input changes at t1 (next control period): never step past it.
-      check(CVodeSetStopTime(mem.get(), t1), "CVodeSetStopTime");
       last_error.clear();
-      const int flag = CVode(mem.get(), t1, y.get(), &t, CV_NORMAL);
-      if (flag < 0)
-        throw std::runtime_error(fmt::format(
-            "Rig::advance({}): CVode failed at t = {:.9g} s integrating to {:.9g} s: {}{}",
-            to_string(mode), t, t1, flag_name(flag),
-            last_error.empty() ? "" : " - " + last_error));
-      if (flag == CV_ROOT_RETURN) on_event(t);
+      detail::Stop stop = detail::Stop::End;
+      try {
+        stop = integ->evolve(t1, y.get(), t);
+      } catch (const std::runtime_error& e) {
+        throw std::runtime_error(fmt::format("Rig::advance({}): at t = {:.9g} s integrating to {:.9g} s: {}",
+                                             to_string(mode), t, t1, e.what()));
+      }
+      if (stop == detail::Stop::Event) on_event(t);
     }
     fill_state(t1);
     record(xr.slope(t1));

@@ -285,11 +285,11 @@ RigOutputs RigModel::outputs(double t, const double* y, const RigInputs& in, con
   return o;
 }
 
-double RigModel::root(double t, const double* y, const RigInputs& in, const Phase& ph) const {
+void RigModel::roots(double t, const double* y, const RigInputs& in, const Phase& ph, double* g) const {
+  Aux<double> aux;
+  double ydot[7];
+  eval(t, y, in, ph, ydot, &aux);
   if (ph.stuck) {
-    Aux<double> aux;
-    double ydot[7];
-    eval(t, y, in, ph, ydot, &aux);
     // Breakaway needs |F_applied| above the breakaway force AND a direction
     // in which slipping is consistent (the body accelerates that way against
     // the slipping friction; eq. 9's Coulomb term can forbid both).
@@ -299,9 +299,12 @@ double RigModel::root(double t, const double* y, const RigInputs& in, const Phas
     // ends at once.
     const double consistent =
         std::max(aux.net_up, -aux.net_down) - 2.0 * p_.simulation.stick_force_resolution;
-    return std::min(std::abs(aux.f_applied) - p_.friction.breakaway_force, consistent);
+    g[0] = std::min(std::abs(aux.f_applied) - p_.friction.breakaway_force, consistent);
+    g[1] = 1.0;
+    return;
   }
-  return ph.direction * y[body_index() + 1];
+  g[0] = ph.direction * y[body_index() + 1];
+  g[1] = ph.direction * ydot[body_index() + 1];
 }
 
 }  // namespace qcar::plant

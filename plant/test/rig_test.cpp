@@ -486,17 +486,23 @@ TEST(RigModel, OptionAndEffectTermsMatchFormulas) {
   }
 }
 
-TEST(Rig, CvodeFailureBecomesClearError) {
-  Rig rig(table(), Mode::Active);
+TEST(Rig, IntegratorFailureBecomesClearError) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  drive(rig, zero, zero, zero, 0.01, 1e-3);
-  try {
-    rig.advance(Hermite::hold(0.01, 0.011, 0.0), Hermite::hold(0.01, 0.011, nan));
-    FAIL() << "NaN command integrated";
-  } catch (const std::runtime_error& e) {
-    const std::string msg = e.what();
-    EXPECT_NE(msg.find("Rig::advance(active)"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("CV_"), std::string::npos) << msg;
+  for (const char* method : {"erk", "bdf", "adams"}) {
+    auto p = table();
+    p.simulation.method = method;
+    Rig rig(p, Mode::Active);
+    drive(rig, zero, zero, zero, 0.01, 1e-3);
+    try {
+      rig.advance(Hermite::hold(0.01, 0.011, 0.0), Hermite::hold(0.01, 0.011, nan));
+      FAIL() << "NaN command integrated by " << method;
+    } catch (const std::runtime_error& e) {
+      // The call, the SUNDIALS flag, and where.
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("Rig::advance(active)"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("RHSFUNC"), std::string::npos) << msg;  // CV_/ARK_ flag names
+      EXPECT_NE(msg.find("t = 0.01 s"), std::string::npos) << msg;
+    }
   }
   Rig passive(table(), Mode::Passive);
   EXPECT_THROW(passive.advance(Hermite::hold(0.0, 0.001, nan), Hermite{}), std::runtime_error);

@@ -142,13 +142,16 @@ struct ModelOptions {
 /// [simulation] Integration and sampling (optional section).
 struct Simulation {
   double control_rate;  ///< [Hz] controller sampling, command held between (default 1000)
-  double rtol;          ///< CVODE relative tolerance (default 1e-6)
+  double rtol;          ///< integrator relative tolerance (default 1e-7)
   double atol_position; ///< [m] absolute tolerance on displacements (default 1e-9)
-  double max_step;      ///< [s] 0 = CVODE's choice
-  /// CVODE linear multistep family: "adams" (Adams-Moulton, orders 1-12) or
-  /// "bdf" (orders 1-5, for stiff parameter sets). Both with Newton and the
-  /// dense solver; CVODE's error control holds the tolerances with either.
-  std::string method;   ///< default "bdf"
+  double max_step;      ///< [s] 0 = the integrator's choice
+  /// "erk": ARKODE's adaptive explicit Runge-Kutta (Cash-Karp 6(4,5)), a
+  /// one-step method: the command held per control period costs it nothing
+  /// at the period boundaries. CVODE's linear multistep families, with Newton
+  /// and the dense solver: "bdf" (orders 1-5, for stiff parameter sets) and
+  /// "adams" (Adams-Moulton, orders 1-12). Error control holds the
+  /// tolerances with each.
+  std::string method;   ///< default "erk"
   /// A rig whose equations are linear (passive, no friction, no nonlinear
   /// effect) is advanced by its exact discrete-time solution over each
   /// interval instead of CVODE (default true).

@@ -106,12 +106,22 @@ class RigModel {
   void jacobian(double t, const double* y, const RigInputs& in, const Phase& ph, double* J) const;
   RigOutputs outputs(double t, const double* y, const RigInputs& in, const Phase& ph) const;
 
-  /// Root function of the phase: s Xb' while slipping (falls through 0 when
-  /// the body stops); while stuck min(|F_applied| - breakaway, max(net_up,
-  /// -net_down)), rising through 0 at breakaway into a consistent slip.
-  double root(double t, const double* y, const RigInputs& in, const Phase& ph) const;
-  /// CVODE root direction for the phase (-1 slipping, +1 stuck).
-  static int root_direction(const Phase& ph) { return ph.stuck ? 1 : -1; }
+  /// The phase's root functions, g[0..kRoots-1]:
+  ///  g[0], the transition: s Xb' while slipping (falls through 0 when the
+  ///    body stops); while stuck min(|F_applied| - breakaway, max(net_up,
+  ///    -net_down)), rising through 0 at breakaway into a consistent slip;
+  ///  g[1], a split, no transition: s Xb'' while slipping, rising through 0
+  ///    where the slip speed |Xb'| has a minimum. Stopping there keeps s Xb'
+  ///    monotone within every step, so a dip of the speed through 0 and back
+  ///    inside one long step (a reversal a one-step method would step over)
+  ///    is still seen by g[0]. 1 while stuck.
+  static constexpr int kRoots = 2;
+  void roots(double t, const double* y, const RigInputs& in, const Phase& ph, double* g) const;
+  /// Root directions for the phase (g[0]: -1 slipping, +1 stuck; g[1]: +1).
+  static void root_directions(const Phase& ph, int* dir) {
+    dir[0] = ph.stuck ? 1 : -1;
+    dir[1] = 1;
+  }
 
 
  private:
