@@ -216,9 +216,20 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
   } else {
     std::vector<std::string> parts;
     for (const auto& p : c.params)
-      parts.push_back(fmt::format("{} {} (baseline {})", p.name, fmt_value(p.value, p.unit), fmt_value(p.baseline, p.unit)));
+      parts.push_back(fmt::format("{} {}{} (baseline {})", p.name, fmt_value(p.value, p.unit),
+                                  std::isfinite(p.std_error) ? " +- " + fmt_value(p.std_error, p.unit) : "",
+                                  fmt_value(p.baseline, p.unit)));
     fitted = "fitted " + fmt::format("{}", fmt::join(parts, ", "));
   }
+  // A value the data leave open is reported as such, not as a finding.
+  std::vector<std::string> open_values;
+  for (const auto& p : c.params)
+    if (!p.identified())
+      open_values.push_back(std::isfinite(p.std_error)
+                                ? fmt::format("{} (+- {:.0f} %)", p.name, 100 * p.std_error / std::abs(p.value))
+                                : p.name);
+  if (!open_values.empty())
+    fitted += fmt::format("; not determined by these data: {}", fmt::join(open_values, ", "));
   std::vector<std::string> g;
   for (std::size_t i = 0; i < ch.size(); ++i) {
     const double b = c.rms_before[i], a = c.rms_after[i];
@@ -247,6 +258,7 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.simulations = fr.simulations;
   r.iterations = fr.iterations;
   r.z = fr.z;
+  r.std_errors = fr.std_errors;
   r.heldout_cost_before = S_prev;
   r.rms_before = rms_prev;
   if (!fr.ok) {
@@ -261,7 +273,8 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   const auto specs = ext.specs();
   const std::size_t off = specs.size() - last->params.size();
   for (std::size_t j = 0; j < last->params.size(); ++j)
-    r.params.push_back({last->params[j].name, last->params[j].unit, fr.values[off + j], last->params[j].x0});
+    r.params.push_back({last->params[j].name, last->params[j].unit, fr.values[off + j], last->params[j].x0,
+                        fr.std_errors[off + j]});
   r.train_cost = fr.train_cost;
   Trace tr;
   try {
@@ -476,7 +489,10 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     std::size_t off = 0;
     const auto vals = chosen.values(z_chosen);
     for (auto& cause : res.causes)
-      for (auto& p : cause.params) p.value = vals[off++];
+      for (auto& p : cause.params) {
+        p.std_error = r.std_errors[off];
+        p.value = vals[off++];
+      }
     // The last cause's figures are those of the model so far.
     auto& last = res.causes.back();
     last.heldout_cost = r.heldout_cost;
@@ -553,7 +569,10 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       std::size_t off = 0;
       const auto vals = chosen.values(z_chosen);
       for (auto& cause : res.causes) {
-        for (auto& p : cause.params) p.value = vals[off++];
+        for (auto& p : cause.params) {
+          p.std_error = trial[best].std_errors[off];
+          p.value = vals[off++];
+        }
         cause.evidence = evidence(cause, res.channels, res.regions);
       }
       res.causes.push_back(trial[best]);

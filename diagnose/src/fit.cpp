@@ -10,6 +10,7 @@
 #include <limits>
 #include <thread>
 
+#include <Eigen/Dense>
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
@@ -204,6 +205,47 @@ class SimulationCost : public ceres::CostFunction {
   mutable std::vector<double> jac_z_, jac_r_, jac_J_;
 };
 
+/// FitResult::std_errors at fr.z.
+std::vector<double> standard_errors(SimulationCost& cost, const Extension& ext, const FitResult& fr,
+                                    const FitOptions& opt) {
+  const std::size_t np = fr.z.size();
+  const std::size_t nr = static_cast<std::size_t>(cost.num_residuals());
+  std::vector<double> se(np, std::numeric_limits<double>::infinity());
+  if (np == 0 || nr <= np) return se;
+  std::vector<double> res(nr), J(nr * np);
+  const double* params[] = {fr.z.data()};
+  double* jacobians[] = {J.data()};
+  if (!cost.Evaluate(params, res.data(), jacobians)) return se;
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jm(
+      J.data(), static_cast<Eigen::Index>(nr), static_cast<Eigen::Index>(np));
+  const Eigen::MatrixXd H = Jm.transpose() * Jm;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+  if (es.info() != Eigen::Success) return se;
+  const double s2 = fr.train_cost / static_cast<double>(nr - np);
+  const Eigen::VectorXd& lam = es.eigenvalues();
+  const Eigen::MatrixXd& V = es.eigenvectors();
+  const double lam_max = lam.maxCoeff();
+  for (std::size_t j = 0; j < np; ++j) {
+    const auto jj = static_cast<Eigen::Index>(j);
+    double var = 0;
+    bool determined = lam_max > 0;
+    for (Eigen::Index k = 0; k < lam.size() && determined; ++k) {
+      const double w = V(jj, k) * V(jj, k);
+      // A direction the data do not see (relative eigenvalue at the level
+      // of the forward differences' rounding) that this value takes part in.
+      if (lam(k) <= 1e-12 * lam_max) determined = w < 1e-6;
+      else var += w / lam(k);
+    }
+    if (!determined) continue;
+    // Delta method: d value / d z by a forward difference of the map.
+    std::vector<double> zp = fr.z;
+    zp[j] += opt.fd_step;
+    const double dv = (ext.values(zp)[j] - fr.values[j]) / opt.fd_step;
+    se[j] = std::abs(dv) * std::sqrt(s2 * var);
+  }
+  return se;
+}
+
 }  // namespace
 
 FitResult fit_extension(const config::Params& base_in, const Extension& ext, const FitData& data,
@@ -275,6 +317,7 @@ FitResult fit_extension(const config::Params& base_in, const Extension& ext, con
     if (std::getenv("QCAR_DIAGNOSE_DEBUG")) std::fprintf(stderr, "fit: %s\n", fr.message.c_str());
   }
   fr.values = ext.values(fr.z);
+  fr.std_errors = standard_errors(cost, ext, fr, opt);
   fr.simulations = sims;
   return fr;
 }

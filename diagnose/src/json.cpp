@@ -18,14 +18,19 @@ json candidate_json(const CandidateReport& c, const std::vector<Channel>& ch) {
   j["name"] = c.name;
   j["description"] = c.description;
   json params = json::object(), units = json::object(), baseline = json::object();
+  json std_error = json::object(), identified = json::object();
   for (const auto& p : c.params) {
     params[p.name] = num(p.value);
     units[p.name] = p.unit;
     baseline[p.name] = num(p.baseline);
+    std_error[p.name] = num(p.std_error);  // null: the data do not determine it
+    identified[p.name] = p.identified();
   }
   j["params"] = params;
   j["param_units"] = units;
   j["param_baseline"] = baseline;
+  j["param_std_error"] = std_error;
+  j["param_identified"] = identified;
   j["statistic"] = {{"name", "held-out likelihood ratio (noise-normalised SSR drop) and BIC"},
                     {"heldout_gain_pct", num(c.gain_pct)},
                     {"likelihood_ratio", num(c.lr)},

@@ -56,6 +56,14 @@ Result diagnose_scenario(const Scenario& s, config::Params* truth_out = nullptr)
   return run_diagnosis(m, s.mode, config::reference_params(), o);
 }
 
+const NamedValue& named(const CandidateReport& c, const std::string& name) {
+  for (const auto& p : c.params)
+    if (p.name == name) return p;
+  static const NamedValue none{};
+  ADD_FAILURE() << c.name << " has no parameter " << name;
+  return none;
+}
+
 double param(const CandidateReport& c, const std::string& name) {
   for (const auto& p : c.params)
     if (p.name == name) return p.value;
@@ -111,29 +119,40 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   EXPECT_EQ(c.name, "body_friction") << r.summary;
   EXPECT_GT(c.gain_pct, 50.0) << r.summary;
   EXPECT_LT(r.extended_heldout_cost, r.baseline_heldout_cost);
+  // Every eq. 9 term within 20 %, or reported as not determined by these
+  // data (never a wrong value presented as a finding); the level always.
   expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, 0.2, "Ce");
+  const std::pair<const char*, double> terms[] = {
+      {"breakaway_force", truth.friction.breakaway_force},
+      {"coulomb_coefficient", truth.friction.coulomb_coefficient},
+      {"viscous_coefficient", truth.friction.viscous_coefficient},
+      {"stribeck_speed", std::abs(truth.friction.stribeck_velocity)}};
+  for (const auto& [name, value] : terms) {
+    const auto& p = named(c, name);
+    if (p.identified()) expect_within(p.value, value, 0.2, name);
+    else EXPECT_NE(c.evidence.find(name), std::string::npos) << c.evidence;
+  }
 }
 
 TEST(HiddenEffectPassive, DamperAsymmetry) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"damper_asymmetry"}, "iso:D:50:5", 5}, &truth);
   const auto& c = expect_cause(r, "damper_asymmetry");
-  if (!c.params.empty())
-    expect_within(param(c, "damper_compression_coefficient"), truth.effects.damper_compression_coefficient, 0.2, "bd comp");
+  expect_within(param(c, "damper_compression_coefficient"), truth.effects.damper_compression_coefficient, 0.2, "bd comp");
 }
 
 TEST(HiddenEffectPassive, SpringNonlinearity) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"spring_nonlinearity"}, "step", 6}, &truth);
   const auto& c = expect_cause(r, "spring_nonlinearity");
-  if (!c.params.empty()) expect_within(param(c, "spring_cubic"), truth.effects.spring_cubic, 0.2, "ks3");
+  expect_within(param(c, "spring_cubic"), truth.effects.spring_cubic, 0.2, "ks3");
 }
 
 TEST(HiddenEffectPassive, TyreStiffness) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"tyre_stiffness"}, "iso:D:100:7", 7}, &truth);
   const auto& c = expect_cause(r, "tyre_stiffness");
-  if (!c.params.empty()) expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, 0.2, "kt");
+  expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, 0.2, "kt");
 }
 
 TEST(HiddenEffectPassive, TyreLiftoff) {
@@ -145,14 +164,14 @@ TEST(HiddenEffectPassive, BodyMass) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"body_mass"}, "step", 9}, &truth);
   const auto& c = expect_cause(r, "body_mass");
-  if (!c.params.empty()) expect_within(param(c, "body_mass"), truth.passive.body_mass, 0.2, "Mb");
+  expect_within(param(c, "body_mass"), truth.passive.body_mass, 0.2, "Mb");
 }
 
 TEST(HiddenEffectPassive, SensorDelay) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"sensor_delay"}, "iso:D:100:10", 10}, &truth);
   const auto& c = expect_cause(r, "sensor_delay");
-  if (!c.params.empty()) expect_within(param(c, "sensor_delay"), truth.effects.sensor_delay, 0.2, "delay");
+  expect_within(param(c, "sensor_delay"), truth.effects.sensor_delay, 0.2, "delay");
 }
 
 TEST(HiddenEffectPassive, SensorGain) {
@@ -192,37 +211,35 @@ TEST(HiddenEffectActive, ServovalveLag) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"servovalve_lag"}, 22), &truth);
   const auto& c = expect_cause(r, "servovalve_lag");
-  if (!c.params.empty()) expect_within(param(c, "time_constant"), truth.servovalve.time_constant, 0.2, "tau_a");
+  expect_within(param(c, "time_constant"), truth.servovalve.time_constant, 0.2, "tau_a");
 }
 
 TEST(HiddenEffectActive, ValveDeadband) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"valve_deadband"}, 23), &truth);
   const auto& c = expect_cause(r, "valve_deadband");
-  if (!c.params.empty()) expect_within(param(c, "valve_deadband"), truth.effects.valve_deadband, 0.2, "dead band");
+  expect_within(param(c, "valve_deadband"), truth.effects.valve_deadband, 0.2, "dead band");
 }
 
 TEST(HiddenEffectActive, ActuatorLeakage) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"actuator_leakage"}, 24), &truth);
   const auto& c = expect_cause(r, "actuator_leakage");
-  if (!c.params.empty())
-    expect_within(param(c, "leakage_resistance"), truth.actuator.leakage_resistance, 0.2, "Ria");
+  expect_within(param(c, "leakage_resistance"), truth.actuator.leakage_resistance, 0.2, "Ria");
 }
 
 TEST(HiddenEffectActive, BulkModulus) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"bulk_modulus"}, 25), &truth);
   const auto& c = expect_cause(r, "bulk_modulus");
-  if (!c.params.empty()) expect_within(param(c, "bulk_modulus"), truth.actuator.bulk_modulus, 0.2, "beta_e");
+  expect_within(param(c, "bulk_modulus"), truth.actuator.bulk_modulus, 0.2, "beta_e");
 }
 
 TEST(HiddenEffectActive, ActuatorFriction) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"actuator_friction"}, 26), &truth);
   const auto& c = expect_cause(r, "actuator_friction");
-  if (!c.params.empty())
-    expect_within(param(c, "actuator_coulomb"), truth.effects.actuator_coulomb, 0.2, "actuator Coulomb");
+  expect_within(param(c, "actuator_coulomb"), truth.effects.actuator_coulomb, 0.2, "actuator Coulomb");
 }
 
 }  // namespace

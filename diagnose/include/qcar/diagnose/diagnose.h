@@ -28,6 +28,8 @@
 
 #include <functional>
 #include <optional>
+#include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -85,6 +87,11 @@ struct ChannelSummary {
 struct NamedValue {
   std::string name, unit;
   double value = 0, baseline = 0;
+  /// Standard error of the fitted value (FitResult::std_errors); infinite
+  /// when these data do not determine it.
+  double std_error = std::numeric_limits<double>::infinity();
+  /// The data determine the value: its standard error is at most half of it.
+  bool identified() const { return std_error <= 0.5 * std::abs(value); }
 };
 
 struct CandidateReport {
@@ -104,6 +111,7 @@ struct CandidateReport {
   int iterations = 0;
   double seconds = 0;
   std::vector<double> z;  ///< fitted scaled variables
+  std::vector<double> std_errors;  ///< of every value of the fitted extension (FitResult)
 };
 
 struct Segment {

@@ -58,6 +58,12 @@ struct FitOptions {
 struct FitResult {
   std::vector<double> z;
   std::vector<double> values;
+  /// Standard error of each value, from the Gauss-Newton covariance at the
+  /// optimum, s^2 (J^T J)^-1 with s^2 = train_cost / (rows - parameters),
+  /// mapped to the value by the delta method. Infinite for a value the data
+  /// do not determine (its direction of J^T J is numerically singular). It
+  /// treats the residual as white, so it is a lower bound when it is not.
+  std::vector<double> std_errors;
   double train_cost = 0;     ///< sum of squared normalised residuals over the training rows
   int iterations = 0;
   long simulations = 0;
