@@ -135,7 +135,7 @@ void add_diagnose_command(CLI::App& app) {
   auto da = std::make_shared<DiagnoseArgs>();
   CLI::App* d = app.add_subcommand("diagnose", "What the simulation gets wrong on measured data, its cause, the "
                                                "extended model and the held-out gain");
-  d->add_option("input", da->input, "measured-data CSV (docs/measured-data-format.md)")->required();
+  d->add_option("input", da->input, "measured-data CSV (docs/measured-data-format.md) or an MCAP recording of a qcar run (.mcap)")->required();
   d->add_option("--mode", da->mode, "passive | active (default: the file's 'mode:')");
   d->add_option("--params", da->params, "baseline parameter file (default: the nominal reference set)");
   d->add_option("--json", da->json, "write the JSON result here");
