@@ -119,6 +119,7 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   EXPECT_EQ(c.name, "body_friction") << r.summary;
   EXPECT_GT(c.gain_pct, 50.0) << r.summary;
   EXPECT_LT(r.extended_heldout_cost, r.baseline_heldout_cost);
+  EXPECT_EQ(r.verdict, Verdict::Explained) << r.summary;
   // Every eq. 9 term within 20 %, or reported as not determined by these
   // data (never a wrong value presented as a finding); the level always.
   expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, 0.2, "Ce");
