@@ -135,6 +135,28 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   }
 }
 
+TEST(HiddenEffectPassive, PaperGeneralFrictionOnARandomRoad) {
+  config::Params truth;
+  const auto r = diagnose_scenario({plant::Mode::Passive, {"body_friction_general"}, "iso:C:20:11", 11}, &truth);
+  ASSERT_FALSE(r.causes.empty()) << r.summary;
+  const auto& c = r.causes.front();
+  // A slow random road stops the body again and again: here the breakaway
+  // force is determined too, and every eq. 9 term must be found.
+  EXPECT_EQ(c.name, "body_friction") << r.summary;
+  EXPECT_EQ(r.verdict, Verdict::Explained) << r.summary;
+  const std::pair<const char*, double> terms[] = {
+      {"stribeck_level", truth.friction.stribeck_level},
+      {"breakaway_force", truth.friction.breakaway_force},
+      {"coulomb_coefficient", truth.friction.coulomb_coefficient},
+      {"viscous_coefficient", truth.friction.viscous_coefficient},
+      {"stribeck_speed", std::abs(truth.friction.stribeck_velocity)}};
+  for (const auto& [name, value] : terms) {
+    const auto& p = named(c, name);
+    EXPECT_TRUE(p.identified()) << name << ": " << c.evidence;
+    expect_within(p.value, value, 0.2, name);
+  }
+}
+
 TEST(HiddenEffectPassive, DamperAsymmetry) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"damper_asymmetry"}, "iso:D:50:5", 5}, &truth);
