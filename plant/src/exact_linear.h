@@ -58,9 +58,11 @@ class ExactLinear {
   /// false if the result is not finite (a non-finite input).
   bool advance(double* y, const Hermite& xr) {
     const double h = xr.t1 - xr.t0;
-    // Periods built from sample times (k / rate) differ in the last bits;
-    // a relative 1e-12 of h is a time error far below any rounding of y.
-    if (!(std::abs(h - h_) <= 1e-12 * h)) factor(h);
+    // Periods built from sample times (k / rate) differ in the last bits of
+    // t, which at t = 10 s is 2e-15 s, 2e-12 of a 1 ms period: a relative
+    // 1e-9 of h (1e-12 s, a displacement error below 1e-12 m) keeps one
+    // exponential for the run instead of one per period late in it.
+    if (!(std::abs(h - h_) <= 1e-9 * h)) factor(h);
     // In deviations from the static equilibrium at the road's value at t0
     // (A y_eq(x) + B x = 0), so that a rig at rest stays exactly at rest
     // and the exponential acts on small numbers only.
