@@ -59,6 +59,10 @@ template <int N> Dual<N> chain(const Dual<N>& x, double f, double df) {
   return y;
 }
 template <int N> Dual<N> exp(const Dual<N>& x) { const double e = std::exp(x.v); return chain(x, e, e); }
+template <int N> Dual<N> sqrt(const Dual<N>& x) {
+  const double r = std::sqrt(x.v);
+  return chain(x, r, 0.5 / r);
+}
 template <int N> Dual<N> sin(const Dual<N>& x) { return chain(x, std::sin(x.v), std::cos(x.v)); }
 template <int N> Dual<N> cos(const Dual<N>& x) { return chain(x, std::cos(x.v), -std::sin(x.v)); }
 template <int N> Dual<N> tan(const Dual<N>& x) {

@@ -44,6 +44,9 @@ RigModel::RigModel(const config::Params& p, Mode mode) : p_(p), mode_(mode) {
   F_lift_ = (ps.body_mass + Mw_) * p.model.gravity;  // static tyre load
   tan_theta_ = std::tan(deg2rad(ps.passive_unit_angle));
   a0_ = deg2rad(ac.angle);
+  cos_a0_ = std::cos(a0_);
+  sin_a0_ = std::sin(a0_);
+  tan_a0_ = std::tan(a0_);
   L_ = p.model.linkage_length;
   Ac_ = ac.area;
   V_ = ac.chamber_volume;
@@ -134,10 +137,8 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
                     Aux<T>* aux) const {
   using detail::signed_sqrt;
   using detail::value;
-  using std::cos;
-  using std::tan;
+  using std::sqrt;
   using std::tanh;
-  using std::atan2;
   const double xr = in.xr.value(t);
   const double vr = in.xr.slope(t);
   const int b = body_index();
@@ -180,11 +181,19 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
       Q1 = Kfa_ * xs * signed_sqrt(P1, sqrt_floor_);         // chamber 1 -> tank
       Q2 = Kfa_ * xs * signed_sqrt(Psa_ - P2, sqrt_floor_);  // supply -> chamber 2
     }
-    // Actuator inclination a -+ da (eqs. 24-25).
-    const T alpha = p_.model.delta_alpha_geometry
-                        ? atan2(T(L_ * std::sin(a0_)), L_ * std::cos(a0_) + (Xb - Xw))
-                        : T(a0_);
-    const T ca = cos(alpha);
+    // Actuator inclination a -+ da (eqs. 24-25): a' = atan2(L sin a,
+    // L cos a + (Xb - Xw)), its cosine and tangent read off the same
+    // triangle (adjacent X, opposite Y), without trigonometric calls.
+    T ca;
+    if (p_.model.delta_alpha_geometry) {
+      const T X = L_ * cos_a0_ + (Xb - Xw);
+      const double Y = L_ * sin_a0_;
+      ca = X / sqrt(X * X + Y * Y);
+      tan_angle = Y / X;
+    } else {
+      ca = T(cos_a0_);
+      tan_angle = T(tan_a0_);
+    }
     const T rel = vb - vw;
     const T vol_rate = (p_.model.cos_on_volume_rate ? ca : T(1.0)) * Ac_ * rel;  // convention 2
     const T leak = (P1 - P2) / Ria_;
@@ -195,7 +204,6 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
     // eq. 24 (convention 1: cos on Fhyd only unless cos_on_viscous).
     fsusp = f_unit - (p_.model.cos_on_viscous ? ca : T(1.0)) * Bva_ * rel;
     if (Fac_ > 0.0) fsusp = fsusp - Fac_ * tanh(rel / vac_);  // actuator_coulomb effect
-    tan_angle = tan(alpha);
     aux->fhyd = fhyd;
   }
 

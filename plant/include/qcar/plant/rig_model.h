@@ -136,6 +136,7 @@ class RigModel {
   double Mb_, Mw_, ks_, ks3_, bd_, bd_comp_, kt_, bt_, F_lift_;
   double tan_theta_;
   double a0_, L_;
+  double cos_a0_, sin_a0_, tan_a0_;  ///< of the actuator's static inclination a0
   double Ac_, V_, be_, Ria_, Psa_, Kfa_, ka_, tau_, GP_, ulim_, db_, Bva_, Fac_, vac_;
   double sqrt_floor_;
 };
