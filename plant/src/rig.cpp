@@ -220,7 +220,7 @@ struct Rig::Impl {
     }
     // A slip starts with the smallest velocity the integrator resolves (its
     // absolute tolerance on Xb') in its direction, so that the slip's root
-    // function s Xb' starts positive: from exactly 0 CVODE could take the
+    // function s Xb' starts positive: from exactly 0 the integrator could take the
     // rounding of the first step for the end of the slip, again and again.
     if (!phase.stuck) yy[vb] = phase.direction * N_VGetArrayPointer(atol.get())[vb];
     ++events;

@@ -1,5 +1,6 @@
 #pragma once
-// The 1/4-car test rig, passive and active, integrated with SUNDIALS CVODE.
+// The 1/4-car test rig, passive and active, integrated with SUNDIALS (ARKODE
+// ERKStep by default, CVODE BDF or Adams as options).
 //
 // Paper: Al-Zughaibi et al., "Design and Investigation of PA Controller for
 // Driving Nonlinear Electro Hydraulic Actuator with New Active Suspension
@@ -28,16 +29,18 @@
 // Body-bearing friction Ffric (eqs. 9-10, Stribeck): see friction.h; the
 // equations with every option and [effects] term: rig_model.h.
 //
-// Integration: CVODE ([simulation] method: BDF by default, or Adams), Newton
-// with a dense direct solver and the exact Jacobian (forward-mode
-// differentiation of the one right-hand side). Each advance() stops exactly
-// at its end time (CVodeSetStopTime). Under a held command (zero-order
+// Integration ([simulation] method, plant/src/integrator.h): ARKODE's
+// explicit Runge-Kutta (Cash-Karp 6(4,5), the default), or CVODE BDF or
+// Adams, Newton with a dense direct solver and the exact Jacobian
+// (forward-mode differentiation of the one right-hand side). Each advance()
+// stops exactly at its end time (the integrator's stop time). Under a held command (zero-order
 // hold: Hermite::hold) the spool follows eq. 15's exact solution (Spool in
 // rig_model.h), so a command that jumps between periods needs no restart;
 // a smooth command is integrated with eq. 15, and restarts the integrator
 // only where it is not C1. Stick/slip transitions are located by root
-// finding (g = s Xb' slipping, |F_applied| - breakaway stuck) and restart
-// the integrator in the new phase. A linear rig (RigModel::is_linear: the
+// finding (g = s Xb' slipping, |F_applied| - breakaway stuck; a second root
+// s Xb'' splits a slip at its speed minimum) and restart the integrator in
+// the new phase. A linear rig (RigModel::is_linear: the
 // passive rig without friction or nonlinear effects) is advanced by its
 // exact discrete-time solution instead ([simulation] exact_linear).
 // Same calls, bit-identical results.
@@ -90,9 +93,9 @@ struct IntegratorStats {
   long rhs_evals = 0;
   long jac_evals = 0;
   long root_events = 0;  ///< stick/slip transitions located by root finding
-  long error_test_failures = 0;   ///< CVODE local error test failures
+  long error_test_failures = 0;   ///< local error test failures
   long nonlinear_iterations = 0;  ///< Newton iterations
-  long restarts = 0;     ///< CVodeReInit calls after reset (events, command jumps)
+  long restarts = 0;     ///< integrator restarts after reset (events, command jumps)
 };
 
 class Rig {
@@ -109,7 +112,7 @@ class Rig {
   /// displacement xr(t) and the servovalve command ua(t) given over the
   /// interval. ua is ignored by the passive rig. ua is the command ea of
   /// eq. 36 [V]: the valve sees G P ea limited to +-voltage_limit (State::ua).
-  /// Throws std::runtime_error naming the CVODE flag if integration fails,
+  /// Throws std::runtime_error naming the SUNDIALS flag if integration fails,
   /// std::invalid_argument if t1 is not after the current time.
   void advance(const Hermite& xr, const Hermite& ua);
 

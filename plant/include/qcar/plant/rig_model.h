@@ -1,6 +1,6 @@
 #pragma once
 // The rig's equations as a first-order system y' = f(t, y), for an
-// integrator (qcar::plant::Rig drives it with CVODE) or for analysis.
+// integrator (qcar::plant::Rig drives it with SUNDIALS) or for analysis.
 //
 // Passive rig (eqs. 7-8), y = [Xb, Xb', Xw, pw]:
 //   Xw'  = (pw + bt Xr) / Mw                      (convention 8: momentum form)
