@@ -18,6 +18,14 @@
     .ds    the same QoS with data-sharing delivery (transport "datasharing")
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <!-- No intra-process delivery: two participants of one process (qcar-controller's measurement and
+       command participants, see docs/dds.md) talk through the transport like two processes. With
+       intra-process delivery on, Fast DDS 2.9 delivers one participant's liveliness (WLP) messages
+       inside the other's locks, and the two deadlocked (seen: the controller hung within a minute of
+       lockstep). No qcar process talks to itself, so nothing is slower for it. -->
+  <library_settings>
+    <intraprocess_delivery>OFF</intraprocess_delivery>
+  </library_settings>
   <profiles>
     <transport_descriptors>
       <transport_descriptor>

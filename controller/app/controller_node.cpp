@@ -3,8 +3,12 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <exception>
+#include <mutex>
+#include <thread>
 
 #include "qcar/idl/validate.h"
 #include "qcar/sim/loop.h"
@@ -14,21 +18,45 @@ namespace qcar::controller_app {
 namespace msg = qcar::msg;
 using Clock = std::chrono::steady_clock;
 
-struct ControllerNode::Impl {
+// The answer is computed and written in Fast DDS's receive thread, from the
+// measurement reader's on_data_available (as Fast DDS's own LatencyTest
+// echoes): no hand-over to a thread of ours on the critical path. The main
+// thread only answers until the command writer exists (it is created on the
+// first measurement, see ensure_writer), then publishes the status and
+// watches for the plant's end.
+//
+// Deadlock freedom: in lockstep the command writer is reliable KEEP_ALL, and
+// write() waits (up to max_blocking_time) for the slowest reader - the
+// recorder - to acknowledge. The acknowledgements reach a participant through
+// its receive thread, the very thread that runs the listener. The command
+// writer therefore lives in a participant of its own (cmd_part): a write that
+// waits inside the listener waits for another thread, which goes on
+// processing acknowledgements. The listener holds only `mu`, which nothing
+// else takes while writing, and the main thread never takes `mu` while a
+// write of its own could wait.
+struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   ControllerOptions o;
   std::unique_ptr<controller::ControlLaw> law;
-  idl::Participant part;
+  idl::Participant part;      // measurement reader, status
+  idl::Participant cmd_part;  // command writer only (see above)
   idl::Reader<msg::Measurement> meas_r;
   idl::Writer<msg::ActuatorCommand> cmd_w;
   idl::Writer<msg::Status> status_w;
   idl::Reader<msg::Status> status_r;
-  ControllerCounters c;
-  bool have_last = false;
-  msg::ActuatorCommand last;
-  Clock::time_point last_status{};
-  msg::ProcessState pstate = msg::ProcessState::STARTING;
+  std::mutex mu;  // serialises answering (main thread before the listener, then the listener)
+  ControllerCounters c;  // under mu
+  bool have_last = false;  // under mu
+  msg::ActuatorCommand last;  // under mu
   std::optional<double> scale;
-  bool have_writer = false;
+  bool have_writer = false;  // under mu
+  bool listening = false;  // main thread only
+  // What the status says (read by the main thread without mu).
+  std::atomic<std::uint64_t> st_seq{0}, st_rejected{0};
+  std::atomic<msg::ProcessState> pstate{msg::ProcessState::STARTING};
+  std::mutex status_mu;  // one status write at a time (state changes come from both threads)
+  Clock::time_point last_status{};  // under status_mu
+  std::atomic<bool> stopping{false}, failed{false};
+  std::exception_ptr failure;  // under mu
 
   /// The command writer is created on the first measurement: a stronger
   /// controller becomes the instance's owner as soon as the plant sees its
@@ -37,7 +65,7 @@ struct ControllerNode::Impl {
     if (have_writer) return;
     // The ownership strength is the one QoS value set here: it is what makes
     // this process stronger or weaker than the others on the same topic.
-    cmd_w = part.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+    cmd_w = cmd_part.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
         idl::topic::command, idl::endpoint_profile(idl::profile_set(o.timing), "command", true, o.transport),
         o.strength, scale);
     have_writer = true;
@@ -46,7 +74,8 @@ struct ControllerNode::Impl {
   explicit Impl(ControllerOptions opt)
       : o(std::move(opt)),
         law(controller::make_law(o.law, o.params)),
-        part(o.domain, o.transport, o.name) {
+        part(o.domain, o.transport, o.name),
+        cmd_part(o.domain, o.transport, o.name + "-cmd") {
     const std::string set = idl::profile_set(o.timing);
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
@@ -57,19 +86,26 @@ struct ControllerNode::Impl {
     status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
   }
 
+  ~Impl() override { stop_listening(); }
+
   void publish_status(bool force = false) {
+    std::lock_guard<std::mutex> lock(status_mu);
     const auto now = Clock::now();
     if (!force && now - last_status < std::chrono::milliseconds(100)) return;
     last_status = now;
     msg::Status s;
     s.name(o.name);
     s.role("controller");
-    s.state(pstate);
-    s.seq(have_last ? last.seq() : 0);
-    s.rejected_samples(c.rejected_samples);
+    s.state(pstate.load());
+    s.seq(st_seq.load());
+    s.rejected_samples(st_rejected.load());
     s.active_controller(o.id);
     s.strength(o.strength);
     status_w.write(s);
+  }
+
+  void set_state(msg::ProcessState st) {
+    if (pstate.exchange(st) != st) publish_status(true);
   }
 
   bool plant_finished() {
@@ -80,10 +116,12 @@ struct ControllerNode::Impl {
     return finished;
   }
 
+  /// Answers one measurement (under mu).
   void answer(const msg::Measurement& m, std::int64_t rx_ns) {
     if (m.rig() != o.rig) return;
     if (auto why = idl::invalid_reason(m); !why.empty()) {
       ++c.rejected_samples;
+      st_rejected = c.rejected_samples;
       std::fprintf(stderr, "%s: rejected measurement %llu: %s (no command sent; the plant falls back)\n",
                    o.name.c_str(), static_cast<unsigned long long>(m.seq()), why.c_str());
       return;
@@ -120,29 +158,71 @@ struct ControllerNode::Impl {
     last = cmd;
     have_last = true;
     ++c.answered;
-    if (pstate != msg::ProcessState::RUNNING) {
-      pstate = msg::ProcessState::RUNNING;
-      publish_status(true);
+    st_seq = cmd.seq();
+    set_state(msg::ProcessState::RUNNING);
+  }
+
+  /// Takes and answers every measurement received (under mu).
+  void drain() {
+    msg::Measurement m;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (meas_r.take(m, &info)) answer(m, idl::reception_ns(info));
+  }
+
+  // Fast DDS's receive thread: a measurement arrived.
+  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+    std::lock_guard<std::mutex> lock(mu);
+    if (stopping) return;
+    try {
+      drain();
+    } catch (...) {  // reported by the main thread (run() rethrows it)
+      failure = std::current_exception();
+      stopping = true;
+      failed = true;
     }
   }
 
+  void stop_listening() {
+    if (!listening) return;
+    {
+      std::lock_guard<std::mutex> lock(mu);  // a callback under way ends first; none starts after
+      stopping = true;
+    }
+    meas_r.listen(nullptr);
+    listening = false;
+  }
+
   ControllerCounters run() {
-    pstate = msg::ProcessState::WAITING;
-    publish_status(true);
-    msg::Measurement m;
-    eprosima::fastdds::dds::SampleInfo info;
+    set_state(msg::ProcessState::WAITING);
     auto last_check = Clock::now();
-    while (!idl::g_stop) {
-      meas_r.wait(std::chrono::milliseconds(50));
-      while (meas_r.take(m, &info)) answer(m, idl::reception_ns(info));
+    while (!idl::g_stop && !failed) {
+      if (!listening) {
+        // Until the command writer exists the main thread answers (the writer
+        // is created by the first valid measurement), then the listener does.
+        meas_r.wait(std::chrono::milliseconds(50));
+        std::lock_guard<std::mutex> lock(mu);
+        drain();
+        if (have_writer) {
+          meas_r.listen(this);
+          listening = true;
+          drain();  // what arrived before the listener was there
+        }
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
       publish_status();
       if (o.exit_when_plant_finishes && Clock::now() - last_check > std::chrono::milliseconds(50)) {
         last_check = Clock::now();
         if (plant_finished()) break;
       }
     }
-    pstate = msg::ProcessState::FINISHED;
-    publish_status(true);
+    stop_listening();
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (failure) std::rethrow_exception(failure);
+    }
+    set_state(msg::ProcessState::FINISHED);
+    std::lock_guard<std::mutex> lock(mu);
     return c;
   }
 };

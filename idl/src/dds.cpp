@@ -2,6 +2,7 @@
 #include "qcar/idl/dds.h"
 #include "qcar/idl/shm.h"
 
+#include <sched.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -15,6 +16,7 @@
 #include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
 #include <fastdds/dds/core/status/DeadlineMissedStatus.hpp>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 
 namespace qcar::idl {
@@ -249,6 +251,13 @@ int reader_deadline_misses(dds::DataReader* r, const std::string& topic) {
         "DataReader::get_requested_deadline_missed_status() on topic " + topic);
   return st.total_count;
 }
+
+void reader_set_listener(dds::DataReader* r, dds::DataReaderListener* l, const std::string& topic) {
+  check(r->set_listener(l, l ? dds::StatusMask::data_available() : dds::StatusMask::none()),
+        "DataReader::set_listener() on topic " + topic);
+}
+
+void yield_cpu() { sched_yield(); }
 
 bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;

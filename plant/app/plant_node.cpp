@@ -1,10 +1,14 @@
 // qcar-plant's DDS adapter (see plant_node.h).
 #include "plant_node.h"
 
+#include <sys/prctl.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cerrno>
 #include <cmath>
+#include <type_traits>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -43,6 +47,7 @@ struct PlantNode::Impl {
   std::uint64_t seq = 0;
   Clock::time_point last_status{};
   double h = 0;
+  std::chrono::microseconds spin{0};
 
   explicit Impl(PlantOptions opt)
       : o(std::move(opt)),
@@ -61,6 +66,7 @@ struct PlantNode::Impl {
     cmd_r = part.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
         idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), time_scale);
     h = 1.0 / o.params.simulation.control_rate;
+    spin = std::chrono::microseconds(std::llround(o.spin * 1e6));
   }
 
   void publish_status(bool force = false) {
@@ -201,6 +207,16 @@ struct PlantNode::Impl {
     }
   }
 
+  /// Real time: sleeps to the absolute tick (clock_nanosleep TIMER_ABSTIME
+  /// on the steady clock: no drift from re-computing a relative delay).
+  static void sleep_until(Clock::time_point tick) {
+    static_assert(std::is_same_v<Clock, std::chrono::steady_clock>);
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(tick.time_since_epoch()).count();
+    const timespec ts{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !idl::g_stop) {
+    }
+  }
+
   PlantResult run();
 };
 
@@ -214,6 +230,10 @@ PlantResult PlantNode::Impl::run() {
   if (!o.timing_csv.empty()) res.timing.reserve(periods + 1);
   const bool lockstep = o.timing == idl::Timing::Lockstep;
   const auto wall0 = Clock::now();
+  // Real time: a timer wakes this thread within 1 us of its tick instead of
+  // the default 50 us slack Linux allows a normal thread.
+  if (!lockstep && prctl(PR_SET_TIMERSLACK, 1UL) != 0)
+    std::fprintf(stderr, "qcar-plant: warning: prctl(PR_SET_TIMERSLACK) failed; ticks may wake up to 50 us late\n");
 
   publish_status(true);
   if (!wait_road(0)) {
@@ -235,7 +255,7 @@ PlantResult PlantNode::Impl::run() {
     seq = k;
     PeriodTiming pt;
     const auto tick = tick0 + std::chrono::duration_cast<Clock::duration>(period * static_cast<double>(k));
-    if (!lockstep) std::this_thread::sleep_until(tick);
+    if (!lockstep) sleep_until(tick);
     if (idl::g_stop) {
       res.interrupted = true;
       break;
@@ -255,10 +275,11 @@ PlantResult PlantNode::Impl::run() {
     if (lockstep) {
       auto sent = Clock::now();
       auto waiting_msg = Clock::now();
-      bool got = drain_commands(k, cmd, cmd_rx, cmd_tx);
+      auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
+      bool got = idl::spin_take(take_k, spin);  // then block (see PlantOptions::spin)
       while (!got && !idl::g_stop) {
         cmd_r.wait(std::chrono::milliseconds(20));
-        got = drain_commands(k, cmd, cmd_rx, cmd_tx);
+        got = take_k();
         if (got) break;
         const auto now = Clock::now();
         if (now - sent > std::chrono::milliseconds(200)) {  // discovery race or a lost sample: ask again
@@ -284,12 +305,14 @@ PlantResult PlantNode::Impl::run() {
       note_controller(cmd.controller());
     } else {
       const auto budget_end = tick + std::chrono::duration_cast<Clock::duration>(period * o.command_budget);
-      bool got = drain_commands(k, cmd, cmd_rx, cmd_tx);
-      while (!got) {
+      auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
+      const auto to_budget = std::chrono::duration_cast<std::chrono::microseconds>(budget_end - Clock::now());
+      bool got = idl::spin_take(take_k, std::max(std::chrono::microseconds(0), std::min(spin, to_budget)));
+      while (!got) {  // then block until the budget's end
         const auto now = Clock::now();
         if (now >= budget_end) break;
         cmd_r.wait(std::chrono::duration_cast<std::chrono::microseconds>(budget_end - now));
-        got = drain_commands(k, cmd, cmd_rx, cmd_tx);
+        got = take_k();
       }
       const int alive = cmd_r.alive_writers();
       if (got) {

@@ -39,6 +39,10 @@ struct PlantOptions {
   double duration = 0;          ///< [s]; periods = round(duration * control_rate)
   double command_budget = 0.5;  ///< real time: part of a period a command may take
   double fallback_after = 0.1;  ///< real time: [s] without any command -> fallback
+  /// [s] the wait for a command polls (yielding the CPU) before it blocks:
+  /// catches the command as Fast DDS's receive thread stores it, instead of
+  /// one more thread wake-up later (idl::spin_take). 0: block at once.
+  double spin = 0.001;
   std::string out_csv;          ///< signals in the measured-data format (written at the end, atomically)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)

@@ -9,7 +9,9 @@
 //    controller (the law), controller -> plant. Timestamps: CLOCK_REALTIME
 //    of Fast DDS source/reception timestamps, one host.
 //  * ping_pong: a bare Fast DDS echo (qcar/bench/ping -> qcar/bench/pong) in
-//    a forked child, the same transport, reliability and payload.
+//    a forked child, the same transport, reliability and payload; the echo
+//    answers in its listener (as the controller does), the pinger waits as
+//    the plant does (--spin).
 //  * udp_floor: a raw UDP socket echo on 127.0.0.1 in a forked child, the
 //    same payload: what the platform costs with no middleware at all.
 // With --rate > 0 (real time) everything is paced at the rate and a
@@ -34,6 +36,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
@@ -63,6 +66,7 @@ struct LatencyOptions {
   std::string profiles;
   int domain = -1;
   double budget = 0.5;  // part of a period an answer may take
+  double spin = 0.001;  // [s] the plant's (and the pinger's) poll before blocking (qcar-plant --spin)
 };
 
 struct Stats {
@@ -189,11 +193,33 @@ pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, cons
     idl::Participant p(domain, tr, "qcar-latency-echo");
     auto r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", false, tr));
     auto w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", true, tr));
-    msg::Ping ping;
-    while (!idl::g_stop && getppid() != 1) {
-      if (r.wait(std::chrono::milliseconds(100)))
-        while (r.take(ping)) w.write(ping);
-    }
+    // The echo answers in Fast DDS's receive thread, from on_data_available,
+    // as Fast DDS's LatencyTest does (and as qcar-controller does): no
+    // hand-over to another thread. The pong writer is keep-last, so write()
+    // never waits inside the callback.
+    struct Echo : eprosima::fastdds::dds::DataReaderListener {
+      idl::Reader<msg::Ping>* r = nullptr;
+      idl::Writer<msg::Ping>* w = nullptr;
+      msg::Ping ping;
+      std::mutex mu;
+      std::atomic<bool> failed{false};
+      void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+        std::lock_guard<std::mutex> lock(mu);
+        try {
+          while (r->take(ping)) w->write(ping);
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "qcar latency: echo: %s\n", e.what());
+          failed = true;
+        }
+      }
+    } echo;
+    echo.r = &r;
+    echo.w = &w;
+    r.listen(&echo);
+    while (!idl::g_stop && getppid() != 1 && !echo.failed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    r.listen(nullptr);
+    { std::lock_guard<std::mutex> lock(echo.mu); }
+    if (echo.failed) code = 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qcar latency: echo: %s\n", e.what());
     code = 1;
@@ -202,7 +228,7 @@ pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, cons
 }
 
 std::vector<FloorSample> dds_ping(idl::Participant& p, idl::Transport tr, const std::string& set, int n, double rate,
-                                  int payload, double timeout_s) {
+                                  int payload, double timeout_s, double spin_s) {
   auto w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", true, tr));
   auto r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", false, tr));
   if (!w.wait_matched(1, std::chrono::seconds(20)) || !r.wait_matched(1, std::chrono::seconds(20)))
@@ -224,21 +250,33 @@ std::vector<FloorSample> dds_ping(idl::Participant& p, idl::Transport tr, const 
     if (rate > 0) std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
                                                          std::chrono::duration<double>(k / rate)));
     ping.seq(static_cast<std::uint64_t>(k));
-    FloorSample s{idl::realtime_ns(), 0};
     const auto send = Clock::now();
+    FloorSample s{idl::realtime_ns(), 0};
     w.write(ping);
-    for (;;) {
+    // The pong is awaited as the plant awaits its command (--spin, then
+    // block), so that both round trips end the same way.
+    std::int64_t rx_ns = 0;
+    auto take_k = [&] {
       bool done = false;
-      while (r.take(pong))
-        if (pong.seq() == static_cast<std::uint64_t>(k)) done = true;
-      if (done) {
-        s.rtt_ns = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - send).count());
-        break;
-      }
+      eprosima::fastdds::dds::SampleInfo info;
+      while (r.take(pong, &info))
+        if (pong.seq() == static_cast<std::uint64_t>(k)) {
+          done = true;
+          rx_ns = idl::reception_ns(info);
+        }
+      return done;
+    };
+    const auto spin_us = std::chrono::microseconds(std::llround(std::min(spin_s, timeout_s) * 1e6));
+    bool done = idl::spin_take(take_k, spin_us);
+    while (!done) {
       const double left = timeout_s - std::chrono::duration<double>(Clock::now() - send).count();
       if (left <= 0) break;
       r.wait(std::chrono::microseconds(static_cast<long>(left * 1e6) + 1));
+      done = take_k();
     }
+    // Written -> received by Fast DDS (the pong's reception timestamp), as the
+    // loop's round trip is measured (measurement written -> command received).
+    if (done) s.rtt_ns = static_cast<double>(rx_ns - s.t_ns);
     out.push_back(s);
   }
   return out;
@@ -293,7 +331,8 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
   idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing});
+  auto plant_args = with(
+      {"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin", fmt::format("{}", o.spin)});
   if (realtime) plant_args.push_back("--realtime");
   if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
   idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
@@ -355,7 +394,7 @@ void run_latency(const LatencyOptions& o) {
     {
       idl::load_profiles(profiles);
       idl::Participant p(domain, tr, "qcar-latency");
-      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s);
+      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, o.spin);
     }
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
@@ -492,6 +531,9 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--payload", o->payload, "Ping-pong and UDP payload [bytes]");
   sub->add_option("--raw", o->raw, "Write every sample to a CSV file");
   sub->add_flag("--json", o->json, "Print JSON (keys loop, ping_pong, udp_floor with rtt_us)");
+  sub->add_option("--spin", o->spin,
+                  "[s] the plant's and the ping-pong's poll for the answer before blocking (qcar-plant --spin)")
+      ->check(CLI::Range(0.0, 0.02));
   sub->add_option("--profiles", o->profiles, "QoS profiles XML");
   sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
       ->check(CLI::Range(0, 231));

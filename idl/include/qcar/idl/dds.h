@@ -13,6 +13,7 @@
 // generated headers are in the build tree and included as "qcar.h" /
 // "qcarPubSubTypes.h".
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -27,6 +28,7 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
@@ -89,6 +91,29 @@ std::int64_t reception_ns(const eprosima::fastdds::dds::SampleInfo& info);
 
 class Participant;
 
+void yield_cpu();  ///< sched_yield()
+
+/// Calls `try_take` (which takes what has arrived and says whether it got
+/// what it waits for) until it returns true (true) or `spin` has passed
+/// (false), with sched_yield() between calls. A thread blocked in
+/// Reader::wait is woken by Fast DDS's receive thread: one more scheduler
+/// hand-over, tens of microseconds on a loaded 2-core machine, on every
+/// sample. Polling takes the sample as soon as the receive thread stores it;
+/// sched_yield() leaves the core to any other runnable thread (the receive
+/// threads among them), and the bound keeps an idle process from burning a
+/// core: the caller blocks in Reader::wait after it. (It polls with take():
+/// DataReader::get_unread_count() of Fast DDS 2.9 trips an assertion on an
+/// EXCLUSIVE-ownership reader.)
+template <class F>
+bool spin_take(F&& try_take, std::chrono::microseconds spin) {
+  const auto until = std::chrono::steady_clock::now() + spin;
+  for (;;) {
+    if (try_take()) return true;
+    if (std::chrono::steady_clock::now() >= until) return false;
+    yield_cpu();
+  }
+}
+
 /// A typed writer created by Participant::writer.
 template <class T>
 class Writer {
@@ -142,6 +167,10 @@ class Reader {
     return r_->wait_for_unread_message(
         eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(s.count()), static_cast<std::uint32_t>(ns.count())));
   }
+  /// Installs `listener` for data_available only (nullptr removes it). Its
+  /// on_data_available runs in Fast DDS's receive thread: it must not block
+  /// on anything that thread has to deliver (see docs/dds.md).
+  void listen(eprosima::fastdds::dds::DataReaderListener* listener);
   /// Number of matched writers.
   int matched() const;
   /// Number of matched writers whose liveliness is currently asserted.
@@ -220,6 +249,8 @@ int writer_matched(eprosima::fastdds::dds::DataWriter* w, const std::string& top
 int reader_matched(eprosima::fastdds::dds::DataReader* r, const std::string& topic);
 int reader_alive_writers(eprosima::fastdds::dds::DataReader* r, const std::string& topic);
 int reader_deadline_misses(eprosima::fastdds::dds::DataReader* r, const std::string& topic);
+void reader_set_listener(eprosima::fastdds::dds::DataReader* r, eprosima::fastdds::dds::DataReaderListener* l,
+                         const std::string& topic);
 /// Polls pred every 10 ms until true (true), the timeout or a stop request (false).
 bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout);
 
@@ -235,6 +266,10 @@ template <class T>
 int Reader<T>::alive_writers() const { return reader_alive_writers(r_, topic_); }
 template <class T>
 int Reader<T>::deadline_misses() const { return reader_deadline_misses(r_, topic_); }
+template <class T>
+void Reader<T>::listen(eprosima::fastdds::dds::DataReaderListener* listener) {
+  reader_set_listener(r_, listener, topic_);
+}
 template <class T>
 bool Reader<T>::wait_matched(int n, std::chrono::milliseconds timeout) const {
   return wait_until([&] { return matched() >= n; }, timeout);
