@@ -41,8 +41,11 @@ struct PlantOptions {
   double fallback_after = 0.1;  ///< real time: [s] without any command -> fallback
   /// [s] the wait for a command polls (yielding the CPU) before it blocks:
   /// catches the command as Fast DDS's receive thread stores it, instead of
-  /// one more thread wake-up later (idl::spin_take). 0: block at once.
-  double spin = 0.001;
+  /// one more thread wake-up later (idl::spin_take). 0 (the default): block
+  /// at once. Measured on this 2-core machine, polling lost in both modes
+  /// (lockstep ~3 000 vs ~3 500 steps/s; at 1 kHz 2x the deadline misses):
+  /// the poll takes a core the controller's and the road's threads need.
+  double spin = 0;
   std::string out_csv;          ///< signals in the measured-data format (written at the end, atomically)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)

@@ -3,15 +3,24 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <mutex>
 
 namespace qcar::road_app {
 
 namespace msg = qcar::msg;
 using Clock = std::chrono::steady_clock;
 
-struct RoadNode::Impl {
+// The plant's progress is taken in Fast DDS's receive thread (the
+// measurement reader's on_data_available), which only notes the newest seq
+// and wakes the main thread when the window ahead of the plant is down to
+// half: one wake-up of this process's main thread per window/2 periods, not
+// one per period, on a machine whose two cores the plant and the controller
+// need. The main thread does every write (a reliable KEEP_ALL write may wait
+// for acknowledgements, which that receive thread delivers).
+struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   RoadOptions o;
   std::unique_ptr<road::RoadSource> source;
   idl::Participant part;
@@ -25,6 +34,15 @@ struct RoadNode::Impl {
   bool plant_done = false;
   Clock::time_point last_status{};
   msg::ProcessState pstate = msg::ProcessState::STARTING;
+  // Progress heard by the listener (under mu).
+  std::mutex mu;
+  std::condition_variable cv;
+  bool heard_any = false;
+  std::uint64_t heard = 0;           ///< newest measurement seq of this rig
+  Clock::time_point heard_at{};      ///< when a measurement of this rig last arrived
+  std::uint64_t wake_seq = 0;        ///< wake the main thread once heard >= wake_seq
+  bool stopping = false;             // under mu: the listener is being removed
+  bool listening = false;            // main thread only
 
   explicit Impl(RoadOptions opt)
       : o(std::move(opt)),
@@ -90,7 +108,44 @@ struct RoadNode::Impl {
     publish_up_to(consumed + o.window);
   }
 
+  ~Impl() override { stop_listening(); }
+
+  // Fast DDS's receive thread: measurements arrived.
+  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+    std::lock_guard<std::mutex> lock(mu);
+    if (stopping) return;
+    msg::Measurement m;
+    std::uint64_t top = 0;
+    bool any = false;
+    try {
+      while (meas_r.take(m))
+        if (m.rig() == o.rig) {
+          top = any ? std::max(top, m.seq()) : m.seq();
+          any = true;
+        }
+    } catch (const std::exception& e) {  // progress is also followed through the plant's status
+      std::fprintf(stderr, "qcar-road: %s\n", e.what());
+    }
+    if (!any) return;
+    heard = heard_any ? std::max(heard, top) : top;
+    heard_any = true;
+    heard_at = Clock::now();
+    if (heard >= wake_seq) cv.notify_one();
+  }
+
+  void stop_listening() {
+    if (!listening) return;
+    {
+      std::lock_guard<std::mutex> lock(mu);  // a callback under way ends first; none starts after
+      stopping = true;
+    }
+    meas_r.listen(nullptr);
+    listening = false;
+  }
+
   std::uint64_t run() {
+    meas_r.listen(this);
+    listening = true;
     pstate = msg::ProcessState::WAITING;
     publish_status(true);
     if (!road_w.wait_matched(1, std::chrono::hours(24))) return 0;
@@ -100,17 +155,22 @@ struct RoadNode::Impl {
     publish_up_to(o.window);
     auto last_progress = Clock::now();
     auto last_check = Clock::now();
-    msg::Measurement m;
     while (!idl::g_stop) {
-      meas_r.wait(std::chrono::milliseconds(20));
-      bool progressed = false;
-      while (meas_r.take(m))
-        if (m.rig() == o.rig && m.seq() >= consumed) {
-          consumed = m.seq();
-          progressed = true;
-        }
-      if (progressed) {
-        last_progress = Clock::now();
+      bool any = false;
+      std::uint64_t h = 0;
+      Clock::time_point at;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        // Woken when the plant is half a window from the last sample published.
+        wake_seq = next_seq > o.window / 2 ? next_seq - o.window / 2 : 0;
+        cv.wait_for(lock, std::chrono::milliseconds(20), [&] { return heard_any && heard >= wake_seq; });
+        any = heard_any;
+        h = heard;
+        at = heard_at;
+      }
+      if (any && h >= consumed && at > last_progress) {
+        consumed = h;
+        last_progress = at;
         slide_window(consumed);
       } else if (Clock::now() - last_progress > std::chrono::milliseconds(500)) {
         // No measurement for 500 ms. The plant's status (its own topic, 10 Hz)
@@ -132,6 +192,7 @@ struct RoadNode::Impl {
         if (plant_finished()) break;
       }
     }
+    stop_listening();
     pstate = msg::ProcessState::FINISHED;
     publish_status(true);
     return next_seq;

@@ -66,7 +66,7 @@ struct LatencyOptions {
   std::string profiles;
   int domain = -1;
   double budget = 0.5;  // part of a period an answer may take
-  double spin = 0.001;  // [s] the plant's (and the pinger's) poll before blocking (qcar-plant --spin)
+  double spin = -1;  // [s] the plant's (and the pinger's) poll before blocking (qcar-plant --spin); < 0: its default
 };
 
 struct Stats {
@@ -314,6 +314,10 @@ LoopTiming read_timing(const std::string& path) {
   return t;
 }
 
+/// The plant's poll before it blocks for its command (qcar-plant --spin and
+/// its default), which the ping-pong's pinger uses too.
+double spin_of(const LatencyOptions& o) { return std::max(0.0, o.spin); }
+
 LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& profiles, const fs::path& dir,
                     double control_rate) {
   const bool realtime = o.rate > 0;
@@ -331,8 +335,8 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
   idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto plant_args = with(
-      {"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin", fmt::format("{}", o.spin)});
+  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",
+                          fmt::format("{}", spin_of(o))});
   if (realtime) plant_args.push_back("--realtime");
   if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
   idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
@@ -371,6 +375,7 @@ void run_latency(const LatencyOptions& o) {
   const std::string profiles = idl::find_profiles_file(o.profiles);
   const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
   const double timeout_s = realtime ? period : 1.0;
+  const double spin = spin_of(o);
 
   fs::path dir = fs::temp_directory_path() / fmt::format("qcar-latency-{}", getpid());
   fs::create_directories(dir);
@@ -394,7 +399,7 @@ void run_latency(const LatencyOptions& o) {
     {
       idl::load_profiles(profiles);
       idl::Participant p(domain, tr, "qcar-latency");
-      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, o.spin);
+      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin);
     }
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
@@ -434,6 +439,7 @@ void run_latency(const LatencyOptions& o) {
 
   nlohmann::json j;
   j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", o.rate},
+                 {"spin_s", spin},
                  {"samples", o.samples}, {"payload_bytes", o.payload},
                  {"loop_payload_bytes", "Measurement 112 / ActuatorCommand 56 (fixed types)"}};
   j["loop"]["rtt_us"] = to_json(loop_rtt);
@@ -532,7 +538,8 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--raw", o->raw, "Write every sample to a CSV file");
   sub->add_flag("--json", o->json, "Print JSON (keys loop, ping_pong, udp_floor with rtt_us)");
   sub->add_option("--spin", o->spin,
-                  "[s] the plant's and the ping-pong's poll for the answer before blocking (qcar-plant --spin)")
+                  "[s] the plant's and the ping-pong's poll for the answer before blocking (qcar-plant --spin, "
+                  "default 0: block at once)")
       ->check(CLI::Range(0.0, 0.02));
   sub->add_option("--profiles", o->profiles, "QoS profiles XML");
   sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
