@@ -28,17 +28,20 @@ using Clock = std::chrono::steady_clock;
 // Deadlock freedom: in lockstep the command writer is reliable KEEP_ALL, and
 // write() waits (up to max_blocking_time) for the slowest reader - the
 // recorder - to acknowledge. The acknowledgements reach a participant through
-// its receive thread, the very thread that runs the listener. The command
-// writer therefore lives in a participant of its own (cmd_part): a write that
-// waits inside the listener waits for another thread, which goes on
-// processing acknowledgements. The listener holds only `mu`, which nothing
+// its receive thread, the very thread that runs the listener. Such a command
+// writer (reliable KEEP_ALL in its profile) therefore lives in a participant
+// of its own (cmd_part): a write that waits inside the listener waits for
+// another thread, which goes on processing acknowledgements. A keep-last
+// writer (real time) never waits, and stays in the one participant: a second
+// participant per controller also delays the plant's matching of a new,
+// stronger controller's writer (seen: a takeover gap of 5 periods). The listener holds only `mu`, which nothing
 // else takes while writing, and the main thread never takes `mu` while a
 // write of its own could wait.
 struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   ControllerOptions o;
   std::unique_ptr<controller::ControlLaw> law;
-  idl::Participant part;      // measurement reader, status
-  idl::Participant cmd_part;  // command writer only (see above)
+  idl::Participant part;                     // measurement reader, status (and a keep-last command writer)
+  std::unique_ptr<idl::Participant> cmd_part;  // a command writer that may wait, alone (see above)
   idl::Reader<msg::Measurement> meas_r;
   idl::Writer<msg::ActuatorCommand> cmd_w;
   idl::Writer<msg::Status> status_w;
@@ -65,17 +68,38 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     if (have_writer) return;
     // The ownership strength is the one QoS value set here: it is what makes
     // this process stronger or weaker than the others on the same topic.
-    cmd_w = cmd_part.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
-        idl::topic::command, idl::endpoint_profile(idl::profile_set(o.timing), "command", true, o.transport),
-        o.strength, scale);
+    cmd_w = (cmd_part ? *cmd_part : part)
+                .writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(idl::topic::command, cmd_profile(),
+                                                                              o.strength, scale);
     have_writer = true;
+  }
+
+  std::string cmd_profile() const {
+    return idl::endpoint_profile(idl::profile_set(o.timing), "command", true, o.transport);
+  }
+
+  /// Whether write() on a writer of this profile can wait for readers
+  /// (reliable and KEEP_ALL: a full history waits for acknowledgements).
+  bool writer_may_wait(const std::string& profile) {
+    namespace dds = eprosima::fastdds::dds;
+    using eprosima::fastrtps::types::ReturnCode_t;
+    dds::Publisher* pub = part.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT);  // to read the profile
+    if (!pub) throw idl::DdsError("qcar-controller: create_publisher() returned nullptr");
+    dds::DataWriterQos q;
+    const auto rc = pub->get_datawriter_qos_from_profile(profile, q);
+    if (part.get()->delete_publisher(pub) != ReturnCode_t::RETCODE_OK)
+      throw idl::DdsError("qcar-controller: delete_publisher() failed");
+    if (rc != ReturnCode_t::RETCODE_OK)
+      throw idl::DdsError("qcar-controller: data writer profile '" + profile + "' not found (code " +
+                          std::to_string(rc()) + ")");
+    return q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS && q.history().kind == dds::KEEP_ALL_HISTORY_QOS;
   }
 
   explicit Impl(ControllerOptions opt)
       : o(std::move(opt)),
         law(controller::make_law(o.law, o.params)),
-        part(o.domain, o.transport, o.name),
-        cmd_part(o.domain, o.transport, o.name + "-cmd") {
+        part(o.domain, o.transport, o.name) {
+    if (writer_may_wait(cmd_profile())) cmd_part = std::make_unique<idl::Participant>(o.domain, o.transport, o.name + "-cmd");
     const std::string set = idl::profile_set(o.timing);
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
