@@ -143,10 +143,19 @@ TEST(Profiles, MissingFileIsRefused) {
 
 namespace {
 
-// A port file of domain 230 (ports 64900..65149) as a dead or live process
-// leaves it: the segment, its lock file, aged `age_s` seconds.
-std::string fake_port_file(const std::string& suffix, int age_s) {
-  const std::string path = qi::shm::directory() + "/fastrtps_port64910" + suffix;
+// A domain without any shared-memory file (the DDS tests and the MCAP
+// interoperability test use domains up to 232, and may have left files).
+int empty_domain() {
+  for (int d = 232; d > 0; --d)
+    if (!qi::shm::domain_has_files(d)) return d;
+  ADD_FAILURE() << "every domain has shared-memory files";
+  return 0;
+}
+
+// A port file of `domain` as a dead or live process leaves it: the segment,
+// its lock file, aged `age_s` seconds.
+std::string fake_port_file(int domain, const std::string& suffix, int age_s) {
+  const std::string path = qi::shm::directory() + "/fastrtps_port" + std::to_string(7410 + 250 * domain) + suffix;
   const int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
   EXPECT_GE(fd, 0) << path;
   ::close(fd);
@@ -158,10 +167,10 @@ std::string fake_port_file(const std::string& suffix, int age_s) {
 }  // namespace
 
 TEST(Shm, DeadPortFilesAreClearedAndLiveOnesKept) {
-  constexpr int domain = 230;
+  const int domain = empty_domain();
   namespace fs = std::filesystem;
-  const auto seg = fake_port_file("", 60);
-  const auto lock = fake_port_file("_el", 60);
+  const auto seg = fake_port_file(domain, "", 60);
+  const auto lock = fake_port_file(domain, "_el", 60);
   EXPECT_TRUE(qi::shm::domain_has_files(domain));
   {  // a live listener holds the lock: the domain is busy, nothing is removed
     const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC);
@@ -171,9 +180,9 @@ TEST(Shm, DeadPortFilesAreClearedAndLiveOnesKept) {
     EXPECT_TRUE(fs::exists(seg));
     ::close(fd);
   }
-  fake_port_file("_el", 1);  // just created: may be a participant starting
+  fake_port_file(domain, "_el", 1);  // just created: may be a participant starting
   EXPECT_FALSE(qi::shm::domain_idle(domain));
-  fake_port_file("_el", 60);
+  fake_port_file(domain, "_el", 60);
   EXPECT_TRUE(qi::shm::domain_idle(domain));  // lock free and old: its owner is dead
   EXPECT_EQ(qi::shm::clear_domain(domain).size(), 2u);
   EXPECT_FALSE(fs::exists(seg));
