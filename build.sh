@@ -13,6 +13,7 @@ PACKAGES=(
   libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libceres-dev libzstd-dev
   gnuplot-nox
+  clang
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
 # renders the diagnosis report in its test. Installed from Debian only when

@@ -40,42 +40,37 @@ add_subdirectory(app)
 add_executable(recorder_bench bench/mcap_bench.cpp)
 target_link_libraries(recorder_bench PRIVATE qcar::recorder benchmark::benchmark)
 
-# libFuzzer harness for the MCAP readers (clang only): the library sources
-# are compiled into the harness so the fuzzer sees their coverage.
-if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  set(_qcar_fuzz_default ON)
-else()
-  set(_qcar_fuzz_default OFF)
-endif()
-option(QCAR_FUZZ "Build the libFuzzer harness for the MCAP reader (needs clang)" ${_qcar_fuzz_default})
-if(QCAR_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  set(QCAR_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
-  add_executable(mcap_fuzz
-    fuzz/mcap_fuzz.cpp
-    src/cdr.cpp
-    src/mcap_records.cpp
-    src/mcap_writer.cpp
-    src/mcap_reader.cpp)
-  target_include_directories(mcap_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_compile_options(mcap_fuzz PRIVATE ${QCAR_FUZZ_FLAGS})
-  target_link_options(mcap_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(mcap_fuzz PRIVATE fmt::fmt PkgConfig::ZSTD)
+# libFuzzer harness for the MCAP reader (recorder/fuzz), run for a bounded
+# time as the test mcap_fuzz: built here when the compiler is clang, and by
+# clang in a build of its own (fuzz/run_fuzz.cmake) when it is GCC, the
+# default, so that CI runs it either way. build.sh installs clang.
+if(BUILD_TESTING)
   add_executable(mcap_fuzz_seed fuzz/mcap_fuzz_seed.cpp)
   target_link_libraries(mcap_fuzz_seed PRIVATE qcar::recorder)
-  if(BUILD_TESTING)
-    set(QCAR_FUZZ_CORPUS "${CMAKE_CURRENT_BINARY_DIR}/mcap_fuzz_corpus")
-    set(QCAR_FUZZ_SECONDS 20 CACHE STRING "Bounded run time of the MCAP fuzz test [s]")
-    add_test(NAME mcap_fuzz_seed
-             COMMAND ${CMAKE_COMMAND} -E make_directory ${QCAR_FUZZ_CORPUS})
-    add_test(NAME mcap_fuzz_seed_files COMMAND mcap_fuzz_seed ${QCAR_FUZZ_CORPUS})
+  set(QCAR_FUZZ_CORPUS "${CMAKE_CURRENT_BINARY_DIR}/mcap_fuzz_corpus")
+  set(QCAR_FUZZ_SECONDS 20 CACHE STRING "Bounded run time of the MCAP fuzz test [s]")
+  add_test(NAME mcap_fuzz_seed COMMAND ${CMAKE_COMMAND} -E make_directory ${QCAR_FUZZ_CORPUS})
+  add_test(NAME mcap_fuzz_seed_files COMMAND mcap_fuzz_seed ${QCAR_FUZZ_CORPUS})
+  set_tests_properties(mcap_fuzz_seed PROPERTIES FIXTURES_SETUP mcap_corpus_dir)
+  set_tests_properties(mcap_fuzz_seed_files PROPERTIES FIXTURES_REQUIRED mcap_corpus_dir
+                                                       FIXTURES_SETUP mcap_corpus)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_subdirectory(fuzz)
     add_test(NAME mcap_fuzz
              COMMAND mcap_fuzz ${QCAR_FUZZ_CORPUS} -max_total_time=${QCAR_FUZZ_SECONDS} -rss_limit_mb=1024
                      -timeout=10 -print_final_stats=1)
-    set_tests_properties(mcap_fuzz_seed PROPERTIES FIXTURES_SETUP mcap_corpus_dir)
-    set_tests_properties(mcap_fuzz_seed_files PROPERTIES FIXTURES_REQUIRED mcap_corpus_dir
-                                                         FIXTURES_SETUP mcap_corpus)
-    set_tests_properties(mcap_fuzz PROPERTIES FIXTURES_REQUIRED mcap_corpus
-                                              TIMEOUT 120 LABELS fuzz)
+  else()
+    find_program(QCAR_CLANGXX NAMES clang++ clang++-14)
+    if(NOT QCAR_CLANGXX)
+      message(FATAL_ERROR "clang++ not found: the MCAP reader's fuzz test needs it (./build.sh installs clang)")
+    endif()
+    add_test(NAME mcap_fuzz
+             COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/fuzz
+                     -DBINARY_DIR=${CMAKE_CURRENT_BINARY_DIR}/fuzz-clang -DCXX=${QCAR_CLANGXX}
+                     -DCORPUS=${QCAR_FUZZ_CORPUS} -DSECONDS=${QCAR_FUZZ_SECONDS}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.cmake
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()
+  set_tests_properties(mcap_fuzz PROPERTIES FIXTURES_REQUIRED mcap_corpus TIMEOUT 600 LABELS fuzz)
 endif()
 add_subdirectory(interop)
