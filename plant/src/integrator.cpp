@@ -16,12 +16,23 @@ namespace {
 
 using Check = std::function<void(int, const std::string&, const std::string&)>;
 
-/// SUNDIALS's name of a return flag (the library mallocs the string).
-std::string take_name(char* s) {
-  std::string name = s ? s : "unknown flag";
-  std::free(s);
-  return name;
-}
+/// ok(flag, "CVodeInit"): a negative SUNDIALS flag becomes the caller's
+/// error (Check), with the library's name of the flag (which it mallocs).
+class FlagCheck {
+ public:
+  FlagCheck(Check check, char* (*name)(long)) : check_(std::move(check)), name_(name) {}
+  void operator()(int flag, const char* what) const {
+    if (flag >= 0) return;
+    char* s = name_(flag);
+    const std::string name = s ? s : "unknown flag";
+    std::free(s);
+    check_(flag, what, name);
+  }
+
+ private:
+  Check check_;
+  char* (*name_)(long);
+};
 
 constexpr long kMaxSteps = 200000;  ///< per evolve call: one control period needs a few
 constexpr int kMaxRoots = 8;
@@ -30,7 +41,7 @@ constexpr int kMaxRoots = 8;
 class Cvode final : public Integrator {
  public:
   Cvode(const Settings& s, const Callbacks& cb, SUNContext ctx, N_Vector y0, N_Vector atol, Check check)
-      : check_(std::move(check)) {
+      : ok(std::move(check), &CVodeGetReturnFlagName) {
     mem_ = CVodeCreate(s.method == "adams" ? CV_ADAMS : CV_BDF, ctx);
     if (!mem_) throw std::runtime_error("Rig(): CVodeCreate(" + s.method + ") failed");
     ok(CVodeSetErrHandlerFn(mem_, cb.err, cb.user), "CVodeSetErrHandlerFn");
@@ -47,7 +58,6 @@ class Cvode final : public Integrator {
     ok(CVodeSetMaxNumSteps(mem_, kMaxSteps), "CVodeSetMaxNumSteps");
     if (s.max_step > 0) ok(CVodeSetMaxStep(mem_, s.max_step), "CVodeSetMaxStep");
     if (s.roots > 0) {
-      roots_ = s.roots;
       ok(CVodeRootInit(mem_, s.roots, cb.root), "CVodeRootInit");
       ok(CVodeSetNoInactiveRootWarn(mem_), "CVodeSetNoInactiveRootWarn");
     }
@@ -81,12 +91,8 @@ class Cvode final : public Integrator {
   }
 
  private:
-  void ok(int flag, const char* what) const {
-    if (flag < 0) check_(flag, what, take_name(CVodeGetReturnFlagName(flag)));
-  }
-  Check check_;
+  FlagCheck ok;
   void* mem_ = nullptr;
-  int roots_ = 0;
   SUNMatrix A_ = nullptr;
   SUNLinearSolver LS_ = nullptr;
 };
@@ -95,7 +101,7 @@ class Cvode final : public Integrator {
 class Erk final : public Integrator {
  public:
   Erk(const Settings& s, const Callbacks& cb, SUNContext ctx, N_Vector y0, N_Vector atol, Check check)
-      : check_(std::move(check)) {
+      : ok(std::move(check), &ERKStepGetReturnFlagName) {
     mem_ = ERKStepCreate(cb.rhs, 0.0, y0, ctx);
     if (!mem_) throw std::runtime_error("Rig(): ERKStepCreate failed");
     ok(ERKStepSetErrHandlerFn(mem_, cb.err, cb.user), "ERKStepSetErrHandlerFn");
@@ -166,9 +172,6 @@ class Erk final : public Integrator {
   }
 
  private:
-  void ok(int flag, const char* what) const {
-    if (flag < 0) check_(flag, what, take_name(ERKStepGetReturnFlagName(flag)));
-  }
   IntegratorStats raw() const {
     IntegratorStats s;
     ok(ERKStepGetNumSteps(mem_, &s.steps), "ERKStepGetNumSteps");
@@ -176,7 +179,7 @@ class Erk final : public Integrator {
     ok(ERKStepGetNumErrTestFails(mem_, &s.error_test_failures), "ERKStepGetNumErrTestFails");
     return s;
   }
-  Check check_;
+  FlagCheck ok;
   void* mem_ = nullptr;
   /// The last state a step ended on (not interpolated), and its time.
   void exact(double t, N_Vector y) {
