@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -106,11 +107,21 @@ TEST(HiddenEffectPassive, BodyFrictionOnTheStepInput) {
   expect_within(param(c, "coulomb_force") + param(c, "static_excess"), truth.friction.breakaway_force, 0.2, "breakaway");
 }
 
+/// The five terms of eq. 9 as the body_friction candidate names them, with
+/// their true values.
+std::vector<std::pair<std::string, double>> eq9_terms(const config::Params& truth) {
+  const auto& f = truth.friction;
+  return {{"stribeck_level", f.stribeck_level},
+          {"breakaway_force", f.breakaway_force},
+          {"coulomb_coefficient", f.coulomb_coefficient},
+          {"viscous_coefficient", f.viscous_coefficient},
+          {"stribeck_speed", std::abs(f.stribeck_velocity)}};
+}
+
 // The paper's own friction (eq. 9, its Coulomb term following Xw''), 20 %
-// off the set's values: named, in that form, with its level within 20 %.
-// (On 6 s of a step input the Stribeck velocity, the Coulomb coefficient and
-// the breakaway force trade off - |e1| comes out 22 % low here - so only the
-// level is required; the verdict may be unexplained.)
+// off the set's values: named, in that form, explained, with every term the
+// data determine within 20 %. On the step input the body never sticks where
+// the breakaway force matters, so that one may be reported as not determined.
 TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"body_friction_general"}, "step", 4}, &truth);
@@ -123,12 +134,7 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   // Every eq. 9 term within 20 %, or reported as not determined by these
   // data (never a wrong value presented as a finding); the level always.
   expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, 0.2, "Ce");
-  const std::pair<const char*, double> terms[] = {
-      {"breakaway_force", truth.friction.breakaway_force},
-      {"coulomb_coefficient", truth.friction.coulomb_coefficient},
-      {"viscous_coefficient", truth.friction.viscous_coefficient},
-      {"stribeck_speed", std::abs(truth.friction.stribeck_velocity)}};
-  for (const auto& [name, value] : terms) {
+  for (const auto& [name, value] : eq9_terms(truth)) {
     const auto& p = named(c, name);
     if (p.identified()) expect_within(p.value, value, 0.2, name);
     else EXPECT_NE(c.evidence.find(name), std::string::npos) << c.evidence;
@@ -144,13 +150,7 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnARandomRoad) {
   // force is determined too, and every eq. 9 term must be found.
   EXPECT_EQ(c.name, "body_friction") << r.summary;
   EXPECT_EQ(r.verdict, Verdict::Explained) << r.summary;
-  const std::pair<const char*, double> terms[] = {
-      {"stribeck_level", truth.friction.stribeck_level},
-      {"breakaway_force", truth.friction.breakaway_force},
-      {"coulomb_coefficient", truth.friction.coulomb_coefficient},
-      {"viscous_coefficient", truth.friction.viscous_coefficient},
-      {"stribeck_speed", std::abs(truth.friction.stribeck_velocity)}};
-  for (const auto& [name, value] : terms) {
+  for (const auto& [name, value] : eq9_terms(truth)) {
     const auto& p = named(c, name);
     EXPECT_TRUE(p.identified()) << name << ": " << c.evidence;
     expect_within(p.value, value, 0.2, name);
