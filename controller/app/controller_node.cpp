@@ -206,15 +206,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     }
   }
 
-  void stop_listening() {
-    if (!listening) return;
-    {
-      std::lock_guard<std::mutex> lock(mu);  // a callback under way ends first; none starts after
-      stopping = true;
-    }
-    meas_r.listen(nullptr);
-    listening = false;
-  }
+  void stop_listening() { idl::stop_listening(meas_r, mu, stopping, listening); }
 
   ControllerCounters run() {
     set_state(msg::ProcessState::WAITING);

@@ -133,15 +133,7 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     if (heard >= wake_seq) cv.notify_one();
   }
 
-  void stop_listening() {
-    if (!listening) return;
-    {
-      std::lock_guard<std::mutex> lock(mu);  // a callback under way ends first; none starts after
-      stopping = true;
-    }
-    meas_r.listen(nullptr);
-    listening = false;
-  }
+  void stop_listening() { idl::stop_listening(meas_r, mu, stopping, listening); }
 
   std::uint64_t run() {
     meas_r.listen(this);

@@ -19,6 +19,7 @@
 #include <functional>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -273,6 +274,22 @@ void Reader<T>::listen(eprosima::fastdds::dds::DataReaderListener* listener) {
 template <class T>
 bool Reader<T>::wait_matched(int n, std::chrono::milliseconds timeout) const {
   return wait_until([&] { return matched() >= n; }, timeout);
+}
+
+/// Removes a reader's listener so that none of its callbacks runs after this
+/// returns: `stopping` is set under `mu`, which every callback holds while it
+/// works (one under way ends first; one that starts later sees `stopping`
+/// and returns at once), then the listener is removed. `listening` says
+/// whether one is installed (the caller's thread only).
+template <class T, class Flag>
+void stop_listening(Reader<T>& reader, std::mutex& mu, Flag& stopping, bool& listening) {
+  if (!listening) return;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    stopping = true;
+  }
+  reader.listen(nullptr);
+  listening = false;
 }
 
 /// Process-wide stop flag set by SIGINT/SIGTERM (install_stop_handlers()).
