@@ -11,7 +11,6 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -146,8 +145,7 @@ struct Rig::Impl {
     const auto at = model.abs_tolerances();
     std::copy(eq.begin(), eq.end(), ydata());
     std::copy(at.begin(), at.end(), N_VGetArrayPointer(atol.get()));
-
-    make_integrator();
+    // The integrator is made by reset(), which the constructor calls next.
   }
 
   /// A new integrator: nothing of a previous run (step size, error history)
