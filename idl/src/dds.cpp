@@ -286,10 +286,8 @@ int private_domain(int offset) {
   for (int k = 0; k < 200; ++k) {
     const int domain = 1 + (start + k) % 200;
     if (!shm::domain_has_files(domain)) return domain;
-    if (shm::domain_idle(domain)) {
-      shm::clear_domain(domain);
-      if (!shm::domain_has_files(domain)) return domain;
-    }
+    shm::clear_domain(domain);  // removes them only when nobody holds the domain
+    if (!shm::domain_has_files(domain)) return domain;
   }
   return 1 + start;  // every domain busy: share one, as before
 }
