@@ -472,6 +472,17 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     for (std::size_t j = 0; j < cat.size(); ++j)
       if (cat[j].name == cat[i].name) used[j] = 1;
   };
+  // The chosen effects were refitted jointly: their causes take the values
+  // of z_chosen and the fit's standard errors.
+  auto take_refit = [&](const std::vector<double>& std_errors) {
+    std::size_t off = 0;
+    const auto vals = chosen.values(z_chosen);
+    for (auto& cause : res.causes)
+      for (auto& p : cause.params) {
+        p.std_error = std_errors[off];
+        p.value = vals[off++];
+      }
+  };
   // Continues the fit of the model so far from where it stopped, so that a
   // later effect is credited only with what it adds, not with the earlier
   // effects' unfinished convergence.
@@ -486,13 +497,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     S_cur = r.heldout_cost;
     bic_cur = r.bic;
     rms_cur = r.rms_after;
-    std::size_t off = 0;
-    const auto vals = chosen.values(z_chosen);
-    for (auto& cause : res.causes)
-      for (auto& p : cause.params) {
-        p.std_error = r.std_errors[off];
-        p.value = vals[off++];
-      }
+    take_refit(r.std_errors);
     // The last cause's figures are those of the model so far.
     auto& last = res.causes.back();
     last.heldout_cost = r.heldout_cost;
@@ -566,15 +571,8 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       rms_cur = trial[best].rms_after;
       trial[best].evidence = evidence(trial[best], res.channels, res.regions);
       // The earlier effects were refitted jointly: update their parameters.
-      std::size_t off = 0;
-      const auto vals = chosen.values(z_chosen);
-      for (auto& cause : res.causes) {
-        for (auto& p : cause.params) {
-          p.std_error = trial[best].std_errors[off];
-          p.value = vals[off++];
-        }
-        cause.evidence = evidence(cause, res.channels, res.regions);
-      }
+      take_refit(trial[best].std_errors);
+      for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
       res.causes.push_back(trial[best]);
       progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[i].name, trial[best].gain_pct));
       polish(round);
