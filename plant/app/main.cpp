@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 1.0));
   app.add_option("--fallback-after", o.fallback_after, "Real time: [s] without commands before ua = 0")
       ->check(CLI::PositiveNumber);
-  app.add_option("--spin", o.spin, "[s] a command wait polls (yielding the CPU) before it blocks; 0 (default): block at once")
+  app.add_option("--spin", o.spin, "[s] real time: a command wait polls (yielding the CPU) before it blocks; 0 (default): block at once")
       ->check(CLI::Range(0.0, 0.02));
   app.add_option("--out", o.out_csv, "Write the signals (measured-data CSV) at the end");
   app.add_option("--summary", o.summary_json, "Write counters and timing (JSON) at the end");

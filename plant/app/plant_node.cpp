@@ -7,6 +7,10 @@
 
 #include <chrono>
 #include <cerrno>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <optional>
 #include <cmath>
 #include <type_traits>
 #include <cstdio>
@@ -26,9 +30,24 @@ namespace qcar::plant_app {
 namespace msg = qcar::msg;
 using Clock = std::chrono::steady_clock;
 
-struct PlantNode::Impl {
+// Lockstep is driven by the command reader's listener: when command k
+// arrives, Fast DDS's receive thread logs period k, advances the rig and
+// writes measurement k+1, with no hand-over to a thread of ours on the
+// loop's critical path (the main thread's wake-up cost ~50 us a step, a
+// quarter of it). The main thread starts the run, takes over when a road
+// sample is not there yet, re-sends a measurement after a silence and
+// publishes the status.
+//
+// Deadlock freedom: the lockstep writers are reliable KEEP_ALL, so a write
+// may wait for a slow recorder's acknowledgements, which reach a participant
+// through its receive thread. The command reader therefore lives in a
+// participant of its own (cmd_part): the listener's writes wait for the other
+// participant's thread, which goes on taking acknowledgements. Everything a
+// period touches is under `mu`.
+struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   PlantOptions o;
   idl::Participant part;
+  std::unique_ptr<idl::Participant> cmd_part;  // lockstep: the command reader alone (see above)
   idl::Writer<msg::Measurement> meas_w;
   idl::Writer<msg::PlantState> state_w;
   idl::Writer<msg::Status> status_w;
@@ -49,10 +68,34 @@ struct PlantNode::Impl {
   double h = 0;
   std::chrono::microseconds spin{0};
 
+  /// A lockstep run in progress (under mu).
+  struct Lockstep {
+    PlantResult* res = nullptr;
+    std::uint64_t periods = 0;
+    std::uint64_t k = 0;        ///< the period whose command is awaited
+    plant::Sensors s;           ///< what measurement k said
+    msg::Measurement m;         ///< measurement k (re-sent after a silence)
+    Clock::time_point sent{};   ///< when it was last written
+    bool have_cmd = false;      ///< command k taken and period k logged
+    double ua = 0;              ///< its ua, applied over [t_k, t_k+1]
+    bool waiting_road = false;  ///< road sample k+1 not there yet: the main thread waits for it
+    bool done = false;
+    std::exception_ptr failure;  ///< thrown in the listener, rethrown by run()
+    road::RoadSample r0;         ///< road sample k
+    PeriodTiming pt;
+  };
+  std::mutex mu;
+  std::condition_variable cv;  // the listener wakes the main thread: done, failed, road missing
+  std::optional<Lockstep> ls;  // under mu
+  bool stopping = false;       // under mu: the listener is being removed
+  bool listening = false;      // main thread only
+
   explicit Impl(PlantOptions opt)
       : o(std::move(opt)),
         part(o.domain, o.transport, o.name),
         rig(o.params, o.mode) {
+    if (o.timing == idl::Timing::Lockstep)
+      cmd_part = std::make_unique<idl::Participant>(o.domain, o.transport, o.name + "-cmd");
     const std::string set = idl::profile_set(o.timing);
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
@@ -63,7 +106,7 @@ struct PlantNode::Impl {
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
     road_r = part.reader<msg::RoadSample, msg::RoadSamplePubSubType>(
         idl::topic::road, idl::endpoint_profile(set, "road", false, o.transport));
-    cmd_r = part.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+    cmd_r = (cmd_part ? *cmd_part : part).reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
         idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), time_scale);
     h = 1.0 / o.params.simulation.control_rate;
     spin = std::chrono::microseconds(std::llround(o.spin * 1e6));
@@ -217,34 +260,172 @@ struct PlantNode::Impl {
     }
   }
 
+  /// Logs period k: the state before advancing, what the controller saw, the command.
+  void log_period(PlantResult& res, std::uint64_t k, const plant::Sensors& s, double ua, const CommandRecord& cr) {
+    res.samples.push_back({rig.state(), s, ua});
+    res.commands.push_back(cr);
+    publish_state(k, rig.state(), cr);
+  }
+
+  /// Advances over [t_k, t_k+1] with road samples k (r0) and k+1 (r1) and ua
+  /// held: the calls sim::run_closed_loop makes (hence bit-identical runs).
+  void advance(const road::RoadSample& r0, const road::RoadSample& r1, double ua, std::uint64_t k) {
+    rig.advance(sim::road_interval(r0, r1), sim::command_interval(r0.t, r1.t, ua));
+    road.erase(road.begin(), road.upper_bound(k));
+  }
+
+  // ---- lockstep ---------------------------------------------------------
+
+  /// Writes measurement k of the lockstep run (under mu).
+  void send_measurement() {
+    Lockstep& L = *ls;
+    seq = L.k;
+    L.pt = {};
+    L.s = rig.sensors();
+    L.m = to_msg(o.rig, L.k, L.s);
+    L.have_cmd = false;
+    L.pt.meas_tx = idl::realtime_ns();
+    meas_w.write(L.m);
+    L.sent = Clock::now();
+  }
+
+  /// Goes as far as the commands and road samples received allow (under mu):
+  /// command k -> log period k -> road k+1 -> advance -> measurement k+1.
+  /// Only the listener takes commands (`take_commands`): Fast DDS calls it
+  /// holding the command reader's lock, which take() needs too, so a thread
+  /// holding `mu` that called take() while a callback waits for `mu` would
+  /// deadlock. The main thread only goes on from a road sample.
+  void lockstep_progress(bool take_commands) {
+    Lockstep& L = *ls;
+    while (!L.done) {
+      if (!L.have_cmd) {
+        if (!take_commands) return;
+        msg::ActuatorCommand cmd;
+        std::int64_t rx = 0, tx = 0;
+        if (!drain_commands(L.k, cmd, rx, tx)) return;
+        L.have_cmd = true;
+        L.ua = cmd.ua();
+        L.pt.cmd_rx = rx;
+        L.pt.cmd_tx = tx;
+        L.pt.meas_rx = cmd.rx_ns();
+        set_state(msg::ProcessState::RUNNING);
+        note_controller(cmd.controller());
+        log_period(*L.res, L.k, L.s, L.ua, {cmd.seq(), cmd.controller(), true, false});
+        if (L.k == L.periods) {
+          if (!o.timing_csv.empty()) L.res->timing.push_back(L.pt);
+          L.done = true;
+          cv.notify_all();
+          return;
+        }
+      }
+      drain_road();
+      const auto it = road.find(L.k + 1);
+      if (it == road.end()) {  // the main thread waits for it (never in a receive thread)
+        if (!L.waiting_road) {
+          L.waiting_road = true;
+          cv.notify_all();
+        }
+        return;
+      }
+      L.waiting_road = false;
+      const road::RoadSample r1 = it->second.sample;
+      L.pt.road_tx = it->second.tx_ns;
+      L.pt.road_rx = it->second.rx_ns;
+      advance(L.r0, r1, L.ua, L.k);
+      L.r0 = r1;
+      if (!o.timing_csv.empty()) L.res->timing.push_back(L.pt);
+      publish_status();
+      ++L.k;
+      send_measurement();
+    }
+  }
+
+  // Fast DDS's receive thread (cmd_part's): a command arrived.
+  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+    std::lock_guard<std::mutex> lock(mu);
+    if (stopping || !ls || ls->done || ls->failure || idl::g_stop) return;
+    try {
+      lockstep_progress(true);
+    } catch (...) {  // rethrown by run_lockstep() in the main thread
+      ls->failure = std::current_exception();
+      cv.notify_all();
+    }
+  }
+
+  void stop_listening() { idl::stop_listening(cmd_r, mu, stopping, listening); }
+  ~Impl() override { stop_listening(); }
+
+  void run_lockstep(PlantResult& res, std::uint64_t periods, const road::RoadSample& r0);
+  void run_realtime(PlantResult& res, std::uint64_t periods, road::RoadSample r0);
   PlantResult run();
 };
 
-PlantResult PlantNode::Impl::run() {
-  PlantResult res;
-  const auto periods = static_cast<std::uint64_t>(std::llround(o.duration * o.params.simulation.control_rate));
-  if (periods < 1)
-    throw std::invalid_argument(fmt::format("qcar-plant: duration {} s is shorter than one control period", o.duration));
-  res.samples.reserve(periods + 1);
-  res.commands.reserve(periods + 1);
-  if (!o.timing_csv.empty()) res.timing.reserve(periods + 1);
-  const bool lockstep = o.timing == idl::Timing::Lockstep;
-  const auto wall0 = Clock::now();
-  // Real time: a timer wakes this thread within 1 us of its tick instead of
-  // the default 50 us slack Linux allows a normal thread.
-  if (!lockstep && prctl(PR_SET_TIMERSLACK, 1UL) != 0)
-    std::fprintf(stderr, "qcar-plant: warning: prctl(PR_SET_TIMERSLACK) failed; ticks may wake up to 50 us late\n");
-
-  publish_status(true);
-  if (!wait_road(0)) {
-    res.interrupted = true;
-    return res;
+void PlantNode::Impl::run_lockstep(PlantResult& res, std::uint64_t periods, const road::RoadSample& r0) {
+  // The listener is there before measurement 0 goes out, so it sees every
+  // command (a callback before ls exists returns at once).
+  cmd_r.listen(this);
+  listening = true;
+  std::unique_lock<std::mutex> lock(mu);
+  ls.emplace();
+  Lockstep& L = *ls;
+  L.res = &res;
+  L.periods = periods;
+  L.r0 = r0;
+  send_measurement();
+  auto waiting_msg = Clock::now();
+  std::uint64_t waiting_k = 0;
+  while (!L.done && !L.failure && !idl::g_stop) {
+    if (L.waiting_road) lockstep_progress(false);
+    if (L.done || L.failure) break;
+    const auto now = Clock::now();
+    if (L.k != waiting_k) {
+      waiting_k = L.k;
+      waiting_msg = now;
+    }
+    if (L.waiting_road) {
+      if (now - waiting_msg > std::chrono::seconds(5)) {
+        std::fprintf(stderr, "qcar-plant: waiting for road sample %llu on domain %d\n",
+                     static_cast<unsigned long long>(L.k + 1), o.domain);
+        waiting_msg = now;
+        set_state(msg::ProcessState::WAITING);
+      }
+      publish_status();
+      lock.unlock();
+      road_r.wait(std::chrono::milliseconds(20));
+      lock.lock();
+      continue;
+    }
+    if (!L.have_cmd && now - L.sent > std::chrono::milliseconds(200)) {
+      // Discovery race or a lost sample: ask again (a controller answers a
+      // repeated seq with the same command).
+      meas_w.write(L.m);
+      ++c.resends;
+      L.sent = now;
+    }
+    if (now - waiting_msg > std::chrono::seconds(5)) {
+      std::fprintf(stderr, "qcar-plant: waiting for the command answering period %llu (domain %d)\n",
+                   static_cast<unsigned long long>(L.k), o.domain);
+      waiting_msg = now;
+      set_state(msg::ProcessState::WAITING);
+    }
+    publish_status();
+    cv.wait_for(lock, std::chrono::milliseconds(20),
+                [&] { return L.done || L.failure || L.waiting_road || idl::g_stop; });
   }
-  road::RoadSample r0 = road.at(0).sample;
-  rig.reset(r0.t, r0.xr);
+  const bool done = L.done;
+  const std::exception_ptr failure = L.failure;
+  lock.unlock();
+  stop_listening();
+  if (failure) std::rethrow_exception(failure);
+  res.interrupted = !done;
+}
 
-  set_state(msg::ProcessState::RUNNING);
-  const auto tick0 = Clock::now() + std::chrono::milliseconds(lockstep ? 0 : 20);
+void PlantNode::Impl::run_realtime(PlantResult& res, std::uint64_t periods, road::RoadSample r0) {
+  // A timer wakes this thread within 1 us of its tick instead of the
+  // default 50 us slack Linux allows a normal thread.
+  if (prctl(PR_SET_TIMERSLACK, 1UL) != 0)
+    std::fprintf(stderr, "qcar-plant: warning: prctl(PR_SET_TIMERSLACK) failed; ticks may wake up to 50 us late\n");
+  const auto tick0 = Clock::now() + std::chrono::milliseconds(20);
   const auto period = std::chrono::duration<double>(h);
   double held_ua = 0;
   std::uint64_t held_seq = 0, held_controller = 0;
@@ -255,7 +436,7 @@ PlantResult PlantNode::Impl::run() {
     seq = k;
     PeriodTiming pt;
     const auto tick = tick0 + std::chrono::duration_cast<Clock::duration>(period * static_cast<double>(k));
-    if (!lockstep) sleep_until(tick);
+    sleep_until(tick);
     if (idl::g_stop) {
       res.interrupted = true;
       break;
@@ -267,125 +448,107 @@ PlantResult PlantNode::Impl::run() {
     pt.meas_tx = idl::realtime_ns();
     meas_w.write(m);
 
-    // 2. command k
+    // 2. command k, until the budget's end
     msg::ActuatorCommand cmd;
     std::int64_t cmd_rx = 0, cmd_tx = 0;
     CommandRecord cr;
     double ua = 0;
-    if (lockstep) {
-      auto sent = Clock::now();
-      auto waiting_msg = Clock::now();
-      auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
-      bool got = idl::spin_take(take_k, spin);  // then block (see PlantOptions::spin)
-      while (!got && !idl::g_stop) {
-        cmd_r.wait(std::chrono::milliseconds(20));
-        got = take_k();
-        if (got) break;
-        const auto now = Clock::now();
-        if (now - sent > std::chrono::milliseconds(200)) {  // discovery race or a lost sample: ask again
-          meas_w.write(m);
-          ++c.resends;
-          sent = now;
-        }
-        if (now - waiting_msg > std::chrono::seconds(5)) {
-          std::fprintf(stderr, "qcar-plant: waiting for the command answering period %llu (domain %d)\n",
-                       static_cast<unsigned long long>(k), o.domain);
-          waiting_msg = now;
-          set_state(msg::ProcessState::WAITING);
-        }
-        publish_status();
-      }
-      if (!got) {
-        res.interrupted = true;
-        break;
-      }
-      set_state(msg::ProcessState::RUNNING);
-      ua = cmd.ua();
-      cr = {cmd.seq(), cmd.controller(), true, false};
-      note_controller(cmd.controller());
+    const auto budget_end = tick + std::chrono::duration_cast<Clock::duration>(period * o.command_budget);
+    auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
+    const auto to_budget = std::chrono::duration_cast<std::chrono::microseconds>(budget_end - Clock::now());
+    bool got = idl::spin_take(take_k, std::max(std::chrono::microseconds(0), std::min(spin, to_budget)));
+    while (!got) {  // then block until the budget's end
+      const auto now = Clock::now();
+      if (now >= budget_end) break;
+      cmd_r.wait(std::chrono::duration_cast<std::chrono::microseconds>(budget_end - now));
+      got = take_k();
+    }
+    const int alive = cmd_r.alive_writers();
+    if (got) {
+      held_ua = cmd.ua();
+      held_seq = cmd.seq();
+      held_controller = cmd.controller();
+      last_cmd_time = Clock::now();
+      ever_cmd = true;
     } else {
-      const auto budget_end = tick + std::chrono::duration_cast<Clock::duration>(period * o.command_budget);
-      auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
-      const auto to_budget = std::chrono::duration_cast<std::chrono::microseconds>(budget_end - Clock::now());
-      bool got = idl::spin_take(take_k, std::max(std::chrono::microseconds(0), std::min(spin, to_budget)));
-      while (!got) {  // then block until the budget's end
-        const auto now = Clock::now();
-        if (now >= budget_end) break;
-        cmd_r.wait(std::chrono::duration_cast<std::chrono::microseconds>(budget_end - now));
-        got = take_k();
-      }
-      const int alive = cmd_r.alive_writers();
-      if (got) {
-        held_ua = cmd.ua();
-        held_seq = cmd.seq();
-        held_controller = cmd.controller();
-        last_cmd_time = Clock::now();
-        ever_cmd = true;
-      } else {
-        ++c.missing_commands;
-      }
-      const bool silent =
-          !ever_cmd || Clock::now() - last_cmd_time > std::chrono::duration<double>(o.fallback_after);
-      const bool no_controller = alive == 0 || silent;
-      if (no_controller && !got) {
-        ua = 0;  // safe command: the valve at null
-        cr = {0, 0, false, true};
-        ++c.fallback_periods;
-        if (!fallback) std::fprintf(stderr, "qcar-plant: no live controller at period %llu: fallback ua = 0\n",
-                                    static_cast<unsigned long long>(k));
-        fallback = true;
-        note_controller(0);
-        set_state(msg::ProcessState::FALLBACK);
-      } else {
-        ua = held_ua;
-        cr = {held_seq, held_controller, got, false};
-        if (fallback) std::fprintf(stderr, "qcar-plant: controller %llu live again at period %llu\n",
-                                   static_cast<unsigned long long>(held_controller), static_cast<unsigned long long>(k));
-        fallback = false;
-        note_controller(held_controller);
-        set_state(msg::ProcessState::RUNNING);
-      }
+      ++c.missing_commands;
+    }
+    const bool silent = !ever_cmd || Clock::now() - last_cmd_time > std::chrono::duration<double>(o.fallback_after);
+    const bool no_controller = alive == 0 || silent;
+    if (no_controller && !got) {
+      ua = 0;  // safe command: the valve at null
+      cr = {0, 0, false, true};
+      ++c.fallback_periods;
+      if (!fallback)
+        std::fprintf(stderr, "qcar-plant: no live controller at period %llu: fallback ua = 0\n",
+                     static_cast<unsigned long long>(k));
+      fallback = true;
+      note_controller(0);
+      set_state(msg::ProcessState::FALLBACK);
+    } else {
+      ua = held_ua;
+      cr = {held_seq, held_controller, got, false};
+      if (fallback)
+        std::fprintf(stderr, "qcar-plant: controller %llu live again at period %llu\n",
+                     static_cast<unsigned long long>(held_controller), static_cast<unsigned long long>(k));
+      fallback = false;
+      note_controller(held_controller);
+      set_state(msg::ProcessState::RUNNING);
     }
     pt.cmd_rx = cmd_rx;
     pt.cmd_tx = cmd_tx;
     pt.meas_rx = cr.on_time ? cmd.rx_ns() : 0;
 
-    // 3. log period k (state before advancing, what the controller saw, the command)
-    res.samples.push_back({rig.state(), s, ua});
-    res.commands.push_back(cr);
-    publish_state(k, rig.state(), cr);
-
+    // 3. log period k
+    log_period(res, k, s, ua, cr);
     if (k == periods) {
       if (!o.timing_csv.empty()) res.timing.push_back(pt);
       break;
     }
 
     // 4. advance over [t_k, t_k+1]
+    drain_road();
     road::RoadSample r1;
-    if (lockstep) {
-      if (!wait_road(k + 1)) {
-        res.interrupted = true;
-        break;
-      }
-    } else {
-      drain_road();
-    }
     if (auto it = road.find(k + 1); it != road.end()) {
       r1 = it->second.sample;
       pt.road_tx = it->second.tx_ns;
       pt.road_rx = it->second.rx_ns;
     } else {
-      // real time, road late: continue the last sample's slope (counted)
+      // road late: continue the last sample's slope (counted)
       ++c.missing_road;
       r1 = {k + 1, r0.t + h, r0.xr + r0.vr * h, r0.vr};
     }
-    rig.advance(sim::road_interval(r0, r1), sim::command_interval(r0.t, r1.t, ua));
-    road.erase(road.begin(), road.upper_bound(k));
+    advance(r0, r1, ua, k);
     r0 = r1;
     if (!o.timing_csv.empty()) res.timing.push_back(pt);
-    if (!lockstep && Clock::now() > tick + std::chrono::duration_cast<Clock::duration>(period)) ++c.overruns;
+    if (Clock::now() > tick + std::chrono::duration_cast<Clock::duration>(period)) ++c.overruns;
     publish_status();
   }
+}
+
+PlantResult PlantNode::Impl::run() {
+  PlantResult res;
+  const auto periods = static_cast<std::uint64_t>(std::llround(o.duration * o.params.simulation.control_rate));
+  if (periods < 1)
+    throw std::invalid_argument(fmt::format("qcar-plant: duration {} s is shorter than one control period", o.duration));
+  res.samples.reserve(periods + 1);
+  res.commands.reserve(periods + 1);
+  if (!o.timing_csv.empty()) res.timing.reserve(periods + 1);
+  const bool lockstep = o.timing == idl::Timing::Lockstep;
+  const auto wall0 = Clock::now();
+
+  publish_status(true);
+  if (!wait_road(0)) {
+    res.interrupted = true;
+    return res;
+  }
+  const road::RoadSample r0 = road.at(0).sample;
+  rig.reset(r0.t, r0.xr);
+  set_state(msg::ProcessState::RUNNING);
+  if (lockstep)
+    run_lockstep(res, periods, r0);
+  else
+    run_realtime(res, periods, r0);
 
   c.periods = res.samples.size();
   c.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();

@@ -12,7 +12,8 @@
 //   command_interval(t_k, t_k+1, ua_k).
 //
 // Lockstep: waits for command k (any number of stale commands ignored), so
-// a run is deterministic and bit-identical to `qcar simulate`.
+// a run is deterministic and bit-identical to `qcar simulate`; the command
+// reader's listener runs the period (plant_node.cpp says why and how).
 // Real time: paced by a steady clock at the control rate; command k is used
 // if it arrives within the command budget, else the previous one is held
 // (counted late/missing); with no live controller (liveliness lost, no
@@ -39,7 +40,7 @@ struct PlantOptions {
   double duration = 0;          ///< [s]; periods = round(duration * control_rate)
   double command_budget = 0.5;  ///< real time: part of a period a command may take
   double fallback_after = 0.1;  ///< real time: [s] without any command -> fallback
-  /// [s] the wait for a command polls (yielding the CPU) before it blocks:
+  /// [s] real time: the wait for a command polls (yielding the CPU) before it blocks:
   /// catches the command as Fast DDS's receive thread stores it, instead of
   /// one more thread wake-up later (idl::spin_take). 0 (the default): block
   /// at once. Measured on this 2-core machine, polling lost in both modes
