@@ -436,6 +436,18 @@ void run_latency(const LatencyOptions& o) {
   };
   const auto pp = stats_us(rtts(pingpong));
   const auto fl = stats_us(rtts(floor));
+  // Lockstep: what one step of the loop costs (measurement k written ->
+  // measurement k+1 written: the round trip, the law and the plant's own
+  // work), the "a step costs at most 1.5x the ping-pong's round trip".
+  std::vector<double> steps;
+  for (std::size_t k = 1; k + 2 < loop.meas_tx.size(); ++k)
+    if (loop.meas_tx[k] > 0 && loop.meas_tx[k + 1] > 0)
+      steps.push_back(static_cast<double>(loop.meas_tx[k + 1] - loop.meas_tx[k]));
+  const auto step = stats_us(steps);
+  double steps_per_s = 0;
+  if (loop.meas_tx.size() > 3 && loop.meas_tx[loop.meas_tx.size() - 2] > loop.meas_tx[1])
+    steps_per_s = static_cast<double>(loop.meas_tx.size() - 3) * 1e9 /
+                  static_cast<double>(loop.meas_tx[loop.meas_tx.size() - 2] - loop.meas_tx[1]);
 
   nlohmann::json j;
   j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", o.rate},
@@ -447,12 +459,20 @@ void run_latency(const LatencyOptions& o) {
                           {"plant_to_controller", to_json(stats_us(trim(loop.plant_controller)))},
                           {"controller_law", to_json(stats_us(trim(loop.controller)))},
                           {"controller_to_plant", to_json(stats_us(trim(loop.controller_plant)))}};
+  if (!realtime) {
+    j["loop"]["step_us"] = to_json(step);
+    j["loop"]["steps_per_s"] = steps_per_s;
+  }
   j["ping_pong"]["rtt_us"] = to_json(pp);
   j["udp_floor"]["rtt_us"] = to_json(fl);
   j["ratios"] = {{"loop_over_ping_pong_p50", pp.p50 > 0 ? loop_rtt.p50 / pp.p50 : 0.0},
                  {"loop_over_ping_pong_p99", pp.p99 > 0 ? loop_rtt.p99 / pp.p99 : 0.0},
                  {"loop_over_floor_p50", fl.p50 > 0 ? loop_rtt.p50 / fl.p50 : 0.0},
                  {"loop_over_floor_p99", fl.p99 > 0 ? loop_rtt.p99 / fl.p99 : 0.0}};
+  if (!realtime) {
+    j["ratios"]["step_over_ping_pong_p50"] = pp.p50 > 0 ? step.p50 / pp.p50 : 0.0;
+    j["ratios"]["step_over_ping_pong_p99"] = pp.p99 > 0 ? step.p99 / pp.p99 : 0.0;
+  }
   if (realtime) {
     // A loop period misses its deadline when command k is not back within the budget.
     std::vector<std::int64_t> floor_miss_t;
@@ -510,11 +530,15 @@ void run_latency(const LatencyOptions& o) {
   row("  plant -> controller", stats_us(trim(loop.plant_controller)));
   row("  controller law", stats_us(trim(loop.controller)));
   row("  controller -> plant", stats_us(trim(loop.controller_plant)));
+  if (!realtime) row("loop step", step);
   row("DDS ping-pong", pp);
   row("UDP floor", fl);
   fmt::print("  loop / ping-pong: p50 {:.2f}x, p99 {:.2f}x;  loop / floor: p50 {:.2f}x, p99 {:.2f}x\n",
              j["ratios"]["loop_over_ping_pong_p50"].get<double>(), j["ratios"]["loop_over_ping_pong_p99"].get<double>(),
              j["ratios"]["loop_over_floor_p50"].get<double>(), j["ratios"]["loop_over_floor_p99"].get<double>());
+  if (!realtime)
+    fmt::print("  lockstep: {:.0f} steps/s; step / ping-pong round trip: p50 {:.2f}x, p99 {:.2f}x\n", steps_per_s,
+               j["ratios"]["step_over_ping_pong_p50"].get<double>(), j["ratios"]["step_over_ping_pong_p99"].get<double>());
   if (realtime)
     fmt::print("  deadline ({:.0f} us) misses: loop {} ({} not seen by the floor), ping-pong {}, floor {}\n",
                budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(),
