@@ -14,7 +14,7 @@
     qcar.participant.datasharing  shared memory transport + data-sharing endpoints
   Endpoint profiles: <set>.<topic>.<w|r>[.ds]
     set    lockstep | realtime | realtime_reliable | bench_best_effort | bench_reliable
-    topic  road | measurement | command | state   (status: qcar.status.w/r, any set)
+    topic  road | measurement | command | state   (status: qcar.status.w/r, progress: qcar.progress.w/r, any set)
     .ds    the same QoS with data-sharing delivery (transport "datasharing")
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -834,6 +834,33 @@
     </data_reader>
 
     <!-- Status/heartbeat: reliable, keep-last 1 per process, transient-local so a late joiner sees every process's state. -->
+    <!-- The plant's progress, which qcar-road follows (flow control): reliable, keep-last 1 per rig (only
+         the newest counts), TRANSIENT_LOCAL (a road that matches late learns at once where the plant is),
+         no liveliness tracking. Written every few periods in both modes, so it never waits. -->
+    <data_writer profile_name="qcar.progress.w">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
+      </qos>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod><nackSupressionDuration><sec>0</sec><nanosec>10000000</nanosec></nackSupressionDuration></times>
+    </data_writer>
+    <data_reader profile_name="qcar.progress.r">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
     <data_writer profile_name="qcar.status.w">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>

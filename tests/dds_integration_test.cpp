@@ -162,6 +162,78 @@ TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
   }
 }
 
+// The road's flow control: with a window (10) shorter than the plant's
+// progress period (200), the road runs dry between two progress samples;
+// the plant then says where it is when it waits, and the lockstep run still
+// completes and still equals the in-process run bit for bit.
+TEST(Lockstep, RoadWindowShorterThanTheProgressPeriodStillCompletes) {
+  TempDir dir;
+  const int domain = qi::private_domain(5);
+  qi::Process road(bin("qcar-road"), common(domain) + std::vector<std::string>{"--road", "step", "--window", "10"},
+                   dir / "road.log");
+  qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--law", "pa"},
+                  dir / "controller.log");
+  qi::Process plant(bin("qcar-plant"),
+                    common(domain) + std::vector<std::string>{"--duration", "1.2", "--progress-every", "200", "--out",
+                                                              dir / "sig.csv", "--summary", dir / "sum.json"},
+                    dir / "plant.log");
+  ASSERT_EQ(wait_ok(plant, 90s), 0) << slurp(dir / "plant.log");
+  // Not a speed check: without the plant's word when it waits, the road would
+  // move only by its 500 ms status fallback, 10 samples at a time (>= 60 s).
+  EXPECT_LT(nlohmann::json::parse(slurp(dir / "sum.json")).at("wall_s").get<double>(), 30.0);
+  EXPECT_EQ(wait_ok(ctl, 10s), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
+  qcar::sim::ClosedLoopScenario sc;
+  sc.params = qcar::config::reference_params();
+  sc.road = qcar::road::RoadSpec::parse("step");
+  sc.controller = "pa";
+  sc.duration = 1.2;
+  compare_bitwise(qcar::sim::run_closed_loop(sc), qcar::recorder::read_measured_csv(dir / "sig.csv"));
+}
+
+// A plant that writes no qcar/progress (a hardware bridge, say): the road
+// follows the period in the plant's status instead. The test plays that
+// plant: it takes the road samples and says, in its status only, that it is
+// 5 periods behind the newest one; the road must go far beyond its first
+// window (60) and end when the status says FINISHED.
+TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
+  TempDir dir;
+  const int domain = qi::private_domain(11);
+  qi::load_profiles(QCAR_PROFILES_FILE);
+  qi::Participant bridge(domain, qi::Transport::Shm, "bridge_test");
+  auto road_r = bridge.reader<msg::RoadSample, msg::RoadSamplePubSubType>(
+      qi::topic::road, qi::endpoint_profile("lockstep", "road", false, qi::Transport::Shm));
+  auto status_w = bridge.writer<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.w");
+  qi::Process road(bin("qcar-road"), common(domain) + std::vector<std::string>{"--road", "step"}, dir / "road.log");
+  std::uint64_t newest = 0, expected = 0;
+  bool in_order = true;
+  msg::RoadSample r;
+  msg::Status st;
+  st.name("plant");
+  st.role("plant");
+  st.state(msg::ProcessState::RUNNING);
+  const auto end = std::chrono::steady_clock::now() + 30s;
+  auto last_status = std::chrono::steady_clock::now();
+  while (newest < 300 && std::chrono::steady_clock::now() < end) {
+    road_r.wait(20ms);
+    while (road_r.take(r)) {
+      if (r.seq() == expected) ++expected;
+      else if (r.seq() > expected) in_order = false;  // repeats (seq < expected) are allowed
+      newest = std::max(newest, r.seq());
+    }
+    if (std::chrono::steady_clock::now() - last_status > 100ms) {
+      st.seq(newest > 5 ? newest - 5 : 0);
+      status_w.write(st);
+      last_status = std::chrono::steady_clock::now();
+    }
+  }
+  EXPECT_GE(newest, 300u) << "the road did not follow the plant's status beyond sample " << newest;
+  EXPECT_TRUE(in_order) << "a road sample was skipped (expected " << expected << ")";
+  st.state(msg::ProcessState::FINISHED);
+  status_w.write(st);
+  EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
+}
+
 // Issue 3 item 6: swap and failover with real processes in real time.
 // Controller A (strength 10) runs from the start; B (strength 20) starts
 // mid-run and takes over with at most one period without a fresh command;

@@ -15,7 +15,7 @@
 int main(int argc, char** argv) {
   namespace qi = qcar::idl;
   CLI::App app{"qcar-plant - the simulated rig over Fast DDS (reads qcar/road and qcar/command, "
-               "publishes qcar/measurement, qcar/state, qcar/status)"};
+               "publishes qcar/measurement, qcar/state, qcar/status, qcar/progress)"};
   std::string mode = "active", params_file, preset = "table", profiles, transport = "shm";
   int domain = 0;
   bool realtime = false, reliable = false, lockstep = false;
@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 1.0));
   app.add_option("--fallback-after", o.fallback_after, "Real time: [s] without commands before ua = 0")
       ->check(CLI::PositiveNumber);
+  app.add_option("--progress-every", o.progress_every, "Periods between two qcar/progress samples (the road's flow control)")
+      ->check(CLI::Range(1, 1000));
   app.add_option("--spin", o.spin, "[s] real time: a command wait polls (yielding the CPU) before it blocks; 0 (default): block at once")
       ->check(CLI::Range(0.0, 0.02));
   app.add_option("--out", o.out_csv, "Write the signals (measured-data CSV) at the end");

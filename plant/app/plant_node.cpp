@@ -51,6 +51,7 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   idl::Writer<msg::Measurement> meas_w;
   idl::Writer<msg::PlantState> state_w;
   idl::Writer<msg::Status> status_w;
+  idl::Writer<msg::Progress> progress_w;
   idl::Reader<msg::RoadSample> road_r;
   idl::Reader<msg::ActuatorCommand> cmd_r;
   plant::Rig rig;
@@ -76,8 +77,9 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     plant::Sensors s;           ///< what measurement k said
     msg::Measurement m;         ///< measurement k (re-sent after a silence)
     Clock::time_point sent{};   ///< when it was last written
-    bool have_cmd = false;      ///< command k taken and period k logged
+    bool have_cmd = false;      ///< command k taken
     double ua = 0;              ///< its ua, applied over [t_k, t_k+1]
+    CommandRecord cr;           ///< and its record
     bool waiting_road = false;  ///< road sample k+1 not there yet: the main thread waits for it
     bool done = false;
     std::exception_ptr failure;  ///< thrown in the listener, rethrown by run()
@@ -104,6 +106,7 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     state_w = part.writer<msg::PlantState, msg::PlantStatePubSubType>(
         idl::topic::state, idl::endpoint_profile(set, "state", true, o.transport));
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
+    progress_w = part.writer<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.w");
     road_r = part.reader<msg::RoadSample, msg::RoadSamplePubSubType>(
         idl::topic::road, idl::endpoint_profile(set, "road", false, o.transport));
     cmd_r = (cmd_part ? *cmd_part : part).reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
@@ -127,6 +130,16 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     s.fallback(fallback);
     s.active_controller(active_controller);
     status_w.write(s);
+  }
+
+  /// Tells the road the plant is at period k (it needs road samples from
+  /// k + 1 on): every progress_every periods, and when it waits for one.
+  void publish_progress(std::uint64_t k, bool force = false) {
+    if (!force && k % o.progress_every != 0) return;
+    msg::Progress p;
+    p.rig(o.rig);
+    p.seq(k);
+    progress_w.write(p);
   }
 
   void set_state(msg::ProcessState st) {
@@ -166,6 +179,7 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       }
       set_state(msg::ProcessState::WAITING);
       publish_status();
+      publish_progress(seq, true);
       road_r.wait(std::chrono::milliseconds(50));
     }
   }
@@ -261,10 +275,11 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   }
 
   /// Logs period k: the state before advancing, what the controller saw, the command.
-  void log_period(PlantResult& res, std::uint64_t k, const plant::Sensors& s, double ua, const CommandRecord& cr) {
-    res.samples.push_back({rig.state(), s, ua});
+  void log_period(PlantResult& res, std::uint64_t k, const plant::State& x, const plant::Sensors& s, double ua,
+                  const CommandRecord& cr) {
+    res.samples.push_back({x, s, ua});
     res.commands.push_back(cr);
-    publish_state(k, rig.state(), cr);
+    publish_state(k, x, cr);
   }
 
   /// Advances over [t_k, t_k+1] with road samples k (r0) and k+1 (r1) and ua
@@ -305,13 +320,14 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
         if (!drain_commands(L.k, cmd, rx, tx)) return;
         L.have_cmd = true;
         L.ua = cmd.ua();
+        L.cr = {cmd.seq(), cmd.controller(), true, false};
         L.pt.cmd_rx = rx;
         L.pt.cmd_tx = tx;
         L.pt.meas_rx = cmd.rx_ns();
         set_state(msg::ProcessState::RUNNING);
         note_controller(cmd.controller());
-        log_period(*L.res, L.k, L.s, L.ua, {cmd.seq(), cmd.controller(), true, false});
         if (L.k == L.periods) {
+          log_period(*L.res, L.k, rig.state(), L.s, L.ua, L.cr);
           if (!o.timing_csv.empty()) L.res->timing.push_back(L.pt);
           L.done = true;
           cv.notify_all();
@@ -323,6 +339,7 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       if (it == road.end()) {  // the main thread waits for it (never in a receive thread)
         if (!L.waiting_road) {
           L.waiting_road = true;
+          publish_progress(L.k, true);  // the road may be waiting for news too
           cv.notify_all();
         }
         return;
@@ -331,12 +348,20 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       const road::RoadSample r1 = it->second.sample;
       L.pt.road_tx = it->second.tx_ns;
       L.pt.road_rx = it->second.rx_ns;
-      advance(L.r0, r1, L.ua, L.k);
+      // Period k is logged once measurement k+1 is out: the controller
+      // computes its answer while this thread does the bookkeeping.
+      const std::uint64_t k = L.k;
+      const plant::State xk = rig.state();
+      const plant::Sensors sk = L.s;
+      const PeriodTiming ptk = L.pt;
+      advance(L.r0, r1, L.ua, k);
       L.r0 = r1;
-      if (!o.timing_csv.empty()) L.res->timing.push_back(L.pt);
-      publish_status();
       ++L.k;
       send_measurement();
+      log_period(*L.res, k, xk, sk, L.ua, L.cr);
+      if (!o.timing_csv.empty()) L.res->timing.push_back(ptk);
+      publish_progress(L.k);
+      publish_status();
     }
   }
 
@@ -500,7 +525,7 @@ void PlantNode::Impl::run_realtime(PlantResult& res, std::uint64_t periods, road
     pt.meas_rx = cr.on_time ? cmd.rx_ns() : 0;
 
     // 3. log period k
-    log_period(res, k, s, ua, cr);
+    log_period(res, k, rig.state(), s, ua, cr);
     if (k == periods) {
       if (!o.timing_csv.empty()) res.timing.push_back(pt);
       break;
@@ -520,6 +545,7 @@ void PlantNode::Impl::run_realtime(PlantResult& res, std::uint64_t periods, road
     }
     advance(r0, r1, ua, k);
     r0 = r1;
+    publish_progress(k + 1);
     if (!o.timing_csv.empty()) res.timing.push_back(pt);
     if (Clock::now() > tick + std::chrono::duration_cast<Clock::duration>(period)) ++c.overruns;
     publish_status();

@@ -2,7 +2,8 @@
 // qcar-plant's DDS adapter: the simulated rig as a DDS participant.
 //
 // Publishes what the rig's sensors give (qcar/measurement), its ground truth
-// for logging (qcar/state) and its status (qcar/status); reads the road
+// for logging (qcar/state), its status (qcar/status) and its progress for the
+// road's flow control (qcar/progress); reads the road
 // (qcar/road) and the actuator command (qcar/command, EXCLUSIVE ownership:
 // the strongest live controller). Each period runs the shared per-period
 // functions of qcar::sim (loop.h), the same calls as the in-process loop:
@@ -47,6 +48,9 @@ struct PlantOptions {
   /// (lockstep ~3 000 vs ~3 500 steps/s; at 1 kHz 2x the deadline misses):
   /// the poll takes a core the controller's and the road's threads need.
   double spin = 0;
+  /// Periods between two qcar/progress samples (the road's flow control; the
+  /// plant also writes one whenever it waits for a road sample).
+  std::uint64_t progress_every = 30;
   std::string out_csv;          ///< signals in the measured-data format (written at the end, atomically)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)

@@ -159,13 +159,15 @@ struct Tap : TapBase {
 
 struct TopicSpec {
   const char* topic;
-  const char* key;  // profile topic key; nullptr: qcar.status.r
+  const char* key;    // profile topic key of the timing's set, or nullptr:
+  const char* fixed;  // the profile "<fixed>.r" (the same in every set)
 };
-constexpr TopicSpec kTopics[] = {{idl::topic::road, "road"},
-                                 {idl::topic::measurement, "measurement"},
-                                 {idl::topic::command, "command"},
-                                 {idl::topic::state, "state"},
-                                 {idl::topic::status, nullptr}};
+constexpr TopicSpec kTopics[] = {{idl::topic::road, "road", nullptr},
+                                 {idl::topic::measurement, "measurement", nullptr},
+                                 {idl::topic::command, "command", nullptr},
+                                 {idl::topic::state, "state", nullptr},
+                                 {idl::topic::status, nullptr, "qcar.status"},
+                                 {idl::topic::progress, nullptr, "qcar.progress"}};
 
 }  // namespace
 
@@ -235,9 +237,9 @@ struct RecorderNode::Impl {
     for (const auto& spec : kTopics) {
       if (!wanted(spec.topic)) continue;
       const std::string profile =
-          spec.key ? idl::endpoint_profile(set, spec.key, false, o.transport) : std::string("qcar.status.r");
+          spec.key ? idl::endpoint_profile(set, spec.key, false, o.transport) : std::string(spec.fixed) + ".r";
       const std::string wprofile =
-          spec.key ? idl::endpoint_profile(set, spec.key, true, o.transport) : std::string("qcar.status.w");
+          spec.key ? idl::endpoint_profile(set, spec.key, true, o.transport) : std::string(spec.fixed) + ".w";
       const std::string topic = spec.topic;
       if (topic == idl::topic::road)
         taps.push_back(std::make_unique<Tap<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>>(
@@ -251,6 +253,9 @@ struct RecorderNode::Impl {
       else if (topic == idl::topic::state)
         taps.push_back(std::make_unique<Tap<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>>(
             participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::PlantState")));
+      else if (topic == idl::topic::progress)
+        taps.push_back(std::make_unique<Tap<qcar::msg::Progress, qcar::msg::ProgressPubSubType>>(
+            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Progress")));
       else
         taps.push_back(std::make_unique<Tap<qcar::msg::Status, qcar::msg::StatusPubSubType>>(
             participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Status")));

@@ -62,14 +62,16 @@ struct Out : OutBase {
 
 struct Known {
   const char* type;
-  const char* key;  // profile topic key; nullptr: qcar.status.w
+  const char* key;    // profile topic key of the timing's set, or nullptr:
+  const char* fixed;  // the profile "<fixed>.w" (the same in every set)
 };
 const Known* known(const std::string& type) {
-  static const Known k[] = {{"qcar::msg::RoadSample", "road"},
-                            {"qcar::msg::Measurement", "measurement"},
-                            {"qcar::msg::ActuatorCommand", "command"},
-                            {"qcar::msg::PlantState", "state"},
-                            {"qcar::msg::Status", nullptr}};
+  static const Known k[] = {{"qcar::msg::RoadSample", "road", nullptr},
+                            {"qcar::msg::Measurement", "measurement", nullptr},
+                            {"qcar::msg::ActuatorCommand", "command", nullptr},
+                            {"qcar::msg::PlantState", "state", nullptr},
+                            {"qcar::msg::Status", nullptr, "qcar.status"},
+                            {"qcar::msg::Progress", nullptr, "qcar.progress"}};
   for (const auto& e : k)
     if (type == e.type) return &e;
   return nullptr;
@@ -84,6 +86,7 @@ std::unique_ptr<OutBase> make_out(idl::Participant& p, const std::string& type, 
   if (type == "qcar::msg::ActuatorCommand")
     return std::make_unique<Out<ActuatorCommand, ActuatorCommandPubSubType>>(p, topic, profile);
   if (type == "qcar::msg::PlantState") return std::make_unique<Out<PlantState, PlantStatePubSubType>>(p, topic, profile);
+  if (type == "qcar::msg::Progress") return std::make_unique<Out<Progress, ProgressPubSubType>>(p, topic, profile);
   return std::make_unique<Out<Status, StatusPubSubType>>(p, topic, profile);
 }
 
@@ -127,7 +130,7 @@ ReplayResult replay(const ReplayOptions& o) {
                                               "type; replay with the qcar version that recorded it",
                                               o.file, sit->second.name));
     const std::string profile =
-        k->key ? idl::endpoint_profile(set, k->key, true, o.transport) : std::string("qcar.status.w");
+        k->key ? idl::endpoint_profile(set, k->key, true, o.transport) : std::string(k->fixed) + ".w";
     outs.emplace(id, make_out(participant, sit->second.name, ch.topic, profile));
   }
   if (outs.empty()) throw std::invalid_argument(fmt::format("qcar-replay: {}: nothing to replay", o.file));

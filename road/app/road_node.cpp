@@ -3,29 +3,27 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
 #include <deque>
-#include <mutex>
 
 namespace qcar::road_app {
 
 namespace msg = qcar::msg;
 using Clock = std::chrono::steady_clock;
 
-// The plant's progress is taken in Fast DDS's receive thread (the
-// measurement reader's on_data_available), which only notes the newest seq
-// and wakes the main thread when the window ahead of the plant is down to
-// half: one wake-up of this process's main thread per window/2 periods, not
-// one per period, on a machine whose two cores the plant and the controller
-// need. The main thread does every write (a reliable KEEP_ALL write may wait
-// for acknowledgements, which that receive thread delivers).
-struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
+// The plant's progress arrives every few periods on its own topic, so this
+// process wakes up once per few periods, not once per period (it used to
+// read every measurement: on this 2-core machine its receive thread then
+// took ~15 % of the CPU time of a lockstep run and delayed the
+// measurement's delivery to the controller). The main thread does every
+// write: a reliable KEEP_ALL write may wait for acknowledgements, which the
+// receive threads deliver.
+struct RoadNode::Impl {
   RoadOptions o;
   std::unique_ptr<road::RoadSource> source;
   idl::Participant part;
   idl::Writer<msg::RoadSample> road_w;
-  idl::Reader<msg::Measurement> meas_r;
+  idl::Reader<msg::Progress> progress_r;
   idl::Writer<msg::Status> status_w;
   idl::Reader<msg::Status> status_r;
   std::deque<msg::RoadSample> window;  // published, not yet consumed by the plant
@@ -34,15 +32,6 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   bool plant_done = false;
   Clock::time_point last_status{};
   msg::ProcessState pstate = msg::ProcessState::STARTING;
-  // Progress heard by the listener (under mu).
-  std::mutex mu;
-  std::condition_variable cv;
-  bool heard_any = false;
-  std::uint64_t heard = 0;           ///< newest measurement seq of this rig
-  Clock::time_point heard_at{};      ///< when a measurement of this rig last arrived
-  std::uint64_t wake_seq = 0;        ///< wake the main thread once heard >= wake_seq
-  bool stopping = false;             // under mu: the listener is being removed
-  bool listening = false;            // main thread only
 
   explicit Impl(RoadOptions opt)
       : o(std::move(opt)),
@@ -51,10 +40,7 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     const std::string set = idl::profile_set(o.timing);
     road_w = part.writer<msg::RoadSample, msg::RoadSamplePubSubType>(
         idl::topic::road, idl::endpoint_profile(set, "road", true, o.transport));
-    // Progress only: a deadline 3600 periods long, so this reader matches any
-    // plant and never reports a miss.
-    meas_r = part.reader<msg::Measurement, msg::MeasurementPubSubType>(
-        idl::topic::measurement, idl::endpoint_profile(set, "measurement", false, o.transport), 3600.0);
+    progress_r = part.reader<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.r");
     status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
     status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
   }
@@ -108,36 +94,20 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     publish_up_to(consumed + o.window);
   }
 
-  ~Impl() override { stop_listening(); }
-
-  // Fast DDS's receive thread: measurements arrived.
-  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
-    std::lock_guard<std::mutex> lock(mu);
-    if (stopping) return;
-    msg::Measurement m;
-    std::uint64_t top = 0;
+  /// Takes the progress samples that arrived; returns whether there was any
+  /// of this rig, with the newest period in `seq`.
+  bool take_progress(std::uint64_t& seq) {
+    msg::Progress p;
     bool any = false;
-    try {
-      while (meas_r.take(m))
-        if (m.rig() == o.rig) {
-          top = any ? std::max(top, m.seq()) : m.seq();
-          any = true;
-        }
-    } catch (const std::exception& e) {  // progress is also followed through the plant's status
-      std::fprintf(stderr, "qcar-road: %s\n", e.what());
-    }
-    if (!any) return;
-    heard = heard_any ? std::max(heard, top) : top;
-    heard_any = true;
-    heard_at = Clock::now();
-    if (heard >= wake_seq) cv.notify_one();
+    while (progress_r.take(p))
+      if (p.rig() == o.rig) {
+        seq = any ? std::max(seq, p.seq()) : p.seq();
+        any = true;
+      }
+    return any;
   }
 
-  void stop_listening() { idl::stop_listening(meas_r, mu, stopping, listening); }
-
   std::uint64_t run() {
-    meas_r.listen(this);
-    listening = true;
     pstate = msg::ProcessState::WAITING;
     publish_status(true);
     if (!road_w.wait_matched(1, std::chrono::hours(24))) return 0;
@@ -148,33 +118,24 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     auto last_progress = Clock::now();
     auto last_check = Clock::now();
     while (!idl::g_stop) {
-      bool any = false;
-      std::uint64_t h = 0;
-      Clock::time_point at;
-      {
-        std::unique_lock<std::mutex> lock(mu);
-        // Woken when the plant is half a window from the last sample published.
-        wake_seq = next_seq > o.window / 2 ? next_seq - o.window / 2 : 0;
-        cv.wait_for(lock, std::chrono::milliseconds(20), [&] { return heard_any && heard >= wake_seq; });
-        any = heard_any;
-        h = heard;
-        at = heard_at;
-      }
-      if (any && h >= consumed && at > last_progress) {
-        consumed = h;
-        last_progress = at;
-        slide_window(consumed);
+      progress_r.wait(std::chrono::milliseconds(20));
+      std::uint64_t heard = 0;
+      if (take_progress(heard)) {
+        if (heard >= consumed) {
+          consumed = heard;
+          slide_window(consumed);
+        }
+        last_progress = Clock::now();
       } else if (Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-        // No measurement for 500 ms. The plant's status (its own topic, 10 Hz)
-        // also says which period it is at: a measurement stream that never
-        // reaches this reader (once seen under load: the plant waited for
-        // the sample after the first window for ever) must not stall the run.
+        // No progress for 500 ms. The plant's status (10 Hz) also says which
+        // period it is at; failing that, the plant may have missed the
+        // window (a discovery race): send it again.
         poll_status();
         if (plant_seq > consumed) {
           consumed = plant_seq;
           slide_window(consumed);
         } else {
-          for (const auto& s : window) road_w.write(s);  // the plant may have missed them: again
+          for (const auto& s : window) road_w.write(s);
         }
         last_progress = Clock::now();
       }
@@ -184,7 +145,6 @@ struct RoadNode::Impl : eprosima::fastdds::dds::DataReaderListener {
         if (plant_finished()) break;
       }
     }
-    stop_listening();
     pstate = msg::ProcessState::FINISHED;
     publish_status(true);
     return next_seq;

@@ -2,12 +2,14 @@
 // qcar-road's DDS adapter: a road source (qcar::road) as a DDS participant.
 //
 // Publishes road samples k = 0, 1, ... on qcar/road (reliable) a window
-// ahead of the plant: it follows the plant's progress on qcar/measurement
-// and keeps samples up to (last measurement seq + window) published, so the
-// plant always has sample k+1 when it advances from t_k, and the road never
-// floods a reader's history. If the plant shows no progress for a while
-// (a discovery race at start), the unconsumed window is sent again; the
-// plant drops duplicates by seq.
+// ahead of the plant: it follows the plant's progress on qcar/progress
+// (written by the plant every few periods) and keeps samples up to
+// (progress + window) published, so the plant always has sample k+1 when it
+// advances from t_k, and the road never floods a reader's history. If the
+// plant shows no progress for a while (a discovery race at start, or a
+// plant that writes no progress, such as a hardware bridge), the road takes
+// the period from the plant's status (10 Hz), or sends the unconsumed window
+// again; the plant drops duplicates by seq.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -25,7 +27,7 @@ struct RoadOptions {
   std::uint64_t rig = 0;
   idl::Timing timing = idl::Timing::Lockstep;
   idl::Transport transport = idl::Transport::Shm;
-  std::uint64_t window = 32;  ///< samples ahead of the plant (< the road profiles' history depth, 64)
+  std::uint64_t window = 60;  ///< samples ahead of the plant's progress (< the road profiles' history depth, 64)
   std::string name = "road";
   bool exit_when_plant_finishes = true;
 };

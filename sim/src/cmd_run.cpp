@@ -423,9 +423,9 @@ void run_scenario(const RunOptions& ro) {
       t.lost = topic_lost;
       jt["lost"] = topic_lost;
       topics[name] = jt;
-      // qcar/status is a keep-last-1 heartbeat (only a process's newest state
+      // qcar/status and qcar/progress are keep-last 1 (only the newest value
       // matters; a superseded one may be overwritten): shown, not summed.
-      if (name != idl::topic::status) lost += topic_lost;
+      if (name != idl::topic::status && name != idl::topic::progress) lost += topic_lost;
     }
     j["recording"] = {{"file", fs::absolute(record_file).string()}, {"messages", recsum->messages},
                       {"bytes", recsum->bytes}, {"lost", lost}, {"topics", topics}};

@@ -65,7 +65,8 @@ Scenario default_scenario() { return Scenario{}; }
 
 const std::vector<std::string>& recordable_topics() {
   static const std::vector<std::string> topics = {idl::topic::road, idl::topic::measurement, idl::topic::command,
-                                                  idl::topic::state, idl::topic::status};
+                                                  idl::topic::state, idl::topic::status,
+                                                  idl::topic::progress};
   return topics;
 }
 

@@ -52,6 +52,7 @@ inline constexpr const char* measurement = "qcar/measurement";
 inline constexpr const char* command = "qcar/command";
 inline constexpr const char* state = "qcar/state";
 inline constexpr const char* status = "qcar/status";
+inline constexpr const char* progress = "qcar/progress";
 inline constexpr const char* ping = "qcar/bench/ping";
 inline constexpr const char* pong = "qcar/bench/pong";
 }  // namespace topic
