@@ -39,7 +39,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.05, 1.0));
   app.add_option("--fallback-after", o.fallback_after, "Real time: [s] without commands before ua = 0")
       ->check(CLI::PositiveNumber);
-  app.add_option("--progress-every", o.progress_every, "Periods between two qcar/progress samples (the road's flow control)")
+  app.add_option("--progress-every", o.progress_every,
+                 "Periods between two qcar/progress samples (the road's flow control); default 30 in lockstep, 1 in "
+                 "real time")
       ->check(CLI::Range(1, 1000));
   app.add_option("--spin", o.spin, "[s] real time: a command wait polls (yielding the CPU) before it blocks; 0 (default): block at once")
       ->check(CLI::Range(0.0, 0.02));

@@ -112,6 +112,7 @@ struct PlantNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     cmd_r = (cmd_part ? *cmd_part : part).reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
         idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), time_scale);
     h = 1.0 / o.params.simulation.control_rate;
+    if (o.progress_every == 0) o.progress_every = o.timing == idl::Timing::Lockstep ? 30 : 1;
     spin = std::chrono::microseconds(std::llround(o.spin * 1e6));
   }
 

@@ -49,8 +49,12 @@ struct PlantOptions {
   /// the poll takes a core the controller's and the road's threads need.
   double spin = 0;
   /// Periods between two qcar/progress samples (the road's flow control; the
-  /// plant also writes one whenever it waits for a road sample).
-  std::uint64_t progress_every = 30;
+  /// plant also writes one whenever it waits for a road sample). 0: by mode -
+  /// 30 in lockstep (fewer, larger bursts of road samples: ~10 900 against
+  /// ~9 600 steps/s with 8), 1 in real time (a burst of road samples is work
+  /// the plant's receive thread does inside a period: at 1 kHz, 136-286
+  /// missed commands in 8 s with 30, 44-88 with 1, measured side by side).
+  std::uint64_t progress_every = 0;
   std::string out_csv;          ///< signals in the measured-data format (written at the end, atomically)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)
