@@ -759,3 +759,58 @@ TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
   EXPECT_FALSE(fs::exists(dir / "out/plant.log")) << "the plant was started";
   EXPECT_FALSE(fs::exists(dir / "out/road.log")) << "the road was started";
 }
+
+// Issue 3 item 7: `qcar latency --json` prints every figure the issue names,
+// in lockstep (back to back) and in real time, with consistent statistics.
+// Small sample counts: this checks the figures are there and sane, not how
+// fast this machine is (the benchmark is `qcar latency` itself).
+TEST(Latency, JsonHasEveryFigureInBothModes) {
+  TempDir dir;
+  for (const std::string rate : {"0", "500"}) {
+    SCOPED_TRACE("--rate " + rate);
+    const std::string out = dir / ("latency_" + rate + ".json");
+    qi::Process p(bin("qcar"),
+                  {"latency", "--rate", rate, "--samples", "300", "--reliability", "reliable", "--json", "--profiles",
+                   QCAR_PROFILES_FILE, "--raw", dir / ("raw_" + rate + ".csv")},
+                  out);
+    ASSERT_EQ(wait_ok(p, 100s), 0) << slurp(out);
+    // The log holds stdout and stderr: the JSON object runs from the first "{" line to the last "}" line.
+    const std::string text = slurp(out);
+    const auto start = text.find("{\n"), end = text.rfind("\n}");
+    ASSERT_TRUE(start != std::string::npos && end != std::string::npos && end > start) << text;
+    const auto j = nlohmann::json::parse(text.substr(start, end + 2 - start));
+    for (const char* key : {"loop", "ping_pong", "udp_floor"}) {
+      SCOPED_TRACE(key);
+      const auto& r = j.at(key).at("rtt_us");
+      const double mn = r.at("min"), p50 = r.at("p50"), p90 = r.at("p90"), p99 = r.at("p99"), p999 = r.at("p999"),
+                   mx = r.at("max");
+      EXPECT_GT(mn, 0.0);
+      EXPECT_LE(mn, p50);
+      EXPECT_LE(p50, p90);
+      EXPECT_LE(p90, p99);
+      EXPECT_LE(p99, p999);
+      EXPECT_LE(p999, mx);
+      EXPECT_GT(r.at("n").get<int>(), 200);
+    }
+    for (const char* leg : {"road_to_plant", "plant_to_controller", "controller_law", "controller_to_plant"})
+      EXPECT_GT(j.at("loop").at("legs_us").at(leg).at("p50").get<double>(), 0.0) << leg;
+    // The loop goes through the controller and back: its round trip is the sum of its legs.
+    const auto& legs = j.at("loop").at("legs_us");
+    EXPECT_GE(j["loop"]["rtt_us"]["max"].get<double>(),
+              legs["plant_to_controller"]["min"].get<double>() + legs["controller_to_plant"]["min"].get<double>());
+    if (rate == "0") {
+      EXPECT_GT(j.at("loop").at("steps_per_s").get<double>(), 0.0);
+      EXPECT_GE(j["loop"]["step_us"]["p50"].get<double>(), j["loop"]["rtt_us"]["min"].get<double>());
+      EXPECT_GT(j.at("ratios").at("step_over_ping_pong_p50").get<double>(), 0.0);
+    } else {
+      const auto misses = j.at("deadline_misses").get<std::size_t>();
+      EXPECT_LE(j.at("loop").at("deadline_misses_not_in_floor").get<std::size_t>(), misses);
+      EXPECT_TRUE(j.contains("floor_misses"));
+      EXPECT_LE(j.at("ping_pong").at("deadline_misses_not_in_floor").get<std::size_t>(),
+                j.at("ping_pong").at("deadline_misses").get<std::size_t>());
+    }
+    // --raw exports every sample of the three measurements.
+    const std::string raw = slurp(dir / ("raw_" + rate + ".csv"));
+    for (const char* kind : {"\nloop,", "\nping_pong,", "\nudp_floor,"}) EXPECT_NE(raw.find(kind), std::string::npos) << kind;
+  }
+}

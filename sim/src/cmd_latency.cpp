@@ -17,8 +17,9 @@
 // With --rate > 0 (real time) everything is paced at the rate and a
 // period's answer is late ("deadline miss") when it takes longer than half a
 // period (the plant's command budget). The UDP floor then runs during the
-// loop, so a loop miss can be matched with a floor miss within one period
-// (a stall of the machine that no middleware could avoid).
+// loop and during the ping-pong, so a miss of either can be matched with a
+// floor miss within two periods (a stall of the machine that no middleware
+// could avoid).
 // With --rate 0 each exchange starts when the previous one ends (lockstep).
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -392,14 +393,27 @@ void run_latency(const LatencyOptions& o) {
   idl::g_stop = false;
   idl::install_stop_handlers();
 
-  std::vector<FloorSample> floor, pingpong;
+  std::vector<FloorSample> floor, pingpong, pp_floor;  // pp_floor: the floor during the ping-pong (real time)
   LoopTiming loop;
   try {
     if (!realtime) floor = udp_ping(echo, o.samples, 0, o.payload, timeout_s);
     {
       idl::load_profiles(profiles);
       idl::Participant p(domain, tr, "qcar-latency");
-      pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin);
+      // In real time the floor also runs beside the ping-pong, so that the
+      // bare middleware's misses can be told from the machine's stalls too.
+      std::atomic<bool> stop_floor{false};
+      std::thread t;
+      if (realtime) t = std::thread([&] { pp_floor = udp_ping(echo, 0, o.rate, o.payload, timeout_s, &stop_floor); });
+      try {
+        pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin);
+      } catch (...) {
+        stop_floor = true;
+        if (t.joinable()) t.join();
+        throw;
+      }
+      stop_floor = true;
+      if (t.joinable()) t.join();
     }
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
@@ -474,22 +488,36 @@ void run_latency(const LatencyOptions& o) {
     j["ratios"]["step_over_ping_pong_p99"] = pp.p99 > 0 ? step.p99 / pp.p99 : 0.0;
   }
   if (realtime) {
-    // A loop period misses its deadline when command k is not back within the budget.
-    std::vector<std::int64_t> floor_miss_t;
-    for (const auto& s : floor)
-      if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) floor_miss_t.push_back(s.t_ns);
-    std::size_t misses = 0, explained = 0;
+    // A period misses its deadline when its answer is not back within the
+    // budget; a miss is the machine's when the floor running beside it missed
+    // within two periods of it.
     const auto per_ns = static_cast<std::int64_t>(period * 1e9);
+    auto miss_times = [&](const std::vector<FloorSample>& v) {
+      std::vector<std::int64_t> t;
+      for (const auto& s : v)
+        if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) t.push_back(s.t_ns);
+      return t;
+    };
+    auto seen_by = [&](const std::vector<std::int64_t>& floor_t, std::int64_t t) {
+      const auto it = std::lower_bound(floor_t.begin(), floor_t.end(), t - 2 * per_ns);
+      return it != floor_t.end() && *it <= t + 2 * per_ns;
+    };
+    const auto floor_miss_t = miss_times(floor);
+    std::size_t misses = 0, explained = 0;
     for (std::size_t k = 1; k + 1 < loop.rtt.size(); ++k) {
       if (loop.rtt[k] > 0 && loop.rtt[k] <= budget_ns) continue;
       ++misses;
-      const auto t = loop.meas_tx[k];
-      const auto it = std::lower_bound(floor_miss_t.begin(), floor_miss_t.end(), t - 2 * per_ns);
-      if (it != floor_miss_t.end() && *it <= t + 2 * per_ns) ++explained;
+      if (seen_by(floor_miss_t, loop.meas_tx[k])) ++explained;
     }
-    std::size_t pp_misses = 0;
+    const auto pp_floor_t = miss_times(pp_floor);
+    std::size_t pp_misses = 0, pp_explained = 0;
     for (const auto& s : pingpong)
-      if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) ++pp_misses;
+      if (!(s.rtt_ns > 0) || s.rtt_ns > budget_ns) {
+        ++pp_misses;
+        if (seen_by(pp_floor_t, s.t_ns)) ++pp_explained;
+      }
+    j["ping_pong"]["deadline_misses_not_in_floor"] = pp_misses - pp_explained;
+    j["ping_pong"]["floor_misses"] = pp_floor_t.size();
     j["loop"]["deadline_misses"] = misses;
     j["loop"]["deadline_misses_not_in_floor"] = misses - explained;
     j["loop"]["floor_misses"] = floor_miss_t.size();
@@ -544,6 +572,11 @@ void run_latency(const LatencyOptions& o) {
                budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(),
                j["loop"]["deadline_misses_not_in_floor"].get<std::size_t>(),
                j["ping_pong"]["deadline_misses"].get<std::size_t>(), j["floor_misses"].get<std::size_t>());
+  if (realtime)
+    fmt::print("  bare ping-pong alone: {} misses, {} not seen by the floor beside it ({} floor misses)\n",
+               j["ping_pong"]["deadline_misses"].get<std::size_t>(),
+               j["ping_pong"]["deadline_misses_not_in_floor"].get<std::size_t>(),
+               j["ping_pong"]["floor_misses"].get<std::size_t>());
 }
 
 }  // namespace
