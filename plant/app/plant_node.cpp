@@ -473,13 +473,18 @@ void PlantNode::Impl::run_realtime(PlantResult& res, std::uint64_t periods, road
     const msg::Measurement m = to_msg(o.rig, k, s);
     pt.meas_tx = idl::realtime_ns();
     meas_w.write(m);
+    const auto sent = Clock::now();
 
-    // 2. command k, until the budget's end
+    // 2. command k, until the budget's end. The budget runs from when
+    // measurement k went out (no controller can answer earlier), so a tick
+    // this thread woke up late for (the machine held it off) does not eat
+    // the controller's time; it ends at the next tick at the latest.
     msg::ActuatorCommand cmd;
     std::int64_t cmd_rx = 0, cmd_tx = 0;
     CommandRecord cr;
     double ua = 0;
-    const auto budget_end = tick + std::chrono::duration_cast<Clock::duration>(period * o.command_budget);
+    const auto budget_end = std::min(sent + std::chrono::duration_cast<Clock::duration>(period * o.command_budget),
+                                     tick + std::chrono::duration_cast<Clock::duration>(period));
     auto take_k = [&] { return drain_commands(k, cmd, cmd_rx, cmd_tx); };
     const auto to_budget = std::chrono::duration_cast<std::chrono::microseconds>(budget_end - Clock::now());
     bool got = idl::spin_take(take_k, std::max(std::chrono::microseconds(0), std::min(spin, to_budget)));

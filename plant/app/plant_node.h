@@ -39,7 +39,7 @@ struct PlantOptions {
   idl::Timing timing = idl::Timing::Lockstep;
   idl::Transport transport = idl::Transport::Shm;
   double duration = 0;          ///< [s]; periods = round(duration * control_rate)
-  double command_budget = 0.5;  ///< real time: part of a period a command may take
+  double command_budget = 0.5;  ///< real time: part of a period a command may take, from measurement k's write
   double fallback_after = 0.1;  ///< real time: [s] without any command -> fallback
   /// [s] real time: the wait for a command polls (yielding the CPU) before it blocks:
   /// catches the command as Fast DDS's receive thread stores it, instead of
