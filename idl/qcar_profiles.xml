@@ -438,10 +438,15 @@
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_writer>
+    <!-- The plant's command reader keeps 4 samples, not 1: in Fast DDS 2.9 a keep-last-1 reader made room
+         for a weaker controller's sample (which EXCLUSIVE ownership then discarded) by evicting the owner's
+         unread one. With two controllers on the topic, 20-47 % of the owner's commands were lost that way
+         (measured at 250 Hz, 2 s of each; with depth 4: none outside the failover after a SIGKILL). The plant
+         takes every sample and keeps the one answering the current period. -->
     <data_reader profile_name="realtime.command.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>16</max_samples><max_instances>4</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>16</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
@@ -468,8 +473,8 @@
     </data_writer>
     <data_reader profile_name="realtime.command.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>16</max_samples><max_instances>4</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>16</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
@@ -650,8 +655,8 @@
     </data_writer>
     <data_reader profile_name="realtime_reliable.command.r">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>16</max_samples><max_instances>4</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>16</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
@@ -680,8 +685,8 @@
     </data_writer>
     <data_reader profile_name="realtime_reliable.command.r.ds">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
-        <resourceLimitsQos><max_samples>4</max_samples><max_instances>4</max_instances><max_samples_per_instance>1</max_samples_per_instance><allocated_samples>4</allocated_samples></resourceLimitsQos>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos><max_samples>16</max_samples><max_instances>4</max_instances><max_samples_per_instance>4</max_samples_per_instance><allocated_samples>16</allocated_samples></resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
