@@ -80,18 +80,9 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
 
   /// Whether write() on a writer of this profile can wait for readers
   /// (reliable and KEEP_ALL: a full history waits for acknowledgements).
-  bool writer_may_wait(const std::string& profile) {
+  bool writer_may_wait(const std::string& profile) const {
     namespace dds = eprosima::fastdds::dds;
-    using eprosima::fastrtps::types::ReturnCode_t;
-    dds::Publisher* pub = part.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT);  // to read the profile
-    if (!pub) throw idl::DdsError("qcar-controller: create_publisher() returned nullptr");
-    dds::DataWriterQos q;
-    const auto rc = pub->get_datawriter_qos_from_profile(profile, q);
-    if (part.get()->delete_publisher(pub) != ReturnCode_t::RETCODE_OK)
-      throw idl::DdsError("qcar-controller: delete_publisher() failed");
-    if (rc != ReturnCode_t::RETCODE_OK)
-      throw idl::DdsError("qcar-controller: data writer profile '" + profile + "' not found (code " +
-                          std::to_string(rc()) + ")");
+    const dds::DataWriterQos q = part.writer_qos(profile, " for topic " + std::string(idl::topic::command));
     return q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS && q.history().kind == dds::KEEP_ALL_HISTORY_QOS;
   }
 

@@ -196,11 +196,16 @@ eprosima::fastrtps::Duration_t scaled(const eprosima::fastrtps::Duration_t& d, d
 }
 }  // namespace
 
-dds::DataWriter* Participant::writer_impl(dds::Topic* t, const std::string& profile,
-                                          std::optional<std::uint32_t> strength, std::optional<double> time_scale) {
+dds::DataWriterQos Participant::writer_qos(const std::string& profile, const std::string& what_for) const {
   dds::DataWriterQos q;
   check(publisher_->get_datawriter_qos_from_profile(profile, q),
-        "Participant '" + name_ + "': data writer profile '" + profile + "' for topic " + t->get_name());
+        "Participant '" + name_ + "': data writer profile '" + profile + "'" + what_for);
+  return q;
+}
+
+dds::DataWriter* Participant::writer_impl(dds::Topic* t, const std::string& profile,
+                                          std::optional<std::uint32_t> strength, std::optional<double> time_scale) {
+  dds::DataWriterQos q = writer_qos(profile, " for topic " + t->get_name());
   if (strength) q.ownership_strength().value = *strength;
   if (time_scale) {
     q.deadline().period = scaled(q.deadline().period, *time_scale);

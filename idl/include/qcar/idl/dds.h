@@ -226,6 +226,10 @@ class Participant {
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
 
+  /// The QoS of data writer profile `profile` (DdsError naming it if the
+  /// loaded profiles have none; `what_for` completes that message).
+  eprosima::fastdds::dds::DataWriterQos writer_qos(const std::string& profile, const std::string& what_for = {}) const;
+
  private:
   eprosima::fastdds::dds::Topic* topic_impl(const std::string& name, eprosima::fastdds::dds::TypeSupport type);
   eprosima::fastdds::dds::DataWriter* writer_impl(eprosima::fastdds::dds::Topic* t, const std::string& profile,
