@@ -179,6 +179,25 @@ std::vector<FloorSample> udp_ping(const UdpEcho& echo, int n, double rate, int p
   return r;
 }
 
+/// Runs `work` with the UDP floor pinging the echo at `rate` beside it (in a
+/// thread of its own), so that a stall of the machine during `work` shows in
+/// `floor` too. The floor stops, and its thread is joined, however `work` ends.
+template <class F>
+void with_floor_beside(const UdpEcho& echo, double rate, int payload, double timeout_s,
+                       std::vector<FloorSample>& floor, F&& work) {
+  std::atomic<bool> stop{false};
+  std::thread t([&] { floor = udp_ping(echo, 0, rate, payload, timeout_s, &stop); });
+  try {
+    work();
+  } catch (...) {
+    stop = true;
+    t.join();
+    throw;
+  }
+  stop = true;
+  t.join();
+}
+
 // ------------------------------------------------------- DDS ping-pong
 
 /// Forks the echo child; it creates its own participant (after the fork).
@@ -402,32 +421,16 @@ void run_latency(const LatencyOptions& o) {
       idl::Participant p(domain, tr, "qcar-latency");
       // In real time the floor also runs beside the ping-pong, so that the
       // bare middleware's misses can be told from the machine's stalls too.
-      std::atomic<bool> stop_floor{false};
-      std::thread t;
-      if (realtime) t = std::thread([&] { pp_floor = udp_ping(echo, 0, o.rate, o.payload, timeout_s, &stop_floor); });
-      try {
-        pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin);
-      } catch (...) {
-        stop_floor = true;
-        if (t.joinable()) t.join();
-        throw;
-      }
-      stop_floor = true;
-      if (t.joinable()) t.join();
+      auto ping_pong = [&] { pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin); };
+      if (realtime)
+        with_floor_beside(echo, o.rate, o.payload, timeout_s, pp_floor, ping_pong);
+      else
+        ping_pong();
     }
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
-      std::atomic<bool> stop_floor{false};
-      std::thread t([&] { floor = udp_ping(echo, 0, o.rate, o.payload, timeout_s, &stop_floor); });
-      try {
-        loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate);
-      } catch (...) {
-        stop_floor = true;
-        t.join();
-        throw;
-      }
-      stop_floor = true;
-      t.join();
+      with_floor_beside(echo, o.rate, o.payload, timeout_s, floor,
+                        [&] { loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate); });
     } else {
       loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, 1000.0);
     }
