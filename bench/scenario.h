@@ -2,12 +2,14 @@
 // The benchmark scenario, shared by plant_bench and bench_accuracy_test so
 // the speed figures and the accuracy claim are about the same run:
 // the rig driven by a road sampled at 1 kHz (cubic Hermite through the
-// samples' values and slopes), advanced one 1 ms period at a time, with an
-// optional control law whose command is held over each period (ZOH).
+// samples' values and slopes), advanced one 1 ms period at a time by the
+// loop library's period state machine, with an optional control law whose
+// command is held over each period (ZOH); without a law the valve stays at null.
 
 #include <vector>
 
 #include "qcar/controller/law.h"
+#include "qcar/loop/loop.h"
 #include "qcar/plant/rig.h"
 #include "qcar/road/road.h"
 
@@ -26,27 +28,17 @@ inline std::vector<road::RoadSample> sample_road(road::RoadSource& src) {
 template <class Each>
 void run(plant::Rig& rig, const std::vector<road::RoadSample>& road, controller::ControlLaw* law,
          Each&& each) {
-  rig.reset(road.front().t, road.front().xr);
-  for (std::size_t k = 0; k + 1 < road.size(); ++k) {
-    const auto& a = road[k];
-    const auto& b = road[k + 1];
-    double ua = 0.0;
-    if (law) {
-      const auto s = rig.sensors();
-      controller::Measurement m;
-      m.seq = a.index;
-      m.t = s.t;
-      m.vb = s.vb;
-      m.vw = s.vw;
-      m.fhyd = s.fhyd;
-      m.xb = s.xb;
-      m.xw = s.xw;
-      m.xr = s.xr;
-      ua = law->update(m).ua;
-    }
-    rig.advance(plant::Hermite{a.t, b.t, a.xr, b.xr, a.vr, b.vr}, plant::Hermite::hold(a.t, b.t, ua));
-    each(rig);
-  }
+  loop::Config cfg;
+  cfg.period = road.size() > 1 ? road[1].t - road[0].t : 1e-3;
+  cfg.periods = road.size() - 1;
+  loop::SimRig backend(rig);
+  loop::LawPort port([law](const loop::Sample& m) { return law ? law->update(m).ua : 0.0; });
+  loop::SampledRoad feed(road);
+  // The last period is logged, not advanced: `each` sees every advance.
+  loop::Loop lp(cfg, backend, port, feed, [&](const loop::PeriodRecord& r) {
+    if (r.k < cfg.periods) each(static_cast<const plant::Rig&>(rig));
+  });
+  loop::run_plain(lp);
 }
 
 inline void run(plant::Rig& rig, const std::vector<road::RoadSample>& road, controller::ControlLaw* law) {

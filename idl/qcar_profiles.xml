@@ -4,7 +4,9 @@
   (found by: -profiles FILE, then $QCAR_PROFILES, then ../share/qcar/ next to
   the executable) and creates each entity from a profile named here; no QoS
   is set in C++ except the two values that are per process and so cannot
-  live in a shared file: the command writer's ownership strength (-strength)
+  live in a shared file: the command writer's ownership strength (-strength;
+  informative since the command topic is SHARED: the plant arbitrates by the
+  strength each answer carries, see docs/dds.md)
   and, when -rate is not the default 1 kHz, the deadline period (scaled to
   the control period). See docs/dds.md for the why of each value.
 
@@ -223,7 +225,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
         <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
@@ -238,7 +240,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>DURATION_INFINITY</sec><nanosec>DURATION_INFINITY</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>
@@ -251,7 +253,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>2</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
         <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
@@ -267,7 +269,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>DURATION_INFINITY</sec><nanosec>DURATION_INFINITY</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
     </data_reader>
@@ -434,15 +436,14 @@
         <durability><kind>VOLATILE</kind></durability>
         <lifespan><duration><sec>0</sec><nanosec>2000000</nanosec></duration></lifespan>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_writer>
-    <!-- The plant's command reader keeps 4 samples, not 1: in Fast DDS 2.9 a keep-last-1 reader made room
-         for a weaker controller's sample (which EXCLUSIVE ownership then discarded) by evicting the owner's
-         unread one. With two controllers on the topic, 20-47 % of the owner's commands were lost that way
-         (measured at 250 Hz, 2 s of each; with depth 4: none outside the failover after a SIGKILL). The plant
-         takes every sample and keeps the one answering the current period. -->
+    <!-- The plant's command reader keeps 4 samples, not 1: the command topic is SHARED, so every
+         controller's answer arrives and the plant's arbiter (qcar::loop) applies the strongest answer to
+         the current period; with two or three controllers a keep-last-1 reader would evict an answer
+         before it is taken. The plant takes every sample each period. -->
     <data_reader profile_name="realtime.command.r">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
@@ -452,7 +453,7 @@
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>
@@ -466,7 +467,7 @@
         <durability><kind>VOLATILE</kind></durability>
         <lifespan><duration><sec>0</sec><nanosec>2000000</nanosec></duration></lifespan>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
@@ -480,7 +481,7 @@
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
     </data_reader>
@@ -647,7 +648,7 @@
         <durability><kind>VOLATILE</kind></durability>
         <lifespan><duration><sec>0</sec><nanosec>2000000</nanosec></duration></lifespan>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
         <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
@@ -662,7 +663,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>
@@ -676,7 +677,7 @@
         <durability><kind>VOLATILE</kind></durability>
         <lifespan><duration><sec>0</sec><nanosec>2000000</nanosec></duration></lifespan>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>50000000</nanosec></announcement_period></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
         <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
@@ -692,7 +693,7 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>0</sec><nanosec>250000000</nanosec></lease_duration></liveliness>
-        <ownership><kind>EXCLUSIVE</kind></ownership>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
     </data_reader>

@@ -1,7 +1,6 @@
 # qcar::sim - closed-loop and open-loop runs in one process, the paper's
 # comparisons; and the `qcar` executable (thin main + one file per subcommand).
 add_library(qcar_sim
-  src/loop.cpp
   src/closed_loop.cpp
   src/open_loop.cpp
   src/paper.cpp
@@ -9,7 +8,7 @@ add_library(qcar_sim
 add_library(qcar::sim ALIAS qcar_sim)
 target_include_directories(qcar_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_sim
-  PUBLIC qcar::config qcar::plant qcar::road qcar::controller qcar::recorder nlohmann_json::nlohmann_json
+  PUBLIC qcar::config qcar::plant qcar::road qcar::controller qcar::recorder qcar::loop nlohmann_json::nlohmann_json
   PRIVATE fmt::fmt Eigen3::Eigen)
 
 add_executable(qcar

@@ -250,7 +250,7 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   qi::Process a(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 dir / "a.log");
   qi::Process plant(bin("qcar-plant"),
-                    common(domain) + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "6", "--out",
+                    common(domain) + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "6", "--out",
                                                               dir / "sig.csv", "--summary", dir / "sum.json",
                                                               "--fallback-after", "0.5"},
                     dir / "plant.log");
@@ -306,7 +306,7 @@ TEST(Fallback, NoControllerMeansNullCommandAndStatusSaysSo) {
   const auto rt = std::vector<std::string>{"--qos", "realtime"};
   qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
   qi::Process plant(bin("qcar-plant"),
-                    common(domain) + std::vector<std::string>{"--realtime", "--duration", "3", "--out", dir / "sig.csv"},
+                    common(domain) + std::vector<std::string>{"--timing", "realtime", "--duration", "3", "--out", dir / "sig.csv"},
                     dir / "plant.log");
   bool saw_fallback = false;
   const auto end = std::chrono::steady_clock::now() + 20s;

@@ -11,7 +11,6 @@
 #include <thread>
 
 #include "qcar/idl/validate.h"
-#include "qcar/sim/loop.h"
 
 namespace qcar::controller_app {
 
@@ -148,7 +147,8 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       cmd_w.write(last);
       return;
     }
-    plant::Sensors s;
+    controller::Measurement s;  // the loop's one sample type (plant::Sensors)
+    s.seq = m.seq();
     s.t = m.t();
     s.xr = m.xr();
     s.xb = m.xb();
@@ -160,7 +160,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     s.p2 = m.p2();
     s.ab = m.ab();
     s.xs = m.xs();
-    const controller::Command u = law->update(sim::to_measurement(s, m.seq()));
+    const controller::Command u = law->update(s);
     msg::ActuatorCommand cmd;
     cmd.rig(o.rig);
     cmd.seq(u.seq);

@@ -295,7 +295,10 @@ struct Rig::Impl {
     record(0.0);
   }
 
-  void advance(const Hermite& xr, const Hermite& ua) {
+  /// `held`: ua is a command held over the interval (its y0); else a smooth
+  /// input (a measured command), whose eq. 15 is integrated - unless it is
+  /// constant over the interval, where the exact held form is the same input.
+  void advance(const Hermite& xr, const Hermite& ua, bool held) {
     const double t0 = state.t;
     const double t1 = xr.t1;
     if (!(t1 > t0))
@@ -326,7 +329,7 @@ struct Rig::Impl {
       // right-hand side jump at t0, where the integrator's history is not
       // valid: restart there. Switching between the two forms changes
       // y[0]'s equation: restart, with y[0] at the spool's position.
-      const bool held = ua.y0 == ua.y1 && ua.d0 == 0.0 && ua.d1 == 0.0;
+      held = held || (ua.y0 == ua.y1 && ua.d0 == 0.0 && ua.d1 == 0.0);
       const double xs0 = state.xs;  // spool position at t0, whichever form gave it
       const bool switched = held != in.spool.analytic;
       if (switched) ydata()[0] = xs0;
@@ -404,7 +407,8 @@ Rig::Rig(Rig&&) noexcept = default;
 Rig& Rig::operator=(Rig&&) noexcept = default;
 
 void Rig::reset(double t0, double xr0) { impl_->reset(t0, xr0); }
-void Rig::advance(const Hermite& xr, const Hermite& ua) { impl_->advance(xr, ua); }
+void Rig::advance(const Hermite& xr, const Hermite& ua) { impl_->advance(xr, ua, false); }
+void Rig::advance(const Hermite& xr, double ua) { impl_->advance(xr, Hermite::hold(xr.t0, xr.t1, ua), true); }
 const State& Rig::state() const { return impl_->state; }
 Sensors Rig::sensors() const { return impl_->sensors(); }
 Mode Rig::mode() const { return impl_->mode; }

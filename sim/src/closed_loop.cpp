@@ -27,17 +27,15 @@ ClosedLoopResult run_closed_loop(const ClosedLoopScenario& sc) {
   out.control_rate = rate;
   out.samples.reserve(periods + 1);
 
-  road::RoadSample r0 = road->next();
-  rig.reset(r0.t, r0.xr);
-  for (std::uint64_t k = 0;; ++k) {
-    const plant::Sensors s = rig.sensors();
-    const controller::Command c = law->update(to_measurement(s, k));
-    out.samples.push_back({rig.state(), s, c.ua});
-    if (k == periods) break;
-    const road::RoadSample r1 = road->next();
-    rig.advance(road_interval(r0, r1), command_interval(r0.t, r1.t, c.ua));
-    r0 = r1;
-  }
+  loop::Config cfg;
+  cfg.timing = loop::Timing::Lockstep;
+  cfg.period = 1.0 / rate;
+  cfg.periods = periods;
+  loop::SimRig backend(rig);
+  loop::LawPort port([&](const loop::Sample& m) { return law->update(m).ua; });
+  loop::GeneratedRoad feed(*road);
+  loop::Loop lp(cfg, backend, port, feed, [&](const loop::PeriodRecord& r) { out.samples.push_back(loop::to_sample(r)); });
+  loop::run_plain(lp);
   out.stats = rig.stats();
   return out;
 }
@@ -81,35 +79,7 @@ ResponseMetrics metrics(const ClosedLoopResult& r) {
 }
 
 recorder::MeasuredData to_measured(const ClosedLoopResult& r, const std::string& source) {
-  recorder::MeasuredData d;
-  const bool active = r.mode == plant::Mode::Active;
-  d.metadata["format"] = "qcar-measured/1";
-  d.metadata["mode"] = plant::to_string(r.mode);
-  d.metadata["sample_rate_hz"] = fmt::format("{:g}", r.control_rate);
-  d.metadata["source"] = source;
-  d.metadata["input_hold"] = active ? "zoh" : "smooth";
-  d.metadata["controller"] = r.controller;
-  d.mode = plant::to_string(r.mode);
-  d.input_hold = active ? recorder::InputHold::Zoh : recorder::InputHold::Smooth;
-  d.columns = {"t", "xr", "xb", "xw", "ab"};
-  if (active) d.columns.insert(d.columns.end(), {"ua", "fhyd", "p1", "p2", "xs"});
-  for (const auto& c : d.columns) d.data[c].reserve(r.samples.size());
-  for (const auto& s : r.samples) {
-    const auto& z = s.sensors;
-    d.data["t"].push_back(z.t);
-    d.data["xr"].push_back(z.xr);
-    d.data["xb"].push_back(z.xb);
-    d.data["xw"].push_back(z.xw);
-    d.data["ab"].push_back(z.ab);
-    if (active) {
-      d.data["ua"].push_back(s.ua);
-      d.data["fhyd"].push_back(z.fhyd);
-      d.data["p1"].push_back(z.p1);
-      d.data["p2"].push_back(z.p2);
-      d.data["xs"].push_back(z.xs);
-    }
-  }
-  return d;
+  return loop::to_measured(r.samples, r.mode, r.control_rate, r.controller, source);
 }
 
 }  // namespace qcar::sim

@@ -355,10 +355,7 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
   idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",
-                          fmt::format("{}", spin_of(o))});
-  if (realtime) plant_args.push_back("--realtime");
-  if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
+  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing-csv", timing, "--timing", qos});
   idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
   const double limit = 60.0 + 5.0 * o.samples / rate;
   std::optional<int> code;

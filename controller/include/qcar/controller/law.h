@@ -15,18 +15,14 @@
 #include <string>
 
 #include "qcar/config/params.h"
+#include "qcar/plant/rig.h"
 
 namespace qcar::controller {
 
-/// What the controller is given each control period (SI units).
-struct Measurement {
-  std::uint64_t seq = 0;  ///< control period index
-  double t = 0;           ///< sample time [s]
-  double vb = 0;          ///< Xb' [m/s]
-  double vw = 0;          ///< Xw' [m/s]
-  double fhyd = 0;        ///< Fhyd [N]
-  double xb = 0, xw = 0, xr = 0;  ///< displacements [m]
-};
+/// What the controller is given each control period: the rig's sensors at
+/// t_k with the period index k (seq) - the one sample type of the loop
+/// (plant::Sensors, SI units); a law reads what it needs of it.
+using Measurement = plant::Sensors;
 
 struct Command {
   std::uint64_t seq = 0;  ///< the measurement it answers

@@ -78,6 +78,7 @@ struct State {
 /// What the rig's transducers report: what a controller or a measured file
 /// sees. Sensor effects (gain, delay) of config::Effects apply here.
 struct Sensors {
+  std::uint64_t seq = 0;          ///< sample index k (the control period; set by the loop)
   double t = 0;
   double xr = 0, xb = 0, xw = 0;  ///< displacements [m]
   double vb = 0, vw = 0;          ///< velocities [m/s]
@@ -115,6 +116,10 @@ class Rig {
   /// Throws std::runtime_error naming the SUNDIALS flag if integration fails,
   /// std::invalid_argument if t1 is not after the current time.
   void advance(const Hermite& xr, const Hermite& ua);
+  /// The same with the command held at `ua` over the interval (zero-order
+  /// hold, convention 9: a controller's command): eq. 15's spool is solved
+  /// exactly, so the jump at t0 needs no integrator restart.
+  void advance(const Hermite& xr, double ua);
 
   const State& state() const;
   Sensors sensors() const;

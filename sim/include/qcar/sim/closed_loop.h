@@ -1,7 +1,8 @@
 #pragma once
 // In-process closed-loop run: rig + road + control law, sampled at the
-// control period with the command held between periods (loop.h). This is
-// what `qcar simulate` runs, and what a lockstep DDS run must equal.
+// control period with the command held between periods - the period state
+// machine of qcar::loop with the simulated rig and the law in-process. This
+// is what `qcar simulate` runs, and what a lockstep DDS run must equal.
 
 #include <string>
 #include <vector>
@@ -10,9 +11,11 @@
 #include "qcar/plant/rig.h"
 #include "qcar/recorder/measured_csv.h"
 #include "qcar/road/road.h"
-#include "qcar/sim/loop.h"
+#include "qcar/loop/signals.h"
 
 namespace qcar::sim {
+
+using LoopSample = loop::LoopSample;
 
 struct ClosedLoopScenario {
   config::Params params;
