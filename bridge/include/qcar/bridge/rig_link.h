@@ -114,6 +114,14 @@ struct LinkCounters {
   std::uint64_t out_of_order = 0;  // seq < last accepted
   std::uint64_t stale = 0;         // command answering an older period than the rig's current
   std::uint64_t wrong_rig = 0;
+  // Additions to the fixed set:
+  std::uint64_t future = 0;       // rig: command answering a period the rig has not reached
+  std::uint64_t hellos = 0;       // PC: HELLOs sent; rig: valid HELLOs received
+  std::uint64_t send_failed = 0;  // sendto() errors (the frame is lost, the link goes on)
+  /// Everything received that was neither accepted nor a valid HELLO.
+  std::uint64_t rejected() const {
+    return crc_failed + malformed + duplicate + out_of_order + stale + wrong_rig + future;
+  }
   bool operator==(const LinkCounters&) const = default;
 };
 
@@ -158,6 +166,9 @@ class PcLink {
   struct Timing {
     double rtt_p50_ns, rtt_p99_ns, rtt_max_ns, jitter_p50_ns, jitter_p99_ns, jitter_max_ns;
     std::uint64_t samples;  // accepted measurements
+    // Additions: how many values each statistic is over (0: the figures are 0).
+    std::uint64_t rtt_samples;     // measurements with last_rtt_ns >= 0
+    std::uint64_t jitter_samples;  // inter-arrivals of consecutive seq (k-1, k)
   };
   Timing timing() const;
   int fd() const;
@@ -180,7 +191,8 @@ class RigLink {
   std::uint16_t port() const;
   /// A valid HELLO or COMMAND has given the PC's address.
   bool has_peer() const;
-  /// Waits up to `timeout` for a HELLO (to learn the peer).
+  /// Waits up to `timeout` for a HELLO (to learn the peer); true at once when
+  /// the peer is already known.
   bool wait_peer(std::chrono::milliseconds timeout);
   /// The period the last valid HELLO asked for (0: none or rig default).
   std::uint32_t requested_period_us() const;
@@ -231,14 +243,15 @@ class Watchdog {
 /// datagram sequence).
 struct RelayFaults {
   double loss = 0, duplicate = 0;
-  double reorder = 0;  // hold one datagram and send it after the next
+  double reorder = 0;  // hold one datagram and send it after the next (alone after 250 ms)
   double corrupt = 0;  // flip one byte
   std::uint64_t seed = 1;
 };
 
 /// A user-space UDP relay for tests and fault injection: listens on
-/// `listen_port` (127.0.0.1; 0 picks one), forwards rig->PC and PC->rig (it
-/// learns the PC from the first datagram, sends to the rig at `rig_host_port`).
+/// `listen_port` (all interfaces; 0 picks one), forwards rig->PC and PC->rig
+/// (it learns the PC from the datagrams on the listening port, the latest
+/// sender wins; sends to the rig at `rig_host_port` from a second socket).
 class FaultRelay {
  public:
   /// Runs a thread; the destructor stops it. Throws std::runtime_error naming
@@ -253,7 +266,12 @@ class FaultRelay {
   void set_faults(RelayFaults to_pc, RelayFaults to_rig);  // thread-safe
   void set_blackout(bool on);                              // drop everything both ways
   struct Counts {
-    std::uint64_t forwarded, dropped, duplicated, reordered, corrupted;
+    std::uint64_t forwarded = 0;   // distinct datagrams passed on (a duplicate pair is one)
+    std::uint64_t dropped = 0;     // lost on purpose (loss, blackout, no PC known yet)
+    std::uint64_t duplicated = 0;  // extra copies sent
+    std::uint64_t reordered = 0;   // held datagrams sent after the next one
+    std::uint64_t corrupted = 0;   // datagrams with one byte flipped
+    std::uint64_t send_failed = 0;  // addition: sendto() errors
   };
   /// Both directions together.
   Counts counts() const;
