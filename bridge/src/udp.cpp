@@ -6,6 +6,7 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -80,15 +81,13 @@ bool wait_readable(int fd, std::chrono::nanoseconds timeout) {
   using namespace std::chrono;
   const auto deadline = steady_clock::now() + timeout;
   for (;;) {
-    const auto left = deadline - steady_clock::now();
-    // poll() has millisecond resolution: round up so we never spin early.
-    int ms = left <= nanoseconds::zero()
-                 ? 0
-                 : static_cast<int>(duration_cast<milliseconds>(left + milliseconds(1) -
-                                                                nanoseconds(1))
-                                        .count());
+    // ppoll: nanosecond timeout (poll's milliseconds would overshoot a 1 ms
+    // period's deadline by up to a period).
+    const auto left = std::max(nanoseconds::zero(), deadline - steady_clock::now());
+    const auto s = duration_cast<seconds>(left);
+    timespec ts{static_cast<time_t>(s.count()), static_cast<long>((left - s).count())};
     pollfd p{fd, POLLIN, 0};
-    const int rc = ::poll(&p, 1, ms);
+    const int rc = ::ppoll(&p, 1, &ts, nullptr);
     if (rc > 0) return true;
     if (rc == 0) return false;
     if (errno != EINTR) return false;

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -643,4 +644,125 @@ TEST(FaultLoop, WatchdogTripsInABlackoutAndRecoversAfterIt) {
   EXPECT_GE(r.to_pc.dropped, 100u);  // measurements 100..199
   // The PC said HELLO in the dark (measurements stopped for >100 ms).
   EXPECT_GE(r.pc.hellos, 2u);
+}
+
+// ------------------------------------------------------------ the relay ----
+
+namespace {
+
+struct RelayRun {
+  qb::FaultRelay::Counts counts{};
+  std::vector<int> copies;         // per datagram index: how many arrived
+  std::vector<bool> corrupted;     // per index: arrived with a changed byte
+  std::uint64_t arrived = 0;
+};
+
+/// Sends `n` numbered datagrams PC -> rig through a relay, in chunks, each
+/// chunk only once the previous one is through (no socket buffer overflows
+/// however loaded the machine is).
+RelayRun relay_run(const qb::RelayFaults& to_rig, int n) {
+  Peer rig, pc;
+  qb::FaultRelay relay(0, "127.0.0.1:" + std::to_string(rig.port()), {}, to_rig);
+  RelayRun r;
+  r.copies.assign(n, 0);
+  r.corrupted.assign(n, false);
+  // The index three times (the middle one inverted): one flipped byte
+  // leaves two that agree.
+  auto datagram = [](std::uint64_t i) {
+    Bytes b(24);
+    for (int j = 0; j < 8; ++j) {
+      b[j] = static_cast<std::uint8_t>(i >> (8 * j));
+      b[8 + j] = static_cast<std::uint8_t>(~(i >> (8 * j)));
+      b[16 + j] = b[j];
+    }
+    return b;
+  };
+  auto index_of = [](const Bytes& b) {
+    std::uint64_t x = 0, y = 0, z = 0;
+    for (int j = 7; j >= 0; --j) {
+      x = (x << 8) | b[j];
+      y = (y << 8) | static_cast<std::uint8_t>(~b[8 + j]);
+      z = (z << 8) | b[16 + j];
+    }
+    return x == y || x == z ? x : y;
+  };
+  int sent = 0;
+  while (sent < n) {
+    for (int j = 0; j < 20 && sent < n; ++j) pc.send_to(datagram(sent++), relay.port());
+    const auto give_up = Clock::now() + 5s;
+    for (;;) {
+      const auto c = relay.counts_to_rig();
+      const bool relayed_all = c.forwarded + c.dropped == static_cast<std::uint64_t>(sent);
+      if (relayed_all && r.arrived == c.forwarded + c.duplicated) break;
+      if (Clock::now() > give_up) {
+        ADD_FAILURE() << "relay stalled after " << sent << " datagrams";
+        return r;
+      }
+      if (r.arrived == c.forwarded + c.duplicated) {  // nothing more on its way yet
+        std::this_thread::sleep_for(1ms);
+        continue;
+      }
+      const Bytes b = rig.recv();
+      if (b.size() != 24) {
+        ADD_FAILURE() << "datagram of " << b.size() << " bytes";
+        return r;
+      }
+      ++r.arrived;
+      const std::uint64_t idx = index_of(b);
+      if (idx >= static_cast<std::uint64_t>(n)) {
+        ADD_FAILURE() << "unknown datagram " << idx;
+        return r;
+      }
+      ++r.copies[idx];
+      if (b != datagram(idx)) r.corrupted[idx] = true;
+    }
+  }
+  r.counts = relay.counts_to_rig();
+  return r;
+}
+
+}  // namespace
+
+TEST(FaultRelay, FaultsFollowTheirProbabilitiesAndAreCountedExactly) {
+  const int n = 2000;
+  const RelayRun r = relay_run(faults(0.1, 0.1, 0, 0.1, 7), n);
+  int missing = 0, doubled = 0, corrupted = 0;
+  for (int i = 0; i < n; ++i) {
+    missing += r.copies[i] == 0;
+    doubled += r.copies[i] == 2;
+    corrupted += r.corrupted[i];
+    EXPECT_LE(r.copies[i], 2) << i;
+  }
+  EXPECT_EQ(static_cast<std::uint64_t>(missing), r.counts.dropped);
+  EXPECT_EQ(static_cast<std::uint64_t>(doubled), r.counts.duplicated);
+  EXPECT_EQ(static_cast<std::uint64_t>(corrupted), r.counts.corrupted);
+  EXPECT_EQ(r.counts.forwarded, static_cast<std::uint64_t>(n - missing));
+  // Binomial(2000, 0.1): mean 200, sd 13.4; 5 sd either side.
+  for (std::uint64_t v : {r.counts.dropped, r.counts.duplicated, r.counts.corrupted}) {
+    EXPECT_GT(v, 133u);
+    EXPECT_LT(v, 267u);
+  }
+}
+
+TEST(FaultRelay, TheSameSeedLosesTheSameDatagrams) {
+  const RelayRun a = relay_run(faults(0.2, 0, 0, 0, 99), 500);
+  const RelayRun b = relay_run(faults(0.2, 0, 0, 0, 99), 500);
+  const RelayRun c = relay_run(faults(0.2, 0, 0, 0, 100), 500);
+  EXPECT_EQ(a.copies, b.copies);
+  EXPECT_NE(a.copies, c.copies);
+  EXPECT_GT(a.counts.dropped, 0u);
+}
+
+TEST(FaultRelay, BlackoutDropsEverything) {
+  Peer rig, pc;
+  qb::FaultRelay relay(0, "127.0.0.1:" + std::to_string(rig.port()), {}, {});
+  relay.set_blackout(true);
+  for (int i = 0; i < 10; ++i) pc.send_to(Bytes{1, 2, 3}, relay.port());
+  const auto give_up = Clock::now() + 5s;
+  while (relay.counts().dropped < 10 && Clock::now() < give_up) std::this_thread::sleep_for(1ms);
+  EXPECT_EQ(relay.counts().dropped, 10u);
+  relay.set_blackout(false);
+  pc.send_to(Bytes{4, 5, 6}, relay.port());
+  EXPECT_EQ(rig.recv(), (Bytes{4, 5, 6}));
+  EXPECT_EQ(relay.counts().forwarded, 1u);
 }
