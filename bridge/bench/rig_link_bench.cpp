@@ -2,9 +2,12 @@
 //   encode/decode of a MEASUREMENT and a COMMAND, CRC-32 over a measurement
 //   frame's body, and the loopback round trip measurement k -> command k
 //   (single thread: sockets and kernel only; PC thread: plus a thread wake-up,
-//   as qcar-bridge and the emulator are separate processes).
+//   as qcar-bridge and the emulator are separate processes), how late a
+//   wait returns after its deadline, and a 1 kHz rig with the link's own round
+//   trip and jitter statistics (PcLink::timing()).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <atomic>
 #include <thread>
 
@@ -143,6 +146,69 @@ void BM_LoopbackRoundTripPcThread(benchmark::State& s) {
   s.counters["rtt_max_us"] = t.rtt_max_ns / 1e3;
 }
 BENCHMARK(BM_LoopbackRoundTripPcThread)->UseRealTime();
+
+/// How late wait_command returns after its deadline when no command comes
+/// (the rig's period would slip by this much).
+void BM_WaitCommandDeadlineOvershoot(benchmark::State& s) {
+  qb::RigLink rig("127.0.0.1:0", 1);
+  std::vector<double> late_us;
+  std::uint64_t k = 0;
+  for (auto _ : s) {
+    const auto deadline = Clock::now() + 500us;
+    benchmark::DoNotOptimize(rig.wait_command(++k, deadline));
+    late_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - deadline).count());
+  }
+  std::sort(late_us.begin(), late_us.end());
+  s.counters["late_p50_us"] = late_us[late_us.size() / 2];
+  s.counters["late_p99_us"] = late_us[late_us.size() * 99 / 100];
+}
+BENCHMARK(BM_WaitCommandDeadlineOvershoot)->UseRealTime()->Iterations(2000);
+
+/// A 1 kHz rig (deadline = end of the period) and a PC thread answering:
+/// 2000 periods; the link's own round trip and jitter statistics.
+void BM_Link1kHz(benchmark::State& s) {
+  for (auto _ : s) {
+    qb::RigLink rig("127.0.0.1:0", 1);
+    qb::PcLink pc("127.0.0.1:" + std::to_string(rig.port()), 1, 1000);
+    std::atomic<bool> stop{false};
+    std::thread pc_thread([&] {
+      while (!stop)
+        if (auto m = pc.wait_measurement(20ms)) pc.send_command(answer(*m));
+    });
+    if (!rig.wait_peer(2000ms)) {
+      stop = true;
+      pc_thread.join();
+      s.SkipWithError("no HELLO");
+      return;
+    }
+    qb::Watchdog wd(10);
+    std::uint64_t missed = 0;
+    auto deadline = Clock::now();
+    for (std::uint64_t k = 1; k <= 2000; ++k) {
+      deadline += 1ms;
+      qb::MeasurementFrame m = sample(k);
+      m.rig_time_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          Clock::now().time_since_epoch()).count();
+      rig.send_measurement(m);
+      const bool ok = rig.wait_command(k, deadline).has_value();
+      missed += !ok;
+      wd.update(ok);
+      std::this_thread::sleep_until(deadline);
+    }
+    stop = true;
+    pc_thread.join();
+    const auto t = pc.timing();
+    s.counters["missed"] = static_cast<double>(missed);
+    s.counters["wd_trips"] = static_cast<double>(wd.trips());
+    s.counters["rtt_p50_us"] = t.rtt_p50_ns / 1e3;
+    s.counters["rtt_p99_us"] = t.rtt_p99_ns / 1e3;
+    s.counters["rtt_max_us"] = t.rtt_max_ns / 1e3;
+    s.counters["jit_p50_us"] = t.jitter_p50_ns / 1e3;
+    s.counters["jit_p99_us"] = t.jitter_p99_ns / 1e3;
+    s.counters["jit_max_us"] = t.jitter_max_ns / 1e3;
+  }
+}
+BENCHMARK(BM_Link1kHz)->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
