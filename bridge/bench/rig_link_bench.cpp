@@ -6,6 +6,7 @@
 //   wait returns after its deadline, and a 1 kHz rig with the link's own round
 //   trip and jitter statistics (PcLink::timing()).
 #include <benchmark/benchmark.h>
+#include <sys/prctl.h>
 
 #include <algorithm>
 #include <atomic>
@@ -148,8 +149,11 @@ void BM_LoopbackRoundTripPcThread(benchmark::State& s) {
 BENCHMARK(BM_LoopbackRoundTripPcThread)->UseRealTime();
 
 /// How late wait_command returns after its deadline when no command comes
-/// (the rig's period would slip by this much).
+/// (the rig's period would slip by this much); arg 1: timer slack 1 ns
+/// instead of Linux's default 50 us.
 void BM_WaitCommandDeadlineOvershoot(benchmark::State& s) {
+  const unsigned long slack = static_cast<unsigned long>(::prctl(PR_GET_TIMERSLACK));
+  if (s.range(0) == 1) ::prctl(PR_SET_TIMERSLACK, 1UL);
   qb::RigLink rig("127.0.0.1:0", 1);
   std::vector<double> late_us;
   std::uint64_t k = 0;
@@ -161,8 +165,9 @@ void BM_WaitCommandDeadlineOvershoot(benchmark::State& s) {
   std::sort(late_us.begin(), late_us.end());
   s.counters["late_p50_us"] = late_us[late_us.size() / 2];
   s.counters["late_p99_us"] = late_us[late_us.size() * 99 / 100];
+  ::prctl(PR_SET_TIMERSLACK, slack);
 }
-BENCHMARK(BM_WaitCommandDeadlineOvershoot)->UseRealTime()->Iterations(2000);
+BENCHMARK(BM_WaitCommandDeadlineOvershoot)->Arg(0)->Arg(1)->UseRealTime()->Iterations(2000);
 
 /// A 1 kHz rig (deadline = end of the period) and a PC thread answering:
 /// 2000 periods; the link's own round trip and jitter statistics.
