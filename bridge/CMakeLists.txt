@@ -27,3 +27,6 @@ endif()
 # Encode/decode and loopback round trip (prints figures; not a test).
 add_executable(rig_link_bench bench/rig_link_bench.cpp)
 target_link_libraries(rig_link_bench PRIVATE qcar::bridge benchmark::benchmark Threads::Threads)
+
+# qcar-bridge and qcar-rig-emulator (the processes on either end of the link).
+add_subdirectory(app)

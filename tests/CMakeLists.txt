@@ -15,3 +15,13 @@ include(GoogleTest)
 # Timing-sensitive (real processes, liveliness leases on 2 shared cores):
 # run alone, never beside the CPU-heavy diagnosis tests.
 gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# The hardware bridge and the rig emulator end to end (issue 10).
+add_executable(bridge_test bridge_test.cpp)
+target_link_libraries(bridge_test PRIVATE
+  qcar::idl qcar::sim qcar::bridge qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(bridge_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(bridge_test qcar qcar-plant qcar-road qcar-controller qcar-bridge qcar-rig-emulator qcar-recorder)
+gtest_discover_tests(bridge_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

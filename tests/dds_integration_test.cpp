@@ -273,26 +273,34 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   // Takeover: the last command from A and the first from B are at most two seqs apart
   // (no gap of more than one control period).
   EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
-  const long a1 = first_row_with(ctl, 1, b0);
-  ASSERT_GT(a1, b0) << "controller A never took back over after B was killed";
-  // The last row B drove, then A again within the lease (250 ms: participant and
-  // writer liveliness; Fast DDS 2.9 hands an instance over when the dead writer's
-  // participant lease expires) + one announcement (50 ms) + slack.
+  // B's death: the last row B drove. The plant follows the strongest
+  // controller whose answer to THIS period came in time (issue 11 item 4),
+  // so A answers the very next periods - no lease to wait for, no fallback.
+  long b_last = static_cast<long>(ctl.size()) - 1;
+  while (b_last > b0 && ctl[b_last] != 2.0) --b_last;
+  const long a1 = first_row_with(ctl, 1, b_last);
+  ASSERT_GT(a1, b_last) << "controller A never took back over after B was killed";
   const auto& on_time = d.col("on_time");
-  long b_last = a1 - 1;
-  while (b_last > b0 && !(ctl[b_last] == 2 && on_time[b_last] == 1)) --b_last;
-  EXPECT_LE(static_cast<double>(a1 - b_last), (0.250 + 0.050 + 0.060) * rate)
-      << "failover took " << (a1 - b_last) << " periods";
+  const auto& fallback = d.col("fallback");
+  long a1_on_time = a1;
+  while (a1_on_time < static_cast<long>(ctl.size()) && !(ctl[a1_on_time] == 1.0 && on_time[a1_on_time] == 1.0))
+    ++a1_on_time;
+  EXPECT_LE(a1_on_time - b_last, 3) << "failover took " << (a1_on_time - b_last) << " periods";
   std::printf("takeover: last A seq %.0f, first B seq %.0f; failover: %ld periods (%.0f ms)\n", seq[b0 - 1], seq[b0],
-              a1 - b_last, 1000.0 * static_cast<double>(a1 - b_last) / rate);
-  // No flapping: B drove every period from its takeover to its death.
+              a1_on_time - b_last, 1000.0 * static_cast<double>(a1_on_time - b_last) / rate);
+  // While B lived, every period was driven by B, or - where B's answer missed
+  // the budget - by A's answer to the same period: never a fallback, never a
+  // held command while a standby answered.
   long others = 0, first_other = -1;
   for (long k = b0; k <= b_last; ++k)
-    if (ctl[k] != 2.0 && others++ == 0) first_other = k;
-  EXPECT_EQ(others, 0) << "rows not driven by B while it owned the rig, first at " << first_other << ": controller "
-                       << (first_other >= 0 ? ctl[first_other] : -1.0);
-  // Only A drives after the failover.
-  EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
+    if (ctl[k] != 2.0 && !(ctl[k] == 1.0 && on_time[k] == 1.0) && others++ == 0) first_other = k;
+  EXPECT_EQ(others, 0) << "rows neither driven by B nor by A's answer in time while B lived, first at " << first_other
+                       << ": controller " << (first_other >= 0 ? ctl[first_other] : -1.0);
+  long fallbacks = 0;
+  for (long k = a0; k < static_cast<long>(fallback.size()); ++k) fallbacks += fallback[k] != 0.0;
+  EXPECT_EQ(fallbacks, 0) << "fallback periods while a controller answered";
+  // Only A drives after B's death.
+  EXPECT_EQ(first_row_with(ctl, 2, b_last + 1), -1);
 }
 
 // No live controller: the plant falls back to ua = 0 (valve at null) and

@@ -505,6 +505,15 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     auto last_sample = Clock::now();
     auto last_msg_time = Clock::now();
     while (!lp->done() && !idl::g_stop) {
+      if (lp->waiting_road()) {  // lockstep: road sample k+1 is late; the road was told where we are
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          lp->tick(now_s());
+        }
+        if (lp->waiting_road()) road_r.wait(std::chrono::milliseconds(20));
+        publish_status();
+        continue;
+      }
       const auto s = pusher->wait_sample(std::chrono::milliseconds(50));
       if (!s) {
         if (Clock::now() - last_sample > std::chrono::seconds(2) && Clock::now() - last_msg_time > std::chrono::seconds(5)) {

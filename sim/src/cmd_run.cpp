@@ -120,6 +120,9 @@ std::string tail(const std::string& path, std::size_t lines = 15) {
   return out;
 }
 
+struct Child;
+void plant_args_add_link(Child& bridge, const std::string& host_port);
+
 struct Child {
   std::string role;
   std::string log;
@@ -129,6 +132,10 @@ struct Child {
   idl::Process proc;
   bool started = false, expected_end = false;
 };
+
+void plant_args_add_link(Child& bridge, const std::string& host_port) {
+  bridge.args.insert(bridge.args.end(), {"--rig-link", host_port});
+}
 
 void run_scenario(const RunOptions& ro) {
   Scenario sc;
@@ -198,15 +205,18 @@ void run_scenario(const RunOptions& ro) {
     c.stop = cs.stop;
     children.push_back(std::move(c));
   }
+  const bool bridged = sc.backend == "bridge";
+  const bool emulated = bridged && sc.bridge.rig == "emulator";
   {
+    // The rig node: qcar-plant (the simulated rig) or qcar-bridge (a rig
+    // behind the UDP rig link: the same topics and QoS).
     Child p;
-    p.role = "plant";
-    p.binary = idl::find_binary("qcar-plant");
+    p.role = bridged ? "bridge" : "plant";
+    p.binary = idl::find_binary(bridged ? "qcar-bridge" : "qcar-plant");
     p.args = common;
     p.args.insert(p.args.end(), {"--mode", plant::to_string(sc.mode), "--duration", fmt::format("{}", duration),
-                                 "--out", signals, "--summary", plant_summary});
-    if (!lockstep) p.args.push_back("--realtime");
-    if (sc.timing == "realtime_reliable") p.args.push_back("--reliable");
+                                 "--out", signals, "--summary", plant_summary, "--timing", sc.timing});
+    if (bridged && !emulated) p.args.insert(p.args.end(), {"--rig-link", sc.bridge.rig});
     children.push_back(std::move(p));
   }
   for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
@@ -235,6 +245,42 @@ void run_scenario(const RunOptions& ro) {
     }
     if (sc.record.chunk_ms > 0) rec.args.insert(rec.args.end(), {"--chunk-ms", fmt::format("{}", sc.record.chunk_ms)});
   }
+
+  // The rig emulator (bridge to "emulator"): like the recorder, started first
+  // and stopped last; the bridge is told its port once it listens.
+  Child emu;
+  const std::string emu_port_file = (dir / "emulator.port").string();
+  if (emulated) {
+    emu.role = "rig-emulator";
+    emu.binary = idl::find_binary("qcar-rig-emulator");
+    emu.log = (dir / "rig-emulator.log").string();
+    std::error_code ec;
+    fs::remove(emu_port_file, ec);
+    emu.args = {"--bind", "127.0.0.1:0", "--port-file", emu_port_file, "--mode", plant::to_string(sc.mode),
+                "--rate", fmt::format("{}", rate), "--timing", lockstep ? "lockstep" : "realtime",
+                "--preset", sc.preset, "--noise", fmt::format("{}", sc.bridge.noise), "--noise-seed",
+                std::to_string(sc.bridge.noise_seed), "--watchdog", std::to_string(sc.bridge.watchdog),
+                "--summary", (dir / "rig-emulator-summary.json").string()};
+    const std::string emu_params = !sc.bridge.params.empty() ? sc.bridge.params : sc.params_file;
+    if (!emu_params.empty()) emu.args.insert(emu.args.end(), {"--params", emu_params});
+  }
+  auto start_emulator = [&]() -> std::string {
+    emu.proc = idl::Process(emu.binary, emu.args, emu.log);
+    emu.started = true;
+    const auto end = Clock::now() + std::chrono::seconds(10);
+    for (;;) {
+      std::ifstream f(emu_port_file);
+      std::string port;
+      if (f >> port) {
+        plant_args_add_link(children.back(), "127.0.0.1:" + port);
+        return {};
+      }
+      if (!emu.proc.running())
+        return fmt::format("qcar-rig-emulator exited with code {} before it listened", emu.proc.exit_code().value_or(-1));
+      if (Clock::now() > end) return "qcar-rig-emulator did not listen within 10 s";
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
 
   fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
              sc.origin, plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport,
@@ -290,6 +336,12 @@ void run_scenario(const RunOptions& ro) {
     }
   };
 
+  auto stop_emulator = [&] {
+    if (!emu.started || !emu.proc.running()) return;
+    emu.proc.signal(SIGTERM);
+    if (!emu.proc.wait(std::chrono::seconds(3))) emu.proc.stop(std::chrono::milliseconds(0));
+  };
+
   std::string failure;
   int plant_code = -1;
   try {
@@ -297,6 +349,7 @@ void run_scenario(const RunOptions& ro) {
       start(rec);
       failure = wait_recorder_ready();
     }
+    if (failure.empty() && emulated) failure = start_emulator();
     if (failure.empty())
       for (auto& c : children)
         if (c.start <= 0) start(c);
@@ -322,7 +375,7 @@ void run_scenario(const RunOptions& ro) {
       }
       if (!plant.proc.running()) {
         plant_code = plant.proc.exit_code().value_or(-1);
-        if (plant_code != 0) failure = fmt::format("qcar-plant exited with code {}", plant_code);
+        if (plant_code != 0) failure = fmt::format("qcar-{} exited with code {}", plant.role, plant_code);
         break;
       }
       for (auto& c : children)
@@ -348,15 +401,19 @@ void run_scenario(const RunOptions& ro) {
         c.proc.wait(std::max(left, std::chrono::milliseconds(0)));
       }
     stop_all();
+    stop_emulator();
     stop_recorder();
   } catch (...) {
     stop_all();
+    stop_emulator();
     stop_recorder();
     throw;
   }
   const double wall = elapsed();
   if (failure.empty() && !rec_failure.empty()) failure = rec_failure;
   if (!failure.empty()) {
+    if (emu.started && fs::exists(emu.log))
+      fmt::print(stderr, "qcar run: rig-emulator log ({}):\n{}", emu.log, tail(emu.log));
     if (rec.started && fs::exists(rec.log) && rec.proc.exit_code().value_or(0) != 0)
       fmt::print(stderr, "qcar run: recorder log ({}):\n{}", rec.log, tail(rec.log));
     for (auto& c : children)
@@ -395,7 +452,8 @@ void run_scenario(const RunOptions& ro) {
   j["scenario"] = {{"name", sc.name}, {"origin", sc.origin}, {"mode", plant::to_string(sc.mode)},
                    {"road", sc.road.to_string()}, {"timing", sc.timing}, {"transport", sc.transport},
                    {"duration_s", duration}, {"control_rate_hz", rate}, {"controllers", sc.controllers.size()},
-                   {"domain", domain}};
+                   {"domain", domain}, {"backend", sc.backend}};
+  if (bridged) j["scenario"]["rig"] = sc.bridge.rig;
   j["response"] = to_json(m);
   j["plant"] = counters;
   j["wall_time_s"] = wall;
@@ -435,8 +493,9 @@ void run_scenario(const RunOptions& ro) {
   if (ro.json) {
     std::cout << j.dump(2) << "\n";
   } else {
-    fmt::print("qcar run: {} s of {} rig, road {}, {} controller(s), {} over {} (domain {})\n", duration,
-               plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport, domain);
+    fmt::print("qcar run: {} s of {} rig{}, road {}, {} controller(s), {} over {} (domain {})\n", duration,
+               plant::to_string(sc.mode), bridged ? fmt::format(" (bridge to {})", sc.bridge.rig) : std::string(),
+               sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport, domain);
     fmt::print("  body acceleration   peak {:+.4f} / {:+.4f} m/s^2, RMS {:.4f} m/s^2\n", m.ab_max, m.ab_min, m.ab_rms);
     fmt::print("  suspension travel   peak {:+.5f} / {:+.5f} m,     RMS {:.5f} m\n", m.susp_max, m.susp_min,
                m.susp_rms);
@@ -448,6 +507,13 @@ void run_scenario(const RunOptions& ro) {
                counters.value("fallback_periods", 0), counters.value("rejected_samples", 0));
     fmt::print("  timing              {} periods, plant loop {:.3f} s ({:.0f} steps/s), wall {:.3f} s\n",
                counters.value("periods", 0), counters.value("wall_s", 0.0), counters.value("steps_per_s", 0.0), wall);
+    if (counters.contains("link")) {
+      const auto& l = counters["link"];
+      fmt::print("  rig link            {}: {} frames accepted, {} rejected, round trip p50 {:.0f} us p99 {:.0f} us, "
+                 "jitter p99 {:.0f} us, watchdog trips {}\n",
+                 l.value("rig", std::string()), l.value("accepted", 0), l.value("rejected", 0), l.value("rtt_p50_us", 0.0),
+                 l.value("rtt_p99_us", 0.0), l.value("jitter_p99_us", 0.0), l.value("watchdog_trips", 0));
+    }
     if (recsum) {
       fmt::print("  recording           {}: {} messages, {} bytes\n", recsum->file, recsum->messages, recsum->bytes);
       for (const auto& [name, t] : recsum->topics)

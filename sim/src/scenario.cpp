@@ -80,7 +80,38 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
   }
   Scenario sc;
   sc.origin = origin;
-  check_keys(root, {"run", "road", "controller", "record"}, "", origin);
+  check_keys(root, {"run", "road", "controller", "record", "plant", "bridge"}, "", origin);
+  if (root.contains("plant")) {
+    const auto& plant = root.at("plant");
+    if (!plant.is_table()) fail(origin, "plant", "must be a table");
+    check_keys(plant, {"backend"}, "plant.", origin);
+    if (plant.contains("backend")) sc.backend = one_of(plant.at("backend"), "plant.backend", origin, {"sim", "bridge"});
+  }
+  if (root.contains("bridge")) {
+    const auto& b = root.at("bridge");
+    if (!b.is_table()) fail(origin, "bridge", "must be a table");
+    check_keys(b, {"rig", "params", "noise", "noise_seed", "watchdog"}, "bridge.", origin);
+    for (const auto& [k, v] : b.as_table()) {
+      const std::string key = "bridge." + k;
+      if (k == "rig") {
+        sc.bridge.rig = string(v, key, origin);
+        const auto colon = sc.bridge.rig.rfind(':');
+        if (sc.bridge.rig != "emulator" && (colon == std::string::npos || colon == 0 || colon + 1 == sc.bridge.rig.size()))
+          fail(origin, key, fmt::format("'{}' is neither \"emulator\" nor HOST:PORT", sc.bridge.rig));
+      } else if (k == "params") {
+        sc.bridge.params = string(v, key, origin);
+      } else if (k == "noise") {
+        sc.bridge.noise = non_negative(v, key, origin, false);
+      } else if (k == "noise_seed") {
+        if (!v.is_integer() || v.as_integer() < 0) fail(origin, key, "must be a non-negative integer");
+        sc.bridge.noise_seed = static_cast<std::uint64_t>(v.as_integer());
+      } else if (k == "watchdog") {
+        if (!v.is_integer() || v.as_integer() < 1 || v.as_integer() > 100000) fail(origin, key, "must be an integer in [1, 100000]");
+        sc.bridge.watchdog = static_cast<std::uint32_t>(v.as_integer());
+      }
+    }
+    if (sc.backend != "bridge") fail(origin, "bridge", "needs [plant] backend = \"bridge\"");
+  }
   bool controllers_given = false;
   if (root.contains("run")) {
     const auto& run = root.at("run");
@@ -180,6 +211,8 @@ Scenario load_scenario_file(const std::string& path) {
   Scenario sc = parse_scenario(ss.str(), path);
   if (!sc.params_file.empty() && std::filesystem::path(sc.params_file).is_relative())
     sc.params_file = (std::filesystem::path(path).parent_path() / sc.params_file).string();
+  if (!sc.bridge.params.empty() && std::filesystem::path(sc.bridge.params).is_relative())
+    sc.bridge.params = (std::filesystem::path(path).parent_path() / sc.bridge.params).string();
   return sc;
 }
 

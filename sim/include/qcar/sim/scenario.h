@@ -6,6 +6,8 @@
 //            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s]
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
 //   [[controller]]  law = "pa"|"passive", strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
+//   [plant]  backend = "sim" | "bridge"
+//   [bridge] rig = "emulator" | "HOST:PORT", params (the emulator's file), noise [m], noise_seed, watchdog [periods]
 //   [record] file (.mcap; relative to --out DIR, else to the working directory; default run.mcap),
 //            topics = ["qcar/measurement", ...] (default: every qcar topic), chunk_ms [ms] (default 100)
 //            The table's presence turns recording on (qcar-recorder, started before the others).
@@ -43,6 +45,16 @@ struct RecordSpec {
   double chunk_ms = 0;              ///< <= 0: the recorder's default (100 ms)
 };
 
+/// [plant] backend = "bridge": qcar-bridge in qcar-plant's place, facing a
+/// rig over the UDP rig link (docs/rig-link.md); [bridge] says which rig.
+struct BridgeSpec {
+  std::string rig = "emulator";  ///< "emulator" (qcar-rig-emulator, started by qcar run) or "HOST:PORT" (a real rig)
+  std::string params;            ///< the emulator's parameter file ([effects]: what the rig has that the model lacks)
+  double noise = 0;              ///< the emulator's sensor noise [m] (standard deviation on xr, xb, xw)
+  std::uint64_t noise_seed = 1;
+  std::uint32_t watchdog = 10;   ///< the emulator's watchdog [periods]
+};
+
 /// The topics qcar-recorder can record (the values [record].topics accepts).
 const std::vector<std::string>& recordable_topics();
 
@@ -60,6 +72,8 @@ struct Scenario {
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;
+  std::string backend = "sim";  ///< [plant] backend: "sim" (qcar-plant) | "bridge" (qcar-bridge)
+  BridgeSpec bridge;
 };
 
 /// The built-in default: active rig, PA controller, the step road, lockstep.
