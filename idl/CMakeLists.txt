@@ -21,6 +21,7 @@ add_library(qcar_idl
   src/shm.cpp
   src/validate.cpp
   src/launch.cpp
+  src/topics.cpp
   ${QCAR_IDL_GEN})
 add_library(qcar::idl ALIAS qcar_idl)
 target_include_directories(qcar_idl PUBLIC
@@ -31,12 +32,22 @@ target_compile_definitions(qcar_idl PRIVATE QCAR_DATA_DIR="${QCAR_DATA_DIR}")
 # fastddsgen's generated code is not -Wpedantic clean; keep our warnings for ours.
 set_source_files_properties(${QCAR_IDL_GEN} PROPERTIES COMPILE_OPTIONS "-Wno-unused-parameter;-Wno-pedantic")
 
+# The node skeleton (include/qcar/idl/node.h): every executable's common
+# options, exit codes, stop handlers and profile loading.
+add_library(qcar_node src/node.cpp)
+add_library(qcar::node ALIAS qcar_node)
+target_link_libraries(qcar_node PUBLIC qcar::idl CLI11::CLI11)
+
 configure_file(qcar_profiles.xml "${QCAR_DATA_DIR}/qcar_profiles.xml" COPYONLY)
 
 if(BUILD_TESTING)
   add_executable(idl_test test/idl_test.cpp)
   target_link_libraries(idl_test PRIVATE qcar::idl GTest::gtest_main)
   target_compile_definitions(idl_test PRIVATE QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+  add_executable(node_test test/node_test.cpp)
+  target_link_libraries(node_test PRIVATE qcar::node GTest::gtest_main)
+  target_compile_definitions(node_test PRIVATE QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
   include(GoogleTest)
+  gtest_discover_tests(node_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE)
   gtest_discover_tests(idl_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 RUN_SERIAL TRUE)
 endif()

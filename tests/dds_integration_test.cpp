@@ -245,7 +245,7 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   TempDir dir;
   const int domain = qi::private_domain(61);
   const double rate = 250;
-  const auto rt = std::vector<std::string>{"--qos", "realtime", "--rate", "250"};
+  const auto rt = std::vector<std::string>{"--timing", "realtime", "--rate", "250"};
   qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
   qi::Process a(bin("qcar-controller"), common(domain) + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 dir / "a.log");
@@ -303,7 +303,7 @@ TEST(Fallback, NoControllerMeansNullCommandAndStatusSaysSo) {
   qi::load_profiles(QCAR_PROFILES_FILE);
   qi::Participant watcher(domain, qi::Transport::Shm, "fallback_test");
   auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
-  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  const auto rt = std::vector<std::string>{"--timing", "realtime"};
   qi::Process road(bin("qcar-road"), common(domain) + rt, dir / "road.log");
   qi::Process plant(bin("qcar-plant"),
                     common(domain) + std::vector<std::string>{"--realtime", "--duration", "3", "--out", dir / "sig.csv"},

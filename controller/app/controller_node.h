@@ -6,7 +6,7 @@
 // The law is the same object `qcar simulate` calls; the node only converts
 // the message to plant::Sensors and calls sim::to_measurement, the shared
 // per-period function. It does not know whether the plant runs in lockstep
-// or in real time; the QoS set given (--qos) only has to match the plant's.
+// or in real time; the timing mode given (--timing) only has to match the plant's.
 // Several controllers may run at once: the command topic has EXCLUSIVE
 // ownership and the plant follows the strongest live one (--strength).
 #include <cstdint>

@@ -1,5 +1,7 @@
 #include "recorder_node.h"
 
+#include "qcar/idl/topics.h"
+
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/core/status/BaseStatus.hpp>
@@ -157,25 +159,9 @@ struct Tap : TapBase {
   }
 };
 
-struct TopicSpec {
-  const char* topic;
-  const char* key;    // profile topic key of the timing's set, or nullptr:
-  const char* fixed;  // the profile "<fixed>.r" (the same in every set)
-};
-constexpr TopicSpec kTopics[] = {{idl::topic::road, "road", nullptr},
-                                 {idl::topic::measurement, "measurement", nullptr},
-                                 {idl::topic::command, "command", nullptr},
-                                 {idl::topic::state, "state", nullptr},
-                                 {idl::topic::status, nullptr, "qcar.status"},
-                                 {idl::topic::progress, nullptr, "qcar.progress"}};
-
 }  // namespace
 
-std::vector<std::string> known_topics() {
-  std::vector<std::string> v;
-  for (const auto& t : kTopics) v.emplace_back(t.topic);
-  return v;
-}
+std::vector<std::string> known_topics() { return idl::topic_names(); }
 
 struct RecorderNode::Impl {
   RecorderOptions o;
@@ -216,11 +202,7 @@ struct RecorderNode::Impl {
   void create_readers() {
     if (!sub) throw idl::DdsError("qcar-recorder: create_subscriber failed");
     if (!pub) throw idl::DdsError("qcar-recorder: create_publisher failed");
-    for (const auto& t : o.topics) {
-      const auto k = known_topics();
-      if (std::find(k.begin(), k.end(), t) == k.end())
-        throw std::invalid_argument(fmt::format("qcar-recorder: unknown topic '{}' (known: {})", t, fmt::join(k, ", ")));
-    }
+    for (const auto& t : o.topics) (void)idl::topic_info(t);  // std::invalid_argument naming the known ones
     const std::string idl_text = qcar_idl_text();
     const mc::ByteSpan idl_bytes(reinterpret_cast<const std::uint8_t*>(idl_text.data()), idl_text.size());
     std::map<std::string, std::uint16_t> schemas;
@@ -234,31 +216,14 @@ struct RecorderNode::Impl {
     };
     const auto set = idl::profile_set(o.timing);
     const std::int32_t depth = o.history_depth;
-    for (const auto& spec : kTopics) {
-      if (!wanted(spec.topic)) continue;
-      const std::string profile =
-          spec.key ? idl::endpoint_profile(set, spec.key, false, o.transport) : std::string(spec.fixed) + ".r";
-      const std::string wprofile =
-          spec.key ? idl::endpoint_profile(set, spec.key, true, o.transport) : std::string(spec.fixed) + ".w";
-      const std::string topic = spec.topic;
-      if (topic == idl::topic::road)
-        taps.push_back(std::make_unique<Tap<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::RoadSample")));
-      else if (topic == idl::topic::measurement)
-        taps.push_back(std::make_unique<Tap<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Measurement")));
-      else if (topic == idl::topic::command)
-        taps.push_back(std::make_unique<Tap<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::ActuatorCommand")));
-      else if (topic == idl::topic::state)
-        taps.push_back(std::make_unique<Tap<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::PlantState")));
-      else if (topic == idl::topic::progress)
-        taps.push_back(std::make_unique<Tap<qcar::msg::Progress, qcar::msg::ProgressPubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Progress")));
-      else
-        taps.push_back(std::make_unique<Tap<qcar::msg::Status, qcar::msg::StatusPubSubType>>(
-            participant, sub, pub, topic, profile, wprofile, depth, writer, schema("qcar::msg::Status")));
+    for (const auto& spec : idl::topics()) {
+      if (!wanted(spec.name)) continue;
+      const std::string profile = idl::topic_profile(spec, set, false, o.transport);
+      const std::string wprofile = idl::topic_profile(spec, set, true, o.transport);
+      idl::visit_topic_type(spec, [&]<class T, class PS>() {
+        taps.push_back(std::make_unique<Tap<T, PS>>(participant, sub, pub, spec.name, profile, wprofile, depth, writer,
+                                                    schema(spec.type)));
+      });
     }
     for (auto& t : taps) {
       auto& cond = t->reader()->get_statuscondition();
@@ -312,6 +277,9 @@ RecorderResult RecorderNode::run() {
   res.wall_s = elapsed();
   losses["wall_s"] = fmt::format("{:.3f}", res.wall_s);
   im.writer.add_metadata("qcar.recorder", losses);
+  if (!im.o.provenance.empty()) {
+    im.writer.add_metadata("qcar.provenance", im.o.provenance);
+  }
   im.writer.close();
   res.bytes = im.writer.stats().bytes_written;
   return res;

@@ -36,6 +36,7 @@ struct RecorderOptions {
   std::string name = "recorder";
   std::int32_t history_depth = 8192;    ///< reader history per instance (>= 0.8 s at 10 kHz)
   int batch_us = 0;                     ///< after a wake-up, wait this long before draining (fewer wake-ups)
+  std::map<std::string, std::string> provenance;  ///< written as the "qcar.provenance" metadata record (if any)
 };
 
 struct TopicCounters {
@@ -71,7 +72,8 @@ class RecorderNode {
   Impl* impl_;
 };
 
-/// Every qcar topic the recorder knows: "qcar/road", ... (for --topics).
+/// Every qcar topic the recorder knows: "qcar/road", ... (for --topics; the
+/// topic registry, qcar/idl/topics.h).
 std::vector<std::string> known_topics();
 
 }  // namespace qcar::recorder_app

@@ -2,6 +2,8 @@
 
 #include "recorder_node.h"  // qcar_idl_text()
 
+#include "qcar/idl/topics.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <chrono>
@@ -60,40 +62,10 @@ struct Out : OutBase {
   }
 };
 
-struct Known {
-  const char* type;
-  const char* key;    // profile topic key of the timing's set, or nullptr:
-  const char* fixed;  // the profile "<fixed>.w" (the same in every set)
-};
-const Known* known(const std::string& type) {
-  static const Known k[] = {{"qcar::msg::RoadSample", "road", nullptr},
-                            {"qcar::msg::Measurement", "measurement", nullptr},
-                            {"qcar::msg::ActuatorCommand", "command", nullptr},
-                            {"qcar::msg::PlantState", "state", nullptr},
-                            {"qcar::msg::Status", nullptr, "qcar.status"},
-                            {"qcar::msg::Progress", nullptr, "qcar.progress"}};
-  for (const auto& e : k)
-    if (type == e.type) return &e;
-  return nullptr;
-}
-
-std::unique_ptr<OutBase> make_out(idl::Participant& p, const std::string& type, const std::string& topic,
-                                  const std::string& profile) {
-  using namespace qcar::msg;
-  if (type == "qcar::msg::RoadSample") return std::make_unique<Out<RoadSample, RoadSamplePubSubType>>(p, topic, profile);
-  if (type == "qcar::msg::Measurement")
-    return std::make_unique<Out<Measurement, MeasurementPubSubType>>(p, topic, profile);
-  if (type == "qcar::msg::ActuatorCommand")
-    return std::make_unique<Out<ActuatorCommand, ActuatorCommandPubSubType>>(p, topic, profile);
-  if (type == "qcar::msg::PlantState") return std::make_unique<Out<PlantState, PlantStatePubSubType>>(p, topic, profile);
-  if (type == "qcar::msg::Progress") return std::make_unique<Out<Progress, ProgressPubSubType>>(p, topic, profile);
-  return std::make_unique<Out<Status, StatusPubSubType>>(p, topic, profile);
-}
-
 }  // namespace
 
 ReplayResult replay(const ReplayOptions& o) {
-  if (!(o.rate > 0)) throw std::invalid_argument(fmt::format("qcar-replay: --rate {} must be > 0", o.rate));
+  if (!(o.speed > 0)) throw std::invalid_argument(fmt::format("qcar-replay: --speed {} must be > 0", o.speed));
   const auto bytes = mc::load_file(o.file);
   const auto f = mc::read_all(bytes, o.file);  // bad input: McapError naming the offset
   if (f.scan.truncated) std::fprintf(stderr, "qcar-replay: note: %s\n", f.scan.truncation.c_str());
@@ -113,7 +85,7 @@ ReplayResult replay(const ReplayOptions& o) {
     if (sit == f.schemas.end() || ch.message_encoding != "cdr" || sit->second.encoding != "omgidl")
       throw std::invalid_argument(fmt::format("qcar-replay: {}: topic '{}' is not cdr with an omgidl schema", o.file,
                                               ch.topic));
-    const auto* k = known(sit->second.name);
+    const auto* k = idl::find_topic_by_type(sit->second.name);
     if (!k)
       throw std::invalid_argument(fmt::format("qcar-replay: {}: topic '{}' has type '{}', not a qcar type", o.file,
                                               ch.topic, sit->second.name));
@@ -129,9 +101,10 @@ ReplayResult replay(const ReplayOptions& o) {
       throw std::invalid_argument(fmt::format("qcar-replay: {}: the recorded schema of {} differs from this build's "
                                               "type; replay with the qcar version that recorded it",
                                               o.file, sit->second.name));
-    const std::string profile =
-        k->key ? idl::endpoint_profile(set, k->key, true, o.transport) : std::string(k->fixed) + ".w";
-    outs.emplace(id, make_out(participant, sit->second.name, ch.topic, profile));
+    const std::string profile = idl::topic_profile(*k, set, true, o.transport);
+    outs.emplace(id, idl::visit_topic_type(*k, [&]<class T, class PS>() -> std::unique_ptr<OutBase> {
+                   return std::make_unique<Out<T, PS>>(participant, ch.topic, profile);
+                 }));
   }
   if (outs.empty()) throw std::invalid_argument(fmt::format("qcar-replay: {}: nothing to replay", o.file));
   if (o.wait_readers > 0)
@@ -163,7 +136,7 @@ ReplayResult replay(const ReplayOptions& o) {
     const std::uint64_t l0 = (*begin)->log_time;
     for (auto it = begin; it != seq.end() && !idl::g_stop.load(); ++it) {
       if (!o.as_fast_as_possible) {
-        const double dt = static_cast<double>((*it)->log_time - l0) * 1e-9 / o.rate;
+        const double dt = static_cast<double>((*it)->log_time - l0) * 1e-9 / o.speed;
         std::this_thread::sleep_until(t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                                std::chrono::duration<double>(dt)));
       }

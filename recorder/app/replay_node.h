@@ -1,6 +1,6 @@
 #pragma once
 // qcar-replay's DDS adapter: publishes the messages of an MCAP recording
-// back onto DDS with their original timing (log time), scaled by `rate`, or
+// back onto DDS with their original timing (log time), scaled by `speed`, or
 // as fast as possible. Each channel's schema must name a qcar type
 // (qcar::msg::*) whose omgidl text in the file parses and matches the
 // generated type's member list; the recorded CDR bytes are deserialized with
@@ -20,7 +20,7 @@ struct ReplayOptions {
   idl::Transport transport = idl::Transport::Shm;
   idl::Timing timing = idl::Timing::Lockstep;
   std::vector<std::string> topics;  ///< empty: every recorded qcar topic
-  double rate = 1.0;                ///< time scale (2 = twice as fast)
+  double speed = 1.0;               ///< time scale (2 = twice as fast; --speed)
   bool as_fast_as_possible = false;
   bool loop = false;
   double start = 0;                 ///< [s] after the first message

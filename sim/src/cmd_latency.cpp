@@ -351,8 +351,8 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
     return a;
   };
   const std::string timing = (dir / "timing.csv").string();
-  idl::Process road(idl::find_binary("qcar-road"), with({"--qos", qos}), (dir / "road.log").string());
-  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
+  idl::Process road(idl::find_binary("qcar-road"), with({"--timing", qos}), (dir / "road.log").string());
+  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--timing", qos}), (dir / "controller.log").string());
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",

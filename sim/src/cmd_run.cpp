@@ -172,7 +172,7 @@ void run_scenario(const RunOptions& ro) {
                                      "--transport", sc.transport, "--rate", fmt::format("{}", rate)};
   if (!sc.params_file.empty()) common.insert(common.end(), {"--params", sc.params_file});
   common.insert(common.end(), {"--preset", sc.preset});
-  const std::vector<std::string> qos = {"--qos", sc.timing};
+  const std::vector<std::string> qos = {"--timing", sc.timing};
 
   std::vector<Child> children;
   {

@@ -10,6 +10,7 @@
 #include <toml.hpp>
 
 #include "qcar/idl/dds.h"
+#include "qcar/idl/topics.h"
 
 namespace qcar::sim {
 
@@ -64,9 +65,7 @@ double non_negative(const toml::value& v, const std::string& key, const std::str
 Scenario default_scenario() { return Scenario{}; }
 
 const std::vector<std::string>& recordable_topics() {
-  static const std::vector<std::string> topics = {idl::topic::road, idl::topic::measurement, idl::topic::command,
-                                                  idl::topic::state, idl::topic::status,
-                                                  idl::topic::progress};
+  static const std::vector<std::string> topics = idl::topic_names();  // the topic registry
   return topics;
 }
 

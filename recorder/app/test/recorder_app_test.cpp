@@ -141,7 +141,7 @@ TEST_F(RecorderApp, SigtermClosesAFileWithEverythingPublished) {
   ASSERT_GT(rec.pid, 0);
   const auto pub = publish(domain, 1500, 2000.0);
   ::kill(rec.pid, SIGTERM);
-  ASSERT_EQ(rec.wait_exit(10s), 0);
+  ASSERT_EQ(rec.wait_exit(10s), 130);  // stopped by a signal (the file is complete)
   std::printf("qcar-recorder CPU: %.3f s for 1500 messages at 2 kHz (%.1f us per message, start-up included)\n",
               rec.cpu_s, 1e6 * rec.cpu_s / 1500);
   const auto bytes = mc::load_file(out);
@@ -213,13 +213,13 @@ TEST_F(RecorderApp, ReplayPublishesTheRecordingWithScaledTiming) {
   const auto again = (dir_ / "again.mcap").string();
   Child rec(args(again, domain));
   ASSERT_GT(rec.pid, 0);
-  Child rep({QCAR_REPLAY_BIN, file, "--domain", std::to_string(domain), "--rate", "4", "--wait-readers", "1",
+  Child rep({QCAR_REPLAY_BIN, file, "--domain", std::to_string(domain), "--speed", "4", "--wait-readers", "1",
              "--profiles", QCAR_PROFILES_FILE});
   ASSERT_GT(rep.pid, 0);
   ASSERT_EQ(rep.wait_exit(30s), 0);
   std::this_thread::sleep_for(300ms);
   ::kill(rec.pid, SIGTERM);
-  ASSERT_EQ(rec.wait_exit(10s), 0);
+  ASSERT_EQ(rec.wait_exit(10s), 130);  // stopped by a signal (the file is complete)
   const auto original = mc::read_all(mc::load_file(file), file);
   const auto replayed = mc::read_all(mc::load_file(again), again);
   ASSERT_EQ(replayed.messages.size(), sent.size());
@@ -304,7 +304,7 @@ TEST_F(RecorderApp, KeepsUpWithTenKilohertzInRealTimeWithoutLoss) {
     std::this_thread::sleep_for(500ms);
   }
   ::kill(rec.pid, SIGTERM);
-  ASSERT_EQ(rec.wait_exit(20s), 0);
+  ASSERT_EQ(rec.wait_exit(20s), 130);
   std::printf("qcar-recorder CPU: %.3f s for %llu messages (%.1f us per message, start-up included)\n", rec.cpu_s,
               static_cast<unsigned long long>(4 * n), 1e6 * rec.cpu_s / (4.0 * static_cast<double>(n)));
   const auto f = mc::read_all(mc::load_file(out), out);

@@ -1,0 +1,69 @@
+#pragma once
+// The one topic registry: every qcar data topic with its DDS type and its
+// QoS profile in each timing set (docs/dds.md). qcar-recorder, qcar-replay,
+// `qcar run`'s scenario check ([record].topics) and every node take topic
+// names, types and profile names from here, so a new topic is one line.
+//
+//   const auto& t = idl::topic_info("qcar/road");             // throws std::invalid_argument naming the known ones
+//   part.writer<msg::RoadSample, msg::RoadSamplePubSubType>(t.name, idl::topic_profile(t, timing, true, transport));
+//   idl::visit_topic_type(t, [&]<class T, class PS>() { ... });  // the generated type of a topic
+//
+// Profiles: a per-set topic has "<set>.<key>.<w|r>[.ds]" (set = lockstep |
+// realtime | realtime_reliable; ".ds" with the datasharing transport); a
+// fixed topic (status, progress) has "<fixed>.<w|r>" in every set.
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "qcar/idl/dds.h"
+
+namespace qcar::idl {
+
+enum class TopicId { Road, Measurement, Command, State, Status, Progress };
+
+struct TopicInfo {
+  TopicId id;
+  const char* name;   ///< "qcar/road"
+  const char* type;   ///< the generated type's name: "qcar::msg::RoadSample"
+  const char* key;    ///< profile key in each timing set ("road"), or nullptr for a fixed profile
+  const char* fixed;  ///< the fixed profile's prefix ("qcar.status"), or nullptr
+  const char* writer; ///< which process writes it (docs)
+};
+
+/// Every qcar data topic, in a fixed order (road, measurement, command,
+/// state, status, progress). The bench's ping/pong are not data topics.
+const std::vector<TopicInfo>& topics();
+/// The topic named `name`, or nullptr.
+const TopicInfo* find_topic(std::string_view name);
+/// The topic whose type is `type` ("qcar::msg::Status"), or nullptr.
+const TopicInfo* find_topic_by_type(std::string_view type);
+/// The topic named `name`; std::invalid_argument "unknown topic 'x' (known: ...)" otherwise.
+const TopicInfo& topic_info(std::string_view name);
+/// Every topic name, in registry order.
+std::vector<std::string> topic_names();
+/// "qcar/road, qcar/measurement, ..." (for messages).
+std::string topic_list();
+
+/// The topic's endpoint profile for a timing set: "<set>.<key>.<w|r>[.ds]"
+/// or "<fixed>.<w|r>".
+std::string topic_profile(const TopicInfo& t, Timing timing, bool writer, Transport transport);
+std::string topic_profile(const TopicInfo& t, const std::string& set, bool writer, Transport transport);
+
+/// Calls f.template operator()<T, PubSubType>() with the topic's generated
+/// types (a C++20 templated lambda: [&]<class T, class PS>() { ... }).
+template <class F>
+decltype(auto) visit_topic_type(const TopicInfo& t, F&& f) {
+  switch (t.id) {
+    case TopicId::Road: return f.template operator()<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>();
+    case TopicId::Measurement:
+      return f.template operator()<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>();
+    case TopicId::Command:
+      return f.template operator()<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>();
+    case TopicId::State: return f.template operator()<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>();
+    case TopicId::Progress: return f.template operator()<qcar::msg::Progress, qcar::msg::ProgressPubSubType>();
+    case TopicId::Status: break;
+  }
+  return f.template operator()<qcar::msg::Status, qcar::msg::StatusPubSubType>();
+}
+
+}  // namespace qcar::idl
