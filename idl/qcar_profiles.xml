@@ -321,7 +321,13 @@
       </qos>
     </data_reader>
 
-    <!-- Real time: best effort, keep-last 1 (only the newest value matters), deadline = control period on the measurement, commands live 2 periods. No deadline on the command: in Fast DDS 2.9 a missed deadline releases the instance's ownership, so one late command would hand the rig to a weaker controller; the plant counts late commands itself. -->
+    <!-- The real-time road topic is TRANSIENT_LOCAL (writer and reader) like lockstep's: qcar-road writes
+         its first window (61 samples) as soon as any reader matches (the recorder, started first, usually),
+         and a VOLATILE writer gave nothing to the plant's road reader when it matched a moment later: the
+         plant waited for road sample 0 until it timed out (7 of 11 recorded real-time runs, issue 16). The
+         writer's keep-last 64 history holds the whole window (60 ahead of the plant's progress), so a plant
+         that matches late gets every sample it needs, in order.
+         Real time: best effort, keep-last 1 (only the newest value matters), deadline = control period on the measurement, commands live 2 periods. No deadline on the command: in Fast DDS 2.9 a missed deadline releases the instance's ownership, so one late command would hand the rig to a weaker controller; the plant counts late commands itself. -->
     <data_writer profile_name="realtime.road.w">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
@@ -329,7 +335,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -341,7 +347,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -353,7 +359,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
@@ -366,7 +372,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
@@ -538,7 +544,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -550,7 +556,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -562,7 +568,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration><announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
@@ -575,7 +581,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
         <data_sharing><kind>AUTOMATIC</kind></data_sharing>
       </qos>
