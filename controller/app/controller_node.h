@@ -6,9 +6,10 @@
 // The law is the same object `qcar simulate` calls; the node only converts
 // the message to the loop's sample type (controller::Measurement, which is
 // plant::Sensors) and back. It does not know whether the plant runs in lockstep
-// or in real time; the QoS set given (--qos) only has to match the plant's.
-// Several controllers may run at once: the command topic has EXCLUSIVE
-// ownership and the plant follows the strongest live one (--strength).
+// or in real time; the timing mode given (--timing) only has to match the plant's.
+// Several controllers may run at once: the command topic is SHARED, every
+// answer carries the controller's strength (--strength), and the plant
+// applies the strongest answer to each period that arrived in time.
 #include <cstdint>
 #include <memory>
 #include <string>
