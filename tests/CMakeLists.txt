@@ -25,3 +25,13 @@ target_compile_definitions(bridge_test PRIVATE
   QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
 add_dependencies(bridge_test qcar qcar-plant qcar-road qcar-controller qcar-bridge qcar-rig-emulator qcar-recorder)
 gtest_discover_tests(bridge_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Failover, dead peers and streamed signals with the real processes (issue 11 items 4-6).
+add_executable(failover_test failover_test.cpp)
+target_link_libraries(failover_test PRIVATE
+  qcar::idl qcar::sim qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(failover_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(failover_test qcar qcar-plant qcar-road qcar-controller)
+gtest_discover_tests(failover_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)

@@ -132,7 +132,16 @@ TEST(Bridge, RealTimeThroughTheEmulatorReportsTheLinkRoundTrip) {
   ASSERT_FALSE(j.empty());
   const auto& p = j["plant"];
   EXPECT_EQ(p["periods"].get<int>(), 1501);
-  EXPECT_EQ(p["fallback_periods"].get<int>(), 0);
+  // No fallback once the controller answers (before its first answer - discovery - the valve is at null).
+  const auto d = qcar::recorder::read_measured_csv(dir / "rt/signals.csv");
+  const auto& on_time = d.col("on_time");
+  const auto& fallback = d.col("fallback");
+  std::size_t first = 0;
+  while (first < on_time.size() && on_time[first] == 0.0) ++first;
+  ASSERT_LT(first, on_time.size()) << "no period was answered in time";
+  std::size_t fallbacks_after = 0;
+  for (std::size_t k = first; k < fallback.size(); ++k) fallbacks_after += fallback[k] != 0.0;
+  EXPECT_EQ(fallbacks_after, 0u);
   // Most periods answered in time on a loaded 2-core machine (the figures are the benchmark's business).
   EXPECT_LT(p["missing_commands"].get<int>(), 300);
   const auto& l = p["link"];

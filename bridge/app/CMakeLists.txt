@@ -2,7 +2,7 @@
 # qcar-rig-emulator: the plant library in real time as the rig link's master.
 add_executable(qcar-bridge bridge_main.cpp udp_rig.cpp)
 target_include_directories(qcar-bridge PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qcar-bridge PRIVATE qcar_rig_node qcar::bridge qcar::config CLI11::CLI11 fmt::fmt
+target_link_libraries(qcar-bridge PRIVATE qcar::node qcar_rig_node qcar::bridge qcar::config CLI11::CLI11 fmt::fmt
                                           nlohmann_json::nlohmann_json)
 set_target_properties(qcar-bridge PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 

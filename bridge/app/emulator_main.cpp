@@ -196,7 +196,10 @@ int main(int argc, char** argv) {
       if (cmd) {
         ++commands;
         held_ua = cmd->ua;
-        if (cmd->road_valid) r1 = {k + 1, cmd->road_t, cmd->road_xr, cmd->road_vr};
+        // Road sample k+1 only where it is the one for t_{k+1} (a PC that lost
+        // periods may not have it yet): else the last slope goes on.
+        if (cmd->road_valid && std::abs(cmd->road_t - (r0.t + h)) < 0.5 * h)
+          r1 = {k + 1, cmd->road_t, cmd->road_xr, cmd->road_vr};
       } else {
         ++missed;
       }

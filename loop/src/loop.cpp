@@ -34,6 +34,7 @@ void Arbiter::begin(std::uint64_t k, double now) {
   begun_ = now;
   best_.reset();
   decided_ = false;
+  answers_ = 0;
 }
 
 void Arbiter::offer(const Answer& a) {
@@ -47,6 +48,7 @@ void Arbiter::offer(const Answer& a) {
     kn.answered_any = true;
   }
   if (a.seq == k_ && !decided_) {
+    ++answers_;
     // The strongest wins; between equals the lower id, as DDS ownership does.
     if (!best_ || a.strength > best_->strength ||
         (a.strength == best_->strength && a.controller < best_->controller))
@@ -149,7 +151,10 @@ void Loop::on_sample(const Sample& s, double now) {
   if (s.seq > k_) {
     // The rig's clock is the master: periods it skipped (lost measurement
     // frames) are gone; the road follows its sequence.
-    if (auto r = road_.road(s.seq)) r0_ = *r;
+    if (auto r = road_.road(s.seq))
+      r0_ = *r;
+    else  // not there: continue the last sample's slope to the rig's time
+      r0_ = {s.seq, s.t, r0_.xr + r0_.vr * (s.t - r0_.t), r0_.vr};
     k_ = s.seq;
   }
   tick_ = now;
@@ -189,6 +194,10 @@ void Loop::handle(const Answer& a, double now) {
   const bool first = !arb_.answered();
   arb_.offer(a);
   if (first && arb_.answered()) first_answer_ = now;
+  // Lockstep, before any controller has driven: every live controller may
+  // answer (within the grace), so the strongest drives from period 0 - which
+  // controller drives does not depend on which answer came first.
+  if (c_.timing == Timing::Lockstep && arb_.last_controller() == 0 && arb_.answers() < port_.live_controllers()) return;
   if (arb_.settled()) decide(now);
 }
 
@@ -225,12 +234,12 @@ void Loop::tick(double now) {
       ++arb_.counters().resends;
       last_resend_ = now;
     }
-    if (c_.dead_after > 0 && now - sent_ > c_.dead_after && port_.live_controllers() == 0) {
-      const std::uint64_t last = arb_.last_controller();
-      throw PeerLost(last == 0 ? fmt::format("no controller answered period {} and none is left", k_)
-                               : fmt::format("{} died: it answered period {} last, none is left to answer period {}",
-                                             port_.describe(last), arb_.last_answered(), k_));
-    }
+    // A controller that answered and is gone (none has appeared yet: the run
+    // waits, discovery can take seconds on a loaded machine).
+    const std::uint64_t last = arb_.last_controller();
+    if (c_.dead_after > 0 && last != 0 && now - sent_ > c_.dead_after && port_.live_controllers() == 0)
+      throw PeerLost(fmt::format("{} died: it answered period {} last, none is left to answer period {}",
+                                 port_.describe(last), arb_.last_answered(), k_));
   }
   pump(now);
 }

@@ -1,6 +1,12 @@
 // A closed-loop run's signals in the measured-data format (see signals.h).
 #include "qcar/loop/signals.h"
 
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
 #include <fmt/format.h>
 
 namespace qcar::loop {
@@ -36,6 +42,85 @@ recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant
     }
   }
   return d;
+}
+
+SignalsStream::SignalsStream(const std::string& path, plant::Mode mode, double control_rate,
+                             const std::string& controller, const std::string& source,
+                             std::chrono::milliseconds flush_every)
+    : path_(path), partial_(path + ".partial"), active_(mode == plant::Mode::Active), every_(flush_every) {
+  // The header exactly as the format writes it: the same metadata and columns, no rows.
+  auto d = to_measured({}, mode, control_rate, controller, source);
+  for (const char* c : {"vb", "vw", "cmd_seq", "controller", "on_time", "fallback"}) {
+    d.columns.push_back(c);
+    d.data[c];
+  }
+  const std::string header = recorder::format_measured_csv(d);
+  f_ = std::fopen(partial_.c_str(), "w");
+  if (!f_) throw std::runtime_error(fmt::format("SignalsStream: cannot create {}: {}", partial_, std::strerror(errno)));
+  buf_ = header;
+  flush();
+}
+
+SignalsStream::~SignalsStream() {
+  if (f_) {
+    flush();
+    std::fclose(f_);
+  }
+}
+
+void SignalsStream::append(const PeriodRecord& r) {
+  const auto& z = r.sensors;
+  const auto& d = r.decision;
+  double v[16];
+  std::size_t n = 0;
+  v[n++] = z.t;
+  v[n++] = z.xr;
+  v[n++] = z.xb;
+  v[n++] = z.xw;
+  v[n++] = z.ab;
+  if (active_) {
+    v[n++] = d.ua;
+    v[n++] = z.fhyd;
+    v[n++] = z.p1;
+    v[n++] = z.p2;
+    v[n++] = z.xs;
+  }
+  v[n++] = z.vb;
+  v[n++] = z.vw;
+  v[n++] = static_cast<double>(d.cmd_seq);
+  v[n++] = static_cast<double>(d.controller);
+  v[n++] = d.on_time ? 1 : 0;
+  v[n++] = d.fallback ? 1 : 0;
+  char num[64];
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(v[i]))
+      throw std::runtime_error(fmt::format("SignalsStream: {}: period {}: non-finite value in column {}", partial_, r.k, i + 1));
+    if (i) buf_ += ',';
+    const auto [p, ec] = std::to_chars(num, num + sizeof num, v[i]);  // shortest round-trip, as the format writes
+    buf_.append(num, p);
+  }
+  buf_ += '\n';
+  ++rows_;
+  if (std::chrono::steady_clock::now() - last_flush_ >= every_) flush();
+}
+
+void SignalsStream::flush() {
+  // Whole rows only: the buffer holds complete lines.
+  if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size())
+    throw std::runtime_error(fmt::format("SignalsStream: cannot write {}: {}", partial_, std::strerror(errno)));
+  buf_.clear();
+  if (std::fflush(f_) != 0)
+    throw std::runtime_error(fmt::format("SignalsStream: cannot write {}: {}", partial_, std::strerror(errno)));
+  last_flush_ = std::chrono::steady_clock::now();
+}
+
+void SignalsStream::finish() {
+  if (!f_) return;
+  flush();
+  std::fclose(f_);
+  f_ = nullptr;
+  if (std::rename(partial_.c_str(), path_.c_str()) != 0)
+    throw std::runtime_error(fmt::format("SignalsStream: cannot rename {} to {}: {}", partial_, path_, std::strerror(errno)));
 }
 
 }  // namespace qcar::loop

@@ -268,6 +268,15 @@ TEST(Loop, LockstepStandbyReplacesADeadPrimaryAfterTheGrace) {
   EXPECT_EQ(h.loop.k(), 5u);
 }
 
+TEST(Loop, LockstepWaitsForAControllerThatHasNotAppearedYet) {
+  Harness h(lockstep(10));
+  ASSERT_TRUE(h.loop.start(0));
+  h.port.live = 0;  // discovery still under way
+  EXPECT_NO_THROW(h.loop.tick(5.0));
+  h.loop.offer(answer(0, 1.0, 7, 10), 5.1);
+  EXPECT_EQ(h.loop.k(), 1u);
+}
+
 TEST(Loop, LockstepWithNoControllerLeftNamesTheDeadOneAndThePeriod) {
   Harness h(lockstep(10));
   ASSERT_TRUE(h.loop.start(0));

@@ -8,5 +8,5 @@ target_link_libraries(qcar_rig_node
   PRIVATE qcar::recorder fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(qcar-plant main.cpp)
-target_link_libraries(qcar-plant PRIVATE qcar_rig_node qcar::plant qcar::config CLI11::CLI11)
+target_link_libraries(qcar-plant PRIVATE qcar::node qcar_rig_node qcar::plant qcar::config CLI11::CLI11 fmt::fmt)
 set_target_properties(qcar-plant PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -96,6 +96,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
   std::map<std::uint64_t, std::string> names;       // controller id -> process name (from qcar/status)
   PlantCounters extra;
   std::unique_ptr<loop::Loop> lp;
+  std::unique_ptr<loop::SignalsStream> signals;  // --out: written as the run goes
   PlantResult* res = nullptr;
   msg::Measurement last_msg;
   msg::ProcessState pstate = msg::ProcessState::STARTING;
@@ -272,8 +273,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
   void on_period(const loop::PeriodRecord& r) {
     const auto& d = r.decision;
     last_decision = d;
-    res->samples.push_back(loop::to_sample(r));
-    res->commands.push_back({d.cmd_seq, d.controller, d.on_time, d.fallback});
+    if (signals) signals->append(r);  // flushed every 100 ms: a killed node loses at most that
     if (!o.timing_csv.empty()) {
       PeriodTiming pt;
       if (const auto it = road_samples.find(r.k + 1); it != road_samples.end()) {
@@ -516,6 +516,11 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       }
       const auto s = pusher->wait_sample(std::chrono::milliseconds(50));
       if (!s) {
+        // A rig that said something and then nothing for 5 s is gone (a real
+        // rig sends every period): the run fails naming it.
+        if (lp->k() > 0 && Clock::now() - last_sample > std::chrono::seconds(5))
+          throw loop::PeerLost(fmt::format("the rig is silent: no measurement for 5 s after period {} ({})", lp->k(),
+                                           pusher->describe()));
         if (Clock::now() - last_sample > std::chrono::seconds(2) && Clock::now() - last_msg_time > std::chrono::seconds(5)) {
           std::fprintf(stderr, "%s: no measurement from the rig for %.0f s (%s)\n", o.name.c_str(),
                        std::chrono::duration<double>(Clock::now() - last_sample).count(), pusher->describe().c_str());
@@ -541,9 +546,12 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     PlantResult r;
     res = &r;
     const std::uint64_t periods = static_cast<std::uint64_t>(std::llround(o.duration * o.params.simulation.control_rate));
-    r.samples.reserve(periods + 1);
-    r.commands.reserve(periods + 1);
     if (!o.timing_csv.empty()) r.timing.reserve(periods + 1);
+    if (!o.out_csv.empty())
+      signals = std::make_unique<loop::SignalsStream>(
+          o.out_csv, o.mode, o.params.simulation.control_rate, "dds",
+          fmt::format("qcar-{} ({} over DDS, backend {})", o.backend == "bridge" ? "bridge" : "plant",
+                      idl::profile_set(o.timing), o.backend));
     const auto wall0 = Clock::now();
     publish_status(true);
     try {
@@ -559,6 +567,11 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       failure = std::current_exception();
     }
     r.interrupted = !lp->done();
+    if (signals) {
+      std::lock_guard<std::mutex> lock(mu);
+      signals->finish();  // PATH.partial -> PATH: complete rows, atomically
+      r.signals_rows = signals->rows();
+    }
     static_cast<loop::Counters&>(extra) = lp->counters();
     extra.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
     r.counters = extra;
@@ -601,26 +614,6 @@ void write_text_atomic(const std::string& path, const std::string& text, const s
 
 void write_outputs(const PlantOptions& o, const PlantResult& r, const std::string& backend_summary) {
   const std::string who = "qcar-" + o.name;
-  if (!o.out_csv.empty()) {
-    auto d = loop::to_measured(r.samples, o.mode, o.params.simulation.control_rate, "dds",
-                               fmt::format("qcar-{} ({} over DDS, backend {})", o.backend == "bridge" ? "bridge" : "plant",
-                                           idl::profile_set(o.timing), o.backend));
-    // Columns beyond the format's: full state and which command was applied.
-    const std::vector<std::string> extra = {"vb", "vw", "cmd_seq", "controller", "on_time", "fallback"};
-    for (const auto& col : extra) {
-      d.columns.push_back(col);
-      d.data[col].reserve(r.samples.size());
-    }
-    for (std::size_t i = 0; i < r.samples.size(); ++i) {
-      d.data["vb"].push_back(r.samples[i].sensors.vb);
-      d.data["vw"].push_back(r.samples[i].sensors.vw);
-      d.data["cmd_seq"].push_back(static_cast<double>(r.commands[i].cmd_seq));
-      d.data["controller"].push_back(static_cast<double>(r.commands[i].controller));
-      d.data["on_time"].push_back(r.commands[i].on_time ? 1 : 0);
-      d.data["fallback"].push_back(r.commands[i].fallback ? 1 : 0);
-    }
-    recorder::write_measured_csv(o.out_csv, d);
-  }
   if (!o.summary_json.empty()) {
     const auto& c = r.counters;
     nlohmann::json j;

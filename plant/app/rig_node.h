@@ -50,19 +50,11 @@ struct PlantOptions {
   /// 30 in lockstep (fewer, larger bursts of road samples), 1 in real time (a
   /// burst of road samples is work the receive thread does inside a period).
   std::uint64_t progress_every = 0;
-  std::string out_csv;          ///< signals in the measured-data format (written at the end, atomically)
+  std::string out_csv;          ///< signals in the measured-data format (written as the run goes: loop::SignalsStream)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)
   std::string name = "plant";
   std::string backend = "sim";  ///< "sim" | "bridge" (summary, signals source)
-};
-
-/// Per-period record of the applied command.
-struct CommandRecord {
-  std::uint64_t cmd_seq = 0;     ///< seq of the command applied (== k when on time)
-  std::uint64_t controller = 0;  ///< its controller id (0 = fallback)
-  bool on_time = false;
-  bool fallback = false;
 };
 
 /// Raw timestamps of one period [ns, CLOCK_REALTIME] (0 = not seen).
@@ -80,9 +72,8 @@ struct PlantCounters : loop::Counters {
 };
 
 struct PlantResult {
-  std::vector<loop::LoopSample> samples;
-  std::vector<CommandRecord> commands;
   std::vector<PeriodTiming> timing;
+  std::size_t signals_rows = 0;  ///< rows written to --out
   PlantCounters counters;
   bool interrupted = false;
 };
@@ -120,7 +111,8 @@ class RigNode {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Writes result files named in the options (signals CSV, summary JSON, timing CSV).
+/// Writes the result files named in the options (summary JSON, timing CSV;
+/// the signals CSV is written as the run goes).
 void write_outputs(const PlantOptions& o, const PlantResult& r, const std::string& backend_summary = "{}");
 
 }  // namespace qcar::plant_app

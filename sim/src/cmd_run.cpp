@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -132,6 +133,24 @@ struct Child {
   idl::Process proc;
   bool started = false, expected_end = false;
 };
+
+/// "exited with code N", or "killed by SIGKILL" for a signal death (128 + signal).
+std::string exit_text(int code) {
+  if (code > 128 && code < 128 + 65) {
+    const char* name = sigabbrev_np(code - 128);
+    if (name) return fmt::format("killed by SIG{}", name);
+  }
+  return fmt::format("exited with code {}", code);
+}
+
+/// The message of the last "...: error: MESSAGE" line of a child's log (empty if none).
+std::string last_error_line(const std::string& log) {
+  std::ifstream f(log);
+  std::string found;
+  for (std::string l; std::getline(f, l);)
+    if (const auto at = l.find(": error: "); at != std::string::npos) found = l.substr(at + 9);
+  return found;
+}
 
 void plant_args_add_link(Child& bridge, const std::string& host_port) {
   bridge.args.insert(bridge.args.end(), {"--rig-link", host_port});
@@ -375,12 +394,17 @@ void run_scenario(const RunOptions& ro) {
       }
       if (!plant.proc.running()) {
         plant_code = plant.proc.exit_code().value_or(-1);
-        if (plant_code != 0) failure = fmt::format("qcar-{} exited with code {}", plant.role, plant_code);
+        if (plant_code != 0) {
+          // The plant's own words first: a dead peer is named there (which process, which period).
+          const std::string why = last_error_line(plant.log);
+          failure = why.empty() ? fmt::format("qcar-{} {}", plant.role, exit_text(plant_code))
+                                : fmt::format("{}: {} ({})", plant.role, why, exit_text(plant_code));
+        }
         break;
       }
       for (auto& c : children)
         if (&c != &plant && c.started && !c.expected_end && !c.proc.running() && c.proc.exit_code() != 0) {
-          failure = fmt::format("{} exited with code {}", c.role, *c.proc.exit_code());
+          failure = fmt::format("{} {}", c.role, exit_text(*c.proc.exit_code()));
           break;
         }
       if (!failure.empty()) break;
@@ -410,8 +434,12 @@ void run_scenario(const RunOptions& ro) {
     throw;
   }
   const double wall = elapsed();
+  for (const auto& c : children)
+    if (c.started && c.proc.exit_code() && *c.proc.exit_code() > 128 && c.expected_end)
+      fmt::print(stderr, "qcar run: {}: {} (scenario)\n", c.role, exit_text(*c.proc.exit_code()));
   if (failure.empty() && !rec_failure.empty()) failure = rec_failure;
   if (!failure.empty()) {
+    if (failure != "interrupted") fmt::print(stderr, "qcar run: {}\n", failure);  // the cause first, the logs after
     if (emu.started && fs::exists(emu.log))
       fmt::print(stderr, "qcar run: rig-emulator log ({}):\n{}", emu.log, tail(emu.log));
     if (rec.started && fs::exists(rec.log) && rec.proc.exit_code().value_or(0) != 0)
@@ -424,6 +452,8 @@ void run_scenario(const RunOptions& ro) {
       set_exit_code(130);
       return;
     }
+    if (fs::exists(signals + ".partial"))
+      fmt::print(stderr, "qcar run: the signals up to the plant's last period are in {}.partial\n", signals);
     throw std::runtime_error("qcar run: " + failure + (temp_dir ? fmt::format(" (logs kept in {})", dir.string()) : ""));
   }
 

@@ -217,6 +217,8 @@ class Arbiter {
   bool settled() const;
   /// Any answer to period k so far.
   bool answered() const { return best_.has_value(); }
+  /// How many controllers answered period k so far.
+  int answers() const { return answers_; }
   /// The strongest answer to period k so far.
   const std::optional<Answer>& best() const { return best_; }
   /// Decides period k. `live` is what the transport says of live
@@ -247,6 +249,7 @@ class Arbiter {
   std::uint64_t last_id_ = 0, last_seq_ = 0;
   std::uint64_t following_ = 0;  ///< controller of the last decision (0: fallback / none)
   bool decided_ = false;         ///< period k is decided
+  int answers_ = 0;              ///< controllers that answered period k
   std::uint64_t last_late_ = ~0ULL, last_on_time_ = ~0ULL;  ///< periods counted late / answered in time
   Counters n_;
 };

@@ -3,6 +3,8 @@
 // measured-data format (docs/measured-data-format.md) - the sensors' view,
 // with input_hold = zoh in active mode since ua is a held command. Shared by
 // `qcar simulate` and the rig node, so both write the same file.
+#include <chrono>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -25,5 +27,37 @@ inline LoopSample to_sample(const PeriodRecord& r) {
 /// The run's signals in the measured-data format.
 recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant::Mode mode, double control_rate,
                                    const std::string& controller, const std::string& source);
+
+/// A run's signals written as it runs (issue 11: nothing recorded is lost
+/// when a process dies): the measured-data header, then one complete row per
+/// period, flushed at least every `flush_every` of wall time, into
+/// PATH.partial; finish() renames it to PATH (atomic on a normal end). A
+/// process killed mid-run leaves PATH.partial with every period up to its
+/// last flush. Columns: the format's (to_measured) and vb, vw, cmd_seq,
+/// controller, on_time, fallback (which command drove each period).
+class SignalsStream {
+ public:
+  SignalsStream(const std::string& path, plant::Mode mode, double control_rate, const std::string& controller,
+                const std::string& source, std::chrono::milliseconds flush_every = std::chrono::milliseconds(100));
+  ~SignalsStream();
+  SignalsStream(const SignalsStream&) = delete;
+  SignalsStream& operator=(const SignalsStream&) = delete;
+  /// Appends period r (throws naming the file if it cannot be written or a value is not finite).
+  void append(const PeriodRecord& r);
+  /// Flushes, closes and renames PATH.partial to PATH.
+  void finish();
+  std::size_t rows() const { return rows_; }
+  const std::string& partial_path() const { return partial_; }
+
+ private:
+  void flush();
+  std::string path_, partial_;
+  bool active_;
+  std::FILE* f_ = nullptr;
+  std::string buf_;
+  std::size_t rows_ = 0;
+  std::chrono::milliseconds every_;
+  std::chrono::steady_clock::time_point last_flush_;
+};
 
 }  // namespace qcar::loop
