@@ -3,7 +3,8 @@
 add_library(qcar_controller
   src/pole_assignment.cpp
   src/law.cpp
-  src/frequency_response.cpp)
+  src/frequency_response.cpp
+  src/provenance.cpp)
 add_library(qcar::controller ALIAS qcar_controller)
 target_include_directories(qcar_controller PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_controller

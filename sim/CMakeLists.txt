@@ -22,7 +22,7 @@ add_executable(qcar
   src/scenario.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 # DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
-target_link_libraries(qcar PRIVATE qcar::idl toml11::toml11)
+target_link_libraries(qcar PRIVATE qcar::idl qcar::node toml11::toml11)
 # qcar record ... and qcar diagnose ...
 target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

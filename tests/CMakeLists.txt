@@ -15,3 +15,15 @@ include(GoogleTest)
 # Timing-sensitive (real processes, liveliness leases on 2 shared cores):
 # run alone, never beside the CPU-heavy diagnosis tests.
 gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# Recorded runs (issue 16): real-time recording, exact export, provenance.
+add_executable(recorded_runs_test recorded_runs_test.cpp)
+target_link_libraries(recorded_runs_test PRIVATE qcar::idl qcar::recorder nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(recorded_runs_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(recorded_runs_test qcar-plant qcar-road qcar-controller qcar-recorder)
+if(TARGET qcar)
+  add_dependencies(recorded_runs_test qcar)
+endif()
+gtest_discover_tests(recorded_runs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -374,12 +374,46 @@ Params parse_params(std::string_view text, const std::string& origin) {
   return from_toml(root, origin);
 }
 
+namespace {
+toml::value parse_root(std::string_view text, const std::string& origin) {
+  std::istringstream in{std::string(text)};
+  try {
+    return toml::parse(in, origin);
+  } catch (const std::exception& e) {
+    throw ConfigError(fmt::format("{}: TOML syntax error: {}", origin, e.what()));
+  }
+}
+
+// Deep merge: every key of `over` replaces the one of `base`; tables merge
+// key by key (arrays are replaced whole).
+void merge_into(toml::value& base, const toml::value& over) {
+  auto& bt = base.as_table();
+  for (const auto& [k, v] : over.as_table()) {
+    const auto it = bt.find(k);
+    if (it != bt.end() && it->second.is_table() && v.is_table())
+      merge_into(it->second, v);
+    else
+      bt[k] = v;
+  }
+}
+}  // namespace
+
+Params parse_params_overlay(std::string_view text, const std::string& origin) {
+  toml::value over = parse_root(text, origin);
+  if (!over.is_table()) throw ConfigError(origin + ": not a TOML table");
+  toml::value root = parse_root(reference_toml_text(), "built-in reference set");
+  merge_into(root, over);
+  Params p = from_toml(root, origin);
+  p.source = origin;
+  return p;
+}
+
 Params load_params_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(fmt::format("{}: cannot open parameter file", path));
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_params(ss.str(), path);
+  return parse_params_overlay(ss.str(), path);
 }
 
 Params reference_params() { return parse_params(reference_toml_text(), "built-in reference set"); }

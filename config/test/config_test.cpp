@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "qcar/config/load.h"
 
@@ -100,5 +102,28 @@ TEST(Config, MissingFileNamesPath) {
     FAIL();
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/params.toml"), std::string::npos);
+  }
+}
+
+// Issue 16 item 5: a parameter file may be a partial overlay on the reference set.
+TEST(Config, PartialFileIsAnOverlayOnTheReferenceSet) {
+  const Params p = parse_params_overlay("[passive]\nbody_mass = 260.0\n", "heavier.toml");
+  const Params ref = reference_params();
+  EXPECT_DOUBLE_EQ(p.passive.body_mass, 260.0);
+  EXPECT_DOUBLE_EQ(p.passive.wheel_mass, ref.passive.wheel_mass);
+  EXPECT_DOUBLE_EQ(p.servovalve.transducer_gains[2], ref.servovalve.transducer_gains[2]);
+  EXPECT_EQ(p.source, "heavier.toml");
+  // Still refused: unknown keys and sections, wrong types, non-physical values, each naming the file.
+  for (const auto& [text, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"[passive]\nbody_mas = 1.0\n", "heavier.toml: [passive] body_mas: unknown key"},
+           {"[bogus]\nx = 1\n", "[bogus]"},
+           {"[actuator]\narea = \"big\"\n", "[actuator] area: expected a number"},
+           {"[passive]\nbody_mass = -1.0\n", "[passive] body_mass: non-physical"}}) {
+    try {
+      parse_params_overlay(text, "heavier.toml");
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
   }
 }

@@ -18,6 +18,7 @@
 #include "qcar/diagnose/json.h"
 #include "qcar/diagnose/report.h"
 #include "qcar/recorder/tools.h"
+#include "qcar/config/provenance.h"
 #include "qcar/sim/cli.h"
 
 namespace qcar::diagnose {
@@ -59,6 +60,37 @@ void write_all(const std::vector<std::pair<std::string, std::string>>& files) {
   }
 }
 
+/// The baseline: --params FILE, else the parameter set the data were made
+/// with when their header says (a qcar run's signals.csv, an export of its
+/// recording: params_differs and preset, checked against params_hash), else
+/// the nominal reference set. Says which on stderr (unless quiet).
+config::Params baseline_params(const std::string& file, const recorder::MeasuredData& m, bool quiet) {
+  const auto say = [&](const std::string& s) {
+    if (!quiet) std::fprintf(stderr, "qcar diagnose: baseline: %s\n", s.c_str());
+  };
+  if (!file.empty()) {
+    say(fmt::format("{} (--params)", file));
+    return config::load_params_file(file);
+  }
+  const auto it = m.metadata.find("params_hash");
+  if (it != m.metadata.end() && m.metadata.count("params_differs")) {
+    const std::string from = m.metadata.count("params_file") ? m.metadata.at("params_file") : "?";
+    const std::string preset = m.metadata.count("preset") ? m.metadata.at("preset") : "table";
+    config::Params p = config::apply_preset(
+        config::parse_params_overlay(config::overlay_from_diff_line(m.metadata.at("params_differs")),
+                                     fmt::format("the parameter set of {} ({})", m.origin, from)),
+        config::preset_from_string(preset));
+    if (config::params_hash(p) != it->second)
+      throw config::ConfigError(fmt::format("{}: its header's parameter set ({}, preset {}) does not rebuild to its "
+                                            "params_hash {}: give the baseline with --params",
+                                            m.origin, from, preset, it->second));
+    say(fmt::format("the data's own parameter set ({}, preset {}, {})", from, preset, it->second));
+    return p;
+  }
+  say("the nominal reference set (the data name no parameter set; --params FILE to give one)");
+  return config::reference_params();
+}
+
 void run_diagnose(const DiagnoseArgs& a) {
   recorder::MeasuredData m;
   config::Params base;
@@ -78,7 +110,7 @@ void run_diagnose(const DiagnoseArgs& a) {
     } else {
       m = recorder::read_measured_csv(a.input);
     }
-    base = a.params.empty() ? config::reference_params() : config::load_params_file(a.params);
+    base = baseline_params(a.params, m, a.quiet);
     mode = resolve_mode(m, a.mode.empty() ? std::nullopt : std::optional<std::string>(a.mode));
   } catch (const recorder::FormatError& e) {
     throw sim::UsageError(e.what());
@@ -99,10 +131,14 @@ void run_diagnose(const DiagnoseArgs& a) {
     throw sim::UsageError(e.what());
   }
   std::vector<std::pair<std::string, std::string>> out;
-  if (!a.json.empty()) out.emplace_back(a.json, to_json(r));
+  if (!a.json.empty() && a.json != "-") out.emplace_back(a.json, to_json(r));
   if (!a.report.empty()) out.emplace_back(a.report, render_report(r));
   if (!a.extended.empty()) out.emplace_back(a.extended, config::to_toml(r.extended_params));
   write_all(out);
+  if (a.json == "-") {  // --json without FILE: the JSON is stdout
+    std::printf("%s\n", to_json(r).c_str());
+    return;
+  }
   std::printf("%s\n", r.summary.c_str());
   for (const auto& c : r.causes) std::printf("  cause: %s - %s\n", c.name.c_str(), c.evidence.c_str());
 }
@@ -137,8 +173,14 @@ void add_diagnose_command(CLI::App& app) {
                                                "extended model and the held-out gain");
   d->add_option("input", da->input, "measured-data CSV (docs/measured-data-format.md) or an MCAP recording of a qcar run (.mcap)")->required();
   d->add_option("--mode", da->mode, "passive | active (default: the file's 'mode:')");
-  d->add_option("--params", da->params, "baseline parameter file (default: the nominal reference set)");
-  d->add_option("--json", da->json, "write the JSON result here");
+  d->add_option("--params", da->params,
+                "baseline parameter file (default: the parameter set the data's header names, as a qcar run's "
+                "signals.csv and recording do; else the nominal reference set)");
+  d->add_option_function<std::vector<std::string>>(
+       "--json", [da](const std::vector<std::string>& v) { da->json = v.empty() ? std::string("-") : v.front(); },
+       "write the JSON result to FILE, or to stdout when no FILE is given")
+      ->expected(0, 1)
+      ->type_name("[FILE]");
   d->add_option("--report", da->report, "write the HTML report here");
   d->add_option("--extended-params", da->extended, "write the extended model's parameter file here");
   d->add_option("--train-fraction", da->train_fraction, "share of the record used for fitting (default 0.65)");

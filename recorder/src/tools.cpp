@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <functional>
 #include <set>
 
 #include <fmt/format.h>
@@ -37,6 +38,7 @@ double seconds(std::uint64_t ns) { return static_cast<double>(ns) * 1e-9; }
 struct Counter : mc::Visitor {
   struct PerChannel {
     std::uint64_t count = 0, first = 0, last = 0;
+    std::vector<std::uint8_t> first_data, last_data;  ///< first and last message in file order (simulated time)
   };
   std::map<std::uint16_t, PerChannel> per;
   std::uint64_t first = 0, last = 0, n = 0;
@@ -48,6 +50,8 @@ struct Counter : mc::Visitor {
   void on_metadata(const mc::Metadata& m) override { metadata.push_back(m); }
   void on_message(const mc::MessageView& m) override {
     auto& p = per[m.channel_id];
+    if (p.count == 0) p.first_data.assign(m.data.begin(), m.data.end());
+    p.last_data.assign(m.data.begin(), m.data.end());
     if (p.count++ == 0) p.first = p.last = m.log_time;
     p.first = std::min(p.first, m.log_time);
     p.last = std::max(p.last, m.log_time);
@@ -134,6 +138,39 @@ void record_info(const std::string& path, std::ostream& out, bool as_json) {
     cj["messages"] = p.count;
     cj["rate_hz"] = p.count > 1 ? static_cast<double>(p.count - 1) / seconds(p.last - p.first) : 0.0;
     cj["metadata"] = ch.metadata;
+    // Simulated time: the field t of the first and last message (qcar's
+    // per-period types carry it), decoded with the file's own schema.
+    if (p.count) {
+      const auto d = make_decoder(ch, c.schemas, path);
+      if (d.type) {
+        try {
+          const auto f0 = cdr::decode(*d.types, *d.type, mc::ByteSpan(p.first_data.data(), p.first_data.size()));
+          const auto f1 = cdr::decode(*d.types, *d.type, mc::ByteSpan(p.last_data.data(), p.last_data.size()));
+          const auto t_of = [](const cdr::Fields& f) {
+            return std::find_if(f.begin(), f.end(), [](const auto& kv) { return kv.first == "t"; });
+          };
+          const auto t0 = t_of(f0), t1 = t_of(f1);
+          if (t0 != f0.end() && t1 != f1.end()) {
+            cj["sim_time_first_s"] = cdr::as_double(t0->second);
+            cj["sim_time_last_s"] = cdr::as_double(t1->second);
+          }
+        } catch (const cdr::CdrError&) {
+          // undecodable: no simulated time (record cat shows the bytes)
+        }
+      }
+    }
+    // Losses as the recorder counted them (its "qcar.recorder" metadata).
+    for (const auto& m : c.metadata) {
+      if (m.name != "qcar.recorder") continue;
+      json lj = json::object();
+      for (const char* k : {"seq_gaps", "dds_sample_lost", "seq_backwards", "seq_skips"})
+        if (const auto it = m.metadata.find(ch.topic + "." + k); it != m.metadata.end())
+          lj[k] = std::stoull(it->second);
+      if (!lj.empty()) {
+        lj["lost"] = lj.value("seq_gaps", std::uint64_t{0}) + lj.value("dds_sample_lost", std::uint64_t{0});
+        cj["losses"] = lj;
+      }
+    }
     chans.push_back(cj);
   }
   j["channels"] = chans;
@@ -162,6 +199,17 @@ void record_info(const std::string& path, std::ostream& out, bool as_json) {
                        cj["topic"].get<std::string>(), cj["type"].get<std::string>(),
                        cj["schema_encoding"].get<std::string>(), cj["message_encoding"].get<std::string>(),
                        cj["messages"].get<std::uint64_t>(), cj["rate_hz"].get<double>());
+    if (cj.contains("sim_time_first_s"))
+      out << fmt::format("        simulated time: {:.6f} .. {:.6f} s ({:.6f} s)\n", cj["sim_time_first_s"].get<double>(),
+                         cj["sim_time_last_s"].get<double>(),
+                         cj["sim_time_last_s"].get<double>() - cj["sim_time_first_s"].get<double>());
+    if (cj.contains("losses"))
+      out << fmt::format("        lost: {} ({} by seq gaps, {} by DDS sample-lost); {} repeated, {} skipped by the "
+                         "writer\n",
+                         cj["losses"]["lost"].get<std::uint64_t>(), cj["losses"].value("seq_gaps", std::uint64_t{0}),
+                         cj["losses"].value("dds_sample_lost", std::uint64_t{0}),
+                         cj["losses"].value("seq_backwards", std::uint64_t{0}),
+                         cj["losses"].value("seq_skips", std::uint64_t{0}));
     for (const auto& [k, v] : cj["metadata"].items()) out << fmt::format("        {}: {}\n", k, v.get<std::string>());
   }
   if (!c.metadata.empty()) {
@@ -311,48 +359,130 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
   }
   const auto keep_rig = [&](const Row& r) { return !rig || !r.v.count("rig") || r.v.at("rig") == *rig; };
   std::erase_if(rows, [&](const Row& r) { return !keep_rig(r); });
+  // One row per period: a measurement the plant sent again (a lockstep
+  // re-send, the same seq) is the same period, not a second row. The first
+  // one sent is kept.
+  if (!rows.empty() && rows.front().v.count("seq")) {
+    std::set<double> seen;
+    const std::size_t before = rows.size();
+    std::erase_if(rows, [&](const Row& r) { return !seen.insert(r.v.at("seq")).second; });
+    if (rows.size() < before)
+      log << fmt::format("record export: note: {} repeated sample(s) of '{}' (a seq sent again) left out\n",
+                         before - rows.size(), src->topic);
+  }
   if (rows.empty()) throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no messages", path, src->topic));
   for (const char* need : {"t", "xr", "xb", "xw"})
     if (!rows.front().v.count(need))
       throw std::runtime_error(fmt::format("record export: {}: type {} of topic '{}' has no field '{}'", path,
                                            type_of(*src), src->topic, need));
 
-  // ua: the source's own (PlantState), else matched by seq from PlantState or ActuatorCommand.
+  // ua of period k: the command applied over [t_k, t_k+1].
+  //  auto     PlantState k names the command it applied (cmd_seq, controller;
+  //           controller 0 = the plant's fallback, ua = 0): that command's ua
+  //           from the ActuatorCommand topic. Exact with several controllers
+  //           and with held (late) commands in real time. Without both topics:
+  //           the command answering measurement k (matched by seq), else the
+  //           state's own ua field.
+  //  state    PlantState field ua matched by seq (as the plant reports it).
+  //  command  ActuatorCommand field ua matched by seq (one controller).
   std::string ua_source;
   if (o.ua_from != "auto" && o.ua_from != "state" && o.ua_from != "command" && o.ua_from != "none")
     throw std::runtime_error(fmt::format("record export: --ua-from '{}' must be auto, state, command or none", o.ua_from));
-  if (o.ua_from != "none") {
-    const mc::Channel* ua_ch = nullptr;
-    if ((o.ua_from == "auto" || o.ua_from == "state") && rows.front().v.count("ua")) {
-      ua_source = fmt::format("{} field ua", src->topic);
-    } else {
-      if (o.ua_from == "auto" || o.ua_from == "state") ua_ch = find_by_type("PlantState");
-      if (!ua_ch && (o.ua_from == "auto" || o.ua_from == "command")) ua_ch = find_by_type("ActuatorCommand");
-      if (!ua_ch && o.ua_from != "auto")
-        throw std::runtime_error(fmt::format("record export: {}: --ua-from {}: no such topic (topics: {})", path,
-                                             o.ua_from, fmt::join(names, ", ")));
-      if (ua_ch) {
-        if (!rows.front().v.count("seq"))
-          throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no 'seq' field to match ua by", path,
-                                               src->topic));
-        std::map<double, double> ua_by_seq;
-        for (const auto& r : rows_of(*ua_ch, false))
-          if (keep_rig(r) && r.v.count("seq") && r.v.count("ua")) ua_by_seq[r.v.at("seq")] = r.v.at("ua");
-        const std::size_t before = rows.size();
-        std::erase_if(rows, [&](Row& r) {
-          const auto it = ua_by_seq.find(r.v.at("seq"));
-          if (it == ua_by_seq.end()) return true;
-          r.v["ua"] = it->second;
-          return false;
-        });
-        if (rows.size() < before)
-          log << fmt::format("record export: note: {} of {} samples of '{}' have no matching '{}' sample and are left "
-                             "out\n", before - rows.size(), before, src->topic, ua_ch->topic);
-        ua_source = type_of(*ua_ch) == "PlantState"
-                        ? fmt::format("{} field ua (applied over [t_k, t_k+1]) matched by seq", ua_ch->topic)
-                        : fmt::format("{} field ua (the command answering measurement seq) matched by seq", ua_ch->topic);
-      }
+  const mc::Channel* state_ch = find_by_type("PlantState");
+  const mc::Channel* cmd_ch = find_by_type("ActuatorCommand");
+  const auto need_seq = [&] {
+    if (!rows.front().v.count("seq"))
+      throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no 'seq' field to match ua by", path,
+                                           src->topic));
+  };
+  // Drops the rows `ua_of` has no value for (noted), sets ua on the others.
+  const auto assign_ua = [&](const std::function<std::optional<double>(const Row&)>& ua_of, const std::string& what) {
+    const std::size_t before = rows.size();
+    std::erase_if(rows, [&](Row& r) {
+      const auto ua = ua_of(r);
+      if (!ua) return true;
+      r.v["ua"] = *ua;
+      return false;
+    });
+    if (rows.size() < before)
+      log << fmt::format("record export: note: {} of {} samples of '{}' have no {} and are left out\n",
+                         before - rows.size(), before, src->topic, what);
+  };
+  const auto by_seq = [&](const mc::Channel& ch) {
+    std::map<double, Row> m;
+    for (auto& r : rows_of(ch, false))
+      if (keep_rig(r) && r.v.count("seq")) m.emplace(r.v.at("seq"), std::move(r));  // the first of a seq
+    return m;
+  };
+  if (o.ua_from == "auto" && state_ch && cmd_ch && src != cmd_ch) {
+    need_seq();
+    const auto states = by_seq(*state_ch);
+    std::map<std::pair<double, double>, double> cmd_ua;  // (seq, controller) -> ua
+    for (const auto& r : rows_of(*cmd_ch, false))
+      if (keep_rig(r) && r.v.count("seq") && r.v.count("controller") && r.v.count("ua"))
+        cmd_ua.emplace(std::make_pair(r.v.at("seq"), r.v.at("controller")), r.v.at("ua"));
+    if (!states.empty() && states.begin()->second.v.count("cmd_seq")) {
+      assign_ua(
+          [&](const Row& r) -> std::optional<double> {
+            const auto st = states.find(r.v.at("seq"));
+            if (st == states.end()) return std::nullopt;
+            const double ctl = st->second.v.count("controller") ? st->second.v.at("controller") : 0.0;
+            if (ctl == 0) return 0.0;  // the plant's fallback: ua = 0
+            const auto c = cmd_ua.find({st->second.v.at("cmd_seq"), ctl});
+            if (c == cmd_ua.end()) return std::nullopt;
+            return c->second;
+          },
+          "applied command (state or command not recorded)");
+      ua_source = fmt::format("{} field ua of the command {} names (cmd_seq, controller) as applied over [t_k, t_k+1]",
+                              cmd_ch->topic, state_ch->topic);
     }
+  }
+  if (ua_source.empty() && o.ua_from != "none") {
+    const bool src_has_ua = rows.front().v.count("ua") > 0;
+    const mc::Channel* ua_ch = nullptr;
+    if (o.ua_from == "state") {
+      if (!src_has_ua) ua_ch = state_ch;
+      if (!src_has_ua && !ua_ch)
+        throw std::runtime_error(fmt::format("record export: {}: --ua-from state: no PlantState topic (topics: {})",
+                                             path, fmt::join(names, ", ")));
+    } else if (o.ua_from == "command") {
+      ua_ch = cmd_ch;
+      if (!ua_ch)
+        throw std::runtime_error(fmt::format("record export: {}: --ua-from command: no ActuatorCommand topic "
+                                             "(topics: {})", path, fmt::join(names, ", ")));
+    } else {  // auto without the pair: the command by seq, else the state's field
+      ua_ch = cmd_ch && src != cmd_ch ? cmd_ch : (src_has_ua ? nullptr : state_ch);
+    }
+    if (ua_ch) {
+      need_seq();
+      const auto m = by_seq(*ua_ch);
+      assign_ua(
+          [&](const Row& r) -> std::optional<double> {
+            const auto it = m.find(r.v.at("seq"));
+            if (it == m.end() || !it->second.v.count("ua")) return std::nullopt;
+            return it->second.v.at("ua");
+          },
+          fmt::format("matching '{}' sample", ua_ch->topic));
+      ua_source = type_of(*ua_ch) == "PlantState"
+                      ? fmt::format("{} field ua matched by seq", ua_ch->topic)
+                      : fmt::format("{} field ua (the command answering measurement seq) matched by seq", ua_ch->topic);
+    } else if (src_has_ua) {
+      ua_source = fmt::format("{} field ua", src->topic);
+    }
+  }
+  // vr (the road's exact slope Xr' at t_k) from the road topic, matched by
+  // seq: `qcar simulate --inputs` then interpolates xr as the plant did
+  // (a cubic Hermite on xr and vr) instead of from finite differences.
+  bool with_vr = false;
+  if (const mc::Channel* road_ch = find_by_type("RoadSample"); road_ch && rows.front().v.count("seq") &&
+                                                                 !rows.front().v.count("vr")) {
+    const auto road = by_seq(*road_ch);
+    with_vr = std::all_of(rows.begin(), rows.end(), [&](const Row& r) {
+      const auto it = road.find(r.v.at("seq"));
+      return it != road.end() && it->second.v.count("vr");
+    });
+    if (with_vr)
+      for (auto& r : rows) r.v["vr"] = road.at(r.v.at("seq")).v.at("vr");
   }
   std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.v.at("t") < b.v.at("t"); });
 
@@ -364,8 +494,17 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
   d.metadata["source"] = fmt::format("qcar record export of {} topic {}", path, src->topic);
   if (active) d.metadata["ua_source"] = ua_source;
   if (f.scan.truncated) d.metadata["notes"] = "recording was truncated (killed recorder); complete chunks only";
+  // The run's provenance (parameter set, gains, scenario, qcar version), as
+  // `qcar run` gave it to qcar-recorder: `qcar diagnose` takes its baseline
+  // parameter set from it.
+  for (const auto& md : f.metadata)
+    if (md.name == "qcar.provenance")
+      for (const auto& [k, v] : md.metadata)
+        if (k.find_first_of(":\r\n") == std::string::npos && v.find_first_of("\r\n") == std::string::npos)
+          d.metadata[k] = v;
   std::vector<std::string> cols = {"t", "xr", "xb", "xw"};
   if (active) cols.push_back("ua");
+  if (with_vr) cols.push_back("vr");
   for (const char* opt : {"fhyd", "p1", "p2", "ab", "xs"})
     if (rows.front().v.count(opt)) cols.push_back(opt);
   d.columns = cols;

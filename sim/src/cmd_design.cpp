@@ -15,6 +15,7 @@
 
 #include "qcar/config/params.h"
 #include "qcar/controller/pole_assignment.h"
+#include "qcar/idl/node.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 
@@ -39,7 +40,7 @@ struct PaperAppendix {
 struct DesignOptions {
   std::string preset = "table";
   std::string params;
-  bool json = false;
+  idl::JsonOutput json;  ///< --json [FILE]
 };
 
 template <int R, int C>
@@ -208,8 +209,8 @@ json design_json(const controller::PaDesign& d, const config::Params& p, const s
 void run_design(const DesignOptions& opt) {
   const config::Params p = load_cli_params(opt.params, opt.preset);  // UsageError on a bad file/preset
   const controller::PaDesign d = controller::design_pole_assignment(p);
-  if (opt.json)
-    std::cout << design_json(d, p, opt.preset).dump(2) << "\n";
+  if (opt.json.on)
+    opt.json.write(design_json(d, p, opt.preset).dump(2));
   else
     print_text(d, p, opt.preset);
 }
@@ -223,7 +224,7 @@ void add_design_command(CLI::App& app) {
   // Checked by the loader (UsageError, exit 2), like --params.
   sub->add_option("--preset", opt->preset, "table | paper-design (default: table)");
   sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
-  sub->add_flag("--json", opt->json, "print the design as JSON");
+  idl::add_json_option(*sub, opt->json, "the design");
   sub->callback([opt] { run_design(*opt); });
 }
 

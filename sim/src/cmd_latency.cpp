@@ -47,6 +47,7 @@
 
 #include "qcar/idl/dds.h"
 #include "qcar/idl/launch.h"
+#include "qcar/idl/node.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/dds_cli.h"
 
@@ -63,7 +64,7 @@ struct LatencyOptions {
   int samples = 5000;
   int payload = 104;  // bytes: the Measurement's CDR body (13 x 8)
   std::string raw;
-  bool json = false;
+  idl::JsonOutput json;  ///< --json [FILE]
   std::string profiles;
   int domain = -1;
   double budget = 0.5;  // part of a period an answer may take
@@ -545,9 +546,9 @@ void run_latency(const LatencyOptions& o) {
   }
   fs::remove_all(dir);
 
-  if (o.json) {
-    std::cout << j.dump(2) << "\n";
-    return;
+  if (o.json.on) {
+    o.json.write(j.dump(2));
+    if (o.json.file.empty()) return;
   }
   auto row = [](const char* name, const Stats& s) {
     fmt::print("  {:<22} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.1f} {:>9.1f} {:>9.1f}  (n = {})\n", name, s.min, s.p50, s.p90,
@@ -596,7 +597,7 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--samples", o->samples, "Round trips per measurement");
   sub->add_option("--payload", o->payload, "Ping-pong and UDP payload [bytes]");
   sub->add_option("--raw", o->raw, "Write every sample to a CSV file");
-  sub->add_flag("--json", o->json, "Print JSON (keys loop, ping_pong, udp_floor with rtt_us)");
+  idl::add_json_option(*sub, o->json, "the figures (keys loop, ping_pong, udp_floor with rtt_us)");
   sub->add_option("--spin", o->spin,
                   "[s] the plant's and the ping-pong's poll for the answer before blocking (qcar-plant --spin, "
                   "default 0: block at once)")

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "qcar/idl/node.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/paper.h"
@@ -12,14 +13,14 @@ namespace qcar::sim {
 
 void add_paper_command(CLI::App& app) {
   struct Options {
-    bool json = false;
+    idl::JsonOutput json;  ///< --json [FILE]
     std::string params;
     std::string iso_class = "E";
     std::uint64_t seed = 1;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("paper", "Reproduce the paper's appendix, Tables III-IV and section 9");
-  sub->add_flag("--json", opt->json, "print the comparison as JSON");
+  idl::add_json_option(*sub, opt->json, "the comparison");
   sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
   sub->add_option("--iso-class", opt->iso_class, "ISO 8608 class of section 9's road (default E, 'very poor')")
       ->check(CLI::IsMember({"A", "B", "C", "D", "E"}));
@@ -30,7 +31,7 @@ void add_paper_command(CLI::App& app) {
     po.iso_class = opt->iso_class[0];
     po.seed = opt->seed;
     const auto report = reproduce_paper(p, po);
-    if (opt->json) std::cout << report.dump(2) << "\n";
+    if (opt->json.on) opt->json.write(report.dump(2));
     else std::cout << render_paper_text(report);
   });
 }

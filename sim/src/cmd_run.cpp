@@ -34,6 +34,8 @@
 #include "qcar/config/load.h"
 #include "qcar/idl/dds.h"
 #include "qcar/idl/launch.h"
+#include "qcar/idl/node.h"
+#include "qcar/controller/provenance.h"
 #include "qcar/recorder/mcap.h"
 #include "qcar/recorder/measured_csv.h"
 #include "qcar/sim/cli.h"
@@ -47,6 +49,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+namespace msg = qcar::msg;
 
 struct RunOptions {
   std::string scenario;
@@ -56,7 +59,11 @@ struct RunOptions {
   std::string transport;
   std::string profiles;
   std::string record;  ///< --record FILE.mcap
-  bool json = false;
+  idl::JsonOutput json;  ///< --json [FILE]
+  // Overrides of the scenario's [run] and [road] keys (empty / <= 0: the scenario's).
+  std::string params, preset, mode, road, timing;
+  double duration = 0;
+  bool quiet = false;    ///< no progress line
 };
 
 /// What the recorder wrote, read back from the closed file's summary and its
@@ -140,6 +147,16 @@ void run_scenario(const RunOptions& ro) {
     throw UsageError(e.what());
   }
   if (ro.realtime && sc.timing == "lockstep") sc.timing = "realtime";
+  try {  // command-line overrides (bad values: usage errors naming the option)
+    if (!ro.timing.empty()) sc.timing = ro.timing;
+    if (!ro.params.empty()) sc.params_file = ro.params;
+    if (!ro.preset.empty()) sc.preset = ro.preset;
+    if (!ro.mode.empty()) sc.mode = plant::mode_from_string(ro.mode);
+    if (!ro.road.empty()) sc.road = road::RoadSpec::parse(ro.road);
+    if (ro.duration > 0) sc.duration = ro.duration;
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
   if (!ro.transport.empty()) sc.transport = ro.transport;
   if (sc.controllers.empty() && sc.timing == "lockstep")
     throw UsageError("a lockstep run needs at least one controller");
@@ -173,6 +190,12 @@ void run_scenario(const RunOptions& ro) {
   if (!sc.params_file.empty()) common.insert(common.end(), {"--params", sc.params_file});
   common.insert(common.end(), {"--preset", sc.preset});
   const std::vector<std::string> qos = {"--timing", sc.timing};
+
+  // What ran (summary.json, the recording's qcar.provenance record).
+  const std::string law = sc.mode == plant::Mode::Passive || sc.controllers.empty() ? std::string("passive")
+                                                                                   : sc.controllers.front().law;
+  const controller::Provenance prov = controller::provenance(
+      params, {sc.params_file, sc.preset, law, fmt::format("{} ({})", sc.name, sc.origin), sc.road.to_string()});
 
   std::vector<Child> children;
   {
@@ -234,6 +257,7 @@ void run_scenario(const RunOptions& ro) {
       rec.args.insert(rec.args.end(), {"--topics", list});
     }
     if (sc.record.chunk_ms > 0) rec.args.insert(rec.args.end(), {"--chunk-ms", fmt::format("{}", sc.record.chunk_ms)});
+    for (const auto& [k, v] : prov) rec.args.insert(rec.args.end(), {"--meta", k + "=" + v});
   }
 
   fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
@@ -292,6 +316,13 @@ void run_scenario(const RunOptions& ro) {
 
   std::string failure;
   int plant_code = -1;
+  double next_progress = 1.0;
+  // The progress line follows the plant's own qcar/progress (its flow control
+  // for the road): one more reader of a small keep-last topic.
+  idl::load_profiles(profiles);
+  idl::Participant watcher(domain, idl::transport_from_string(sc.transport), "qcar-run");
+  auto progress_r = watcher.reader<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.r");
+  std::uint64_t plant_period = 0;
   try {
     if (recording) {
       start(rec);
@@ -339,6 +370,13 @@ void run_scenario(const RunOptions& ro) {
         failure = fmt::format("timed out after {:.0f} s (run.timeout)", timeout);
         break;
       }
+      if (!ro.quiet && t >= next_progress) {  // about once a second on stderr (--quiet: none)
+        next_progress += 1.0;
+        msg::Progress pg;
+        while (progress_r.take(pg)) plant_period = std::max(plant_period, pg.seq());
+        fmt::print(stderr, "qcar run: progress: {:.3f} of {:.3f} s simulated (period {}), {:.0f} s wall\n",
+                   static_cast<double>(plant_period) / rate, duration, plant_period, t);
+      }
     }
     // The others end by themselves when the plant says FINISHED; give them a moment.
     const auto end = Clock::now() + std::chrono::seconds(failure.empty() ? 3 : 0);
@@ -371,7 +409,13 @@ void run_scenario(const RunOptions& ro) {
   }
 
   // Summary from what the plant wrote.
-  const auto d = recorder::read_measured_csv(signals);
+  auto d = recorder::read_measured_csv(signals);
+  // The run's provenance in signals.csv's header (the plant knows its
+  // parameter set but not the scenario or the controllers' law).
+  if (!temp_dir) {
+    for (const auto& [k, v] : prov) d.metadata.try_emplace(k, v);
+    recorder::write_measured_csv(signals, d);
+  }
   ClosedLoopResult r;
   r.mode = sc.mode;
   r.control_rate = rate;
@@ -399,6 +443,8 @@ void run_scenario(const RunOptions& ro) {
   j["response"] = to_json(m);
   j["plant"] = counters;
   j["wall_time_s"] = wall;
+  j["provenance"] = nlohmann::json::object();
+  for (const auto& [k, v] : prov) j["provenance"][k] = v;
   std::optional<RecordingSummary> recsum;
   if (recording) {
     recsum = read_recording(record_file);
@@ -432,9 +478,8 @@ void run_scenario(const RunOptions& ro) {
   }
   if (!temp_dir) write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
 
-  if (ro.json) {
-    std::cout << j.dump(2) << "\n";
-  } else {
+  if (ro.json.on) ro.json.write(j.dump(2));
+  if (!ro.json.on || !ro.json.file.empty()) {
     fmt::print("qcar run: {} s of {} rig, road {}, {} controller(s), {} over {} (domain {})\n", duration,
                plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport, domain);
     fmt::print("  body acceleration   peak {:+.4f} / {:+.4f} m/s^2, RMS {:.4f} m/s^2\n", m.ab_max, m.ab_min, m.ab_rms);
@@ -471,7 +516,7 @@ void add_run_command(CLI::App& app) {
   auto* sub = app.add_subcommand(
       "run", "Run a scenario as separate processes over DDS (plant, road, controllers) and print its summary");
   sub->add_option("scenario", opt->scenario, "Scenario TOML (docs/scenario.md); default: active rig, PA, step road");
-  sub->add_flag("--realtime", opt->realtime, "Real time instead of lockstep (overrides run.timing = lockstep)");
+  sub->add_flag("--realtime", opt->realtime, "Shorthand for --timing realtime (a lockstep run.timing becomes realtime)");
   sub->add_option("--out", opt->out, "Write DIR/signals.csv (measured-data format) and DIR/summary.json");
   sub->add_option("--domain", opt->domain, "DDS domain id (default: private, from the pid)")->check(CLI::Range(0, 232));
   sub->add_option("--transport", opt->transport, "shm | udp | datasharing (overrides run.transport)")
@@ -479,7 +524,17 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--profiles", opt->profiles, "QoS profiles XML (default: $QCAR_PROFILES or the shipped file)");
   sub->add_option("--record", opt->record,
                   "Record every qcar topic (or [record].topics) to FILE.mcap with qcar-recorder (turns [record] on)");
-  sub->add_flag("--json", opt->json, "Print the summary as JSON");
+  idl::add_json_option(*sub, opt->json, "the run's summary");
+  sub->add_option("--timing", opt->timing, "Timing mode: lockstep | realtime | realtime_reliable (overrides run.timing)")
+      ->check(CLI::IsMember({"lockstep", "realtime", "realtime_reliable"}));
+  sub->add_option("--params", opt->params, "Parameter file, a partial overlay on the reference set (overrides run.params)");
+  sub->add_option("--preset", opt->preset, "table | paper-design (overrides run.preset)")
+      ->check(CLI::IsMember({"table", "paper-design"}));
+  sub->add_option("--mode", opt->mode, "passive | active (overrides run.mode)")->check(CLI::IsMember({"passive", "active"}));
+  sub->add_option("--road", opt->road, "step | iso:CLASS:KMH[:SEED] (overrides road.profile)");
+  sub->add_option("--duration", opt->duration, "Run length [s] (overrides run.duration; default: the road's)")
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--quiet", opt->quiet, "No progress line on stderr (about once a second otherwise)");
   sub->callback([opt] { run_scenario(*opt); });
 }
 

@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "qcar/config/load.h"
+#include "qcar/controller/provenance.h"
+#include "qcar/idl/node.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
@@ -24,7 +26,7 @@ struct SimulateOptions {
   std::string controller;
   double duration = 0;
   std::string out;
-  bool json = false;
+  idl::JsonOutput json;  ///< --json [FILE]
   std::string params;
   std::string preset = "table";
   std::string friction;
@@ -64,13 +66,13 @@ void run_simulate(const SimulateOptions& o) {
     }
     recorder::MeasuredData sim = simulate_inputs(params, mode, measured);
     recorder::write_measured_csv(o.out, sim);
-    if (o.json) {
+    if (o.json.on) {
       nlohmann::json j{{"inputs", o.inputs}, {"out", o.out}, {"mode", o.mode}, {"rows", sim.rows()},
                        {"params", params.source}};
       for (const char* c : {"xb", "xw", "fhyd", "p1", "p2", "xs", "ab"})
         if (measured.has(c) && sim.has(c)) j["rms_vs_measured"][c] = rms_diff(measured.col(c), sim.col(c));
       j["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::cout << j.dump(2) << "\n";
+      o.json.write(j.dump(2));
     }
     return;
   }
@@ -91,10 +93,17 @@ void run_simulate(const SimulateOptions& o) {
 
   ClosedLoopResult r = run_closed_loop(sc);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!o.out.empty()) recorder::write_measured_csv(o.out, to_measured(r, "qcar simulate"));
+  // What ran, in the CSV header and the JSON (qcar/controller/provenance.h).
+  const controller::Provenance prov =
+      controller::provenance(params, {o.params, o.preset, r.controller, "qcar simulate", sc.road.to_string()});
+  if (!o.out.empty()) {
+    auto d = to_measured(r, "qcar simulate");
+    for (const auto& [k, v] : prov) d.metadata[k] = v;
+    recorder::write_measured_csv(o.out, d);
+  }
 
   const ResponseMetrics m = metrics(r);
-  if (o.json) {
+  if (o.json.on) {
     nlohmann::json j{{"mode", o.mode},
                      {"controller", r.controller},
                      {"road", sc.road.to_string()},
@@ -108,8 +117,10 @@ void run_simulate(const SimulateOptions& o) {
                                      {"jac_evals", r.stats.jac_evals}, {"root_events", r.stats.root_events}}},
                      {"wall_time_s", wall}};
     if (!o.out.empty()) j["out"] = o.out;
-    std::cout << j.dump(2) << "\n";
-  } else {
+    for (const auto& [k, v] : prov) j["provenance"][k] = v;
+    o.json.write(j.dump(2));
+  }
+  if (!o.json.on || !o.json.file.empty()) {
     fmt::print("qcar simulate: {} rig, {} controller, road {}, friction {}, {:.3f} s simulated in {:.3f} s\n",
                o.mode, r.controller, sc.road.to_string(), config::to_string(params.friction.model), m.duration,
                wall);
@@ -134,7 +145,7 @@ void add_simulate_command(CLI::App& app) {
   sub->add_option("--controller", opt->controller, "pa | passive (default: pa when active)");
   sub->add_option("--duration", opt->duration, "simulated time [s] (default: the road's own)");
   sub->add_option("--out", opt->out, "write the signals as a measured-data CSV");
-  sub->add_flag("--json", opt->json, "print a JSON summary");
+  idl::add_json_option(*sub, opt->json, "the summary");
   sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
   sub->add_option("--preset", opt->preset, "table | paper-design");
   sub->add_option("--friction", opt->friction, "override [friction] model: none | simple | general | stribeck");

@@ -16,7 +16,9 @@ recorder::MeasuredData simulate_inputs(const config::Params& params, plant::Mode
     throw recorder::FormatError(fmt::format("{}: mode active needs a 'ua' column", in.origin));
   const std::vector<double> zeros(t.size(), 0.0);
   const auto& ua = active ? in.col("ua") : zeros;
-  const auto dxr = plant::centred_slopes(t, xr);
+  // xr's slope: the file's vr column when it has one (an export of a
+  // recording: the road's own Xr'), else centred differences.
+  const auto dxr = in.has("vr") ? in.col("vr") : plant::centred_slopes(t, xr);
   const bool hold_ua = in.input_hold == recorder::InputHold::Zoh;
   const auto dua = hold_ua ? zeros : plant::centred_slopes(t, ua);
 

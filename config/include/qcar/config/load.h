@@ -1,10 +1,11 @@
 #pragma once
 // Loading and validating qcar parameter files (TOML).
 //
-// A file must have every key of the reference set (config/rig-parameters.toml)
-// with the right type and a physical value; qcar's own optional sections
-// ([model], [simulation], [effects]) and optional keys fall back to the
-// documented defaults. Unknown keys, missing keys, wrong types and
+// A parameter file is an overlay on the reference set (config/rig-parameters.toml):
+// it may give only the keys it changes (`[passive]\nbody_mass = 260.0` is a
+// whole file); every key it leaves out keeps the reference value. qcar's own
+// optional sections ([model], [simulation], [effects]) and optional keys fall
+// back to the documented defaults. Unknown keys and sections, wrong types and
 // non-physical values throw ConfigError naming the file and the key.
 
 #include <stdexcept>
@@ -30,11 +31,17 @@ Preset preset_from_string(const std::string& s);  // "table" | "paper-design"
 /// config/rig-parameters.toml, so it works without any file on disk).
 Params reference_params();
 
-/// Loads and validates a parameter file.
+/// Loads and validates a parameter file: an overlay on the reference set
+/// (parse_params_overlay).
 Params load_params_file(const std::string& path);
 
-/// Parses and validates TOML text; `origin` names it in error messages.
+/// Parses and validates a complete parameter set (every key of the
+/// reference set; a missing key throws); `origin` names it in messages.
 Params parse_params(std::string_view toml_text, const std::string& origin);
+
+/// TOML text merged key by key over the reference set (tables merge, arrays
+/// and values replace), then validated as a whole; `origin` names it.
+Params parse_params_overlay(std::string_view toml_text, const std::string& origin);
 
 /// `params` with the [paper_design] substitutions applied when preset is
 /// PaperDesign (kt and V replaced; the linear model then uses input_gain).
