@@ -60,6 +60,7 @@ double ua_of(std::uint64_t k) { return 0.5 * std::cos(0.02 * static_cast<double>
 struct Options {
   std::uint64_t n = 300;
   std::set<std::uint64_t> skip_state;  // seqs without a PlantState
+  std::set<std::uint64_t> repeat;      // seqs whose measurement is sent twice (a lockstep re-send)
   bool second_rig = false;
   bool close = true;
 };
@@ -84,6 +85,7 @@ void write_recording(const std::string& path, const Options& o) {
           << 1e7 << 2e7 << 3.0 << 1e-4;
       });
       w.write(mc::MessageView{cm, static_cast<std::uint32_t>(k), ns, ns, meas});
+      if (o.repeat.count(k)) w.write(mc::MessageView{cm, static_cast<std::uint32_t>(k), ns + 50, ns + 50, meas});
       const auto cmd = encode([&](eprosima::fastcdr::Cdr& c) {
         c << rig << k << t << -ua_of(k) << std::uint64_t{1234} << std::int64_t{10} << std::int64_t{0};
       });
@@ -128,13 +130,18 @@ TEST(RecordTools, ExportGivesAValidMeasuredFileWithStateUa) {
   for (std::uint64_t k = 0; k < 300; ++k) {
     ASSERT_EQ(m.col("t")[k], 0.001 * static_cast<double>(k));
     ASSERT_EQ(m.col("xb")[k], xb_of(k));  // bit-exact through CDR, MCAP and CSV
-    ASSERT_EQ(m.col("ua")[k], ua_of(k));  // the applied ua from qcar/state
+    // auto: the command qcar/state k names as applied (cmd_seq k, controller 1234), not the state's own field
+    ASSERT_EQ(m.col("ua")[k], -ua_of(k));
   }
   EXPECT_NEAR(m.step(), 1e-3, 1e-12);
+  EXPECT_NE(m.metadata.at("ua_source").find("qcar/command"), std::string::npos);
   EXPECT_NE(m.metadata.at("ua_source").find("qcar/state"), std::string::npos);
 
-  // ua from the commands instead.
+  // ua from the state's field, or from the commands by seq.
   qr::ExportOptions o;
+  o.ua_from = "state";
+  const auto ms = qr::export_measured(rec, o, log);
+  EXPECT_EQ(ms.col("ua")[17], ua_of(17));
   o.ua_from = "command";
   const auto mc2 = qr::export_measured(rec, o, log);
   EXPECT_EQ(mc2.col("ua")[17], -ua_of(17));
@@ -143,6 +150,21 @@ TEST(RecordTools, ExportGivesAValidMeasuredFileWithStateUa) {
   const auto mp = qr::export_measured(rec, o, log);
   EXPECT_EQ(*mp.mode, "passive");
   EXPECT_FALSE(mp.has("ua"));
+}
+
+// Issue 16 item 2: a measurement sent again (same seq) is the same period,
+// not a second row (it used to fail: "time not strictly increasing").
+TEST(RecordTools, ExportKeepsOneRowPerPeriod) {
+  TempDir d;
+  const auto rec = d.file("rep.mcap");
+  Options o;
+  o.repeat = {0, 7, 150};
+  write_recording(rec, o);
+  std::ostringstream log;
+  const auto m = qr::export_measured(rec, {}, log);
+  ASSERT_EQ(m.rows(), 300u);
+  for (std::uint64_t k = 0; k < 300; ++k) ASSERT_EQ(m.col("t")[k], 0.001 * static_cast<double>(k));
+  EXPECT_NE(log.str().find("3 repeated sample(s)"), std::string::npos) << log.str();
 }
 
 TEST(RecordTools, ExportRefusesAGappedResultAndWritesNothing) {
