@@ -23,11 +23,11 @@ x-qcar: &qcar
 services:
   road:
     <<: *qcar
-    command: ["qcar-road", "--road", "step", "--domain", "42", "--transport", "udp", "--qos", "lockstep"]
+    command: ["qcar-road", "--road", "step", "--domain", "42", "--transport", "udp", "--timing", "lockstep"]
   controller:
     <<: *qcar
     command: ["qcar-controller", "--law", "pa", "--strength", "10", "--domain", "42", "--transport", "udp",
-              "--qos", "lockstep"]
+              "--timing", "lockstep"]
   recorder:
     <<: *qcar
     volumes:
