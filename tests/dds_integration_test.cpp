@@ -616,7 +616,7 @@ void run_recorded(int domain, const TempDir& dir, qi::Process& rec, double durat
   wait_ok(run.ctl, 10s);
   wait_ok(run.road, 10s);
   rec.signal(SIGTERM);
-  ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+  ASSERT_EQ(wait_ok(rec, 20s), 130) << slurp(dir / "recorder.log");  // stopped by a signal, file complete
 }
 
 }  // namespace
@@ -718,7 +718,7 @@ TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForB
     ctl.signal(SIGTERM);
     wait_ok(ctl, 10s);
     rec.signal(SIGTERM);
-    ASSERT_EQ(wait_ok(rec, 20s), 0) << slurp(dir / "recorder.log");
+    ASSERT_EQ(wait_ok(rec, 20s), 130) << slurp(dir / "recorder.log");
   }
   const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(first, qi::topic::measurement);
   const auto want = recorded<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(first, qi::topic::command);
