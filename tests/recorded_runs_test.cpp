@@ -210,6 +210,18 @@ TEST(RecordedRuns, PartialParameterFileAndItsProvenance) {
   EXPECT_EQ(prov["controller_law"].get<std::string>(), "passive");
   EXPECT_EQ(sum["scenario"]["mode"].get<std::string>(), "passive");
   EXPECT_DOUBLE_EQ(sum["scenario"]["duration_s"].get<double>(), 0.3);
+  // qcar diagnose takes the data's own parameter set as its baseline and says
+  // so (the 0.3 s run is then too short to diagnose: bad input, after the line).
+  const auto sig = qcar::recorder::read_measured_csv(dir / "out/signals.csv");
+  EXPECT_EQ(sig.metadata.at("params_differs"), "passive.body_mass = 260");
+  EXPECT_EQ(run({"diagnose", dir / "out/signals.csv"}, dir / "diag.log", 60s), 2);
+  const auto diag = slurp(dir / "diag.log");
+  EXPECT_NE(diag.find("baseline: the data's own parameter set (" + dir / "heavier.toml" + ", preset table, " +
+                      prov["params_hash"].get<std::string>() + ")"),
+            std::string::npos)
+      << diag;
+  EXPECT_NE(run({"diagnose", dir / "out/signals.csv", "--params", dir / "heavier.toml"}, dir / "diag2.log", 60s), 0);
+  EXPECT_NE(slurp(dir / "diag2.log").find("(--params)"), std::string::npos) << slurp(dir / "diag2.log");
   // A bad override is bad input (2), with the option named.
   EXPECT_EQ(run({"run", "--road", "bumpy"}, dir / "bad.log", 30s), 2) << slurp(dir / "bad.log");
 }
