@@ -19,7 +19,10 @@ int main(int argc, char** argv) {
   std::string params_file, preset = "table", profiles, transport = "shm", qos = "lockstep";
   double rate = 0;
   bool stay = false;
-  app.add_option("--law", o.law, "pa | passive")->check(CLI::IsMember({"pa", "passive"}));
+  std::string law_config;
+  app.add_option("--law", o.law, "pa | passive | lqr | skyhook | groundhook | plugin:PATH.so")
+      ->check([](const std::string& s) { return qcar::controller::law_name_error(s); });
+  app.add_option("--law-config", law_config, "The law's config file (TOML numbers; docs/laws.md)");
   app.add_option("--strength", o.strength, "Ownership strength on qcar/command (the strongest live controller wins)");
   app.add_option("--id", o.id, "Controller id sent with each command (default: the pid)");
   app.add_option("--params", params_file, "Parameter file (default: the built-in reference set)");
@@ -43,6 +46,10 @@ int main(int argc, char** argv) {
     o.timing = qi::timing_from_string(qos);
     o.transport = qi::transport_from_string(transport);
     o.exit_when_plant_finishes = !stay;
+    // The law is built once here so that a plugin that does not load or a
+    // bad law config is bad input (exit 2), named before any DDS starts.
+    qcar::controller::make_law(o.law, o.params, law_config);
+    o.law = qcar::controller::law_spec(o.law, law_config);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qcar-controller: error: %s\n", e.what());
     return 2;

@@ -64,7 +64,7 @@ TEST(MakeLaw, BuildsPaWithTheConvention12GainsAndPassive) {
   m.xb = 1.0;  // a huge suspension deflection saturates at the voltage limit
   EXPECT_EQ(std::abs(pa->update(m).ua), p.servovalve.voltage_limit);
   EXPECT_EQ(qcar::controller::make_law("passive", p)->name(), "passive");
-  EXPECT_THROW(qcar::controller::make_law("lqr", p), std::invalid_argument);
+  EXPECT_THROW(qcar::controller::make_law("lqg", p), std::invalid_argument);
 }
 
 }  // namespace

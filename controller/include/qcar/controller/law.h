@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "qcar/config/params.h"
 
@@ -32,6 +33,9 @@ struct Command {
   std::uint64_t seq = 0;  ///< the measurement it answers
   double t = 0;           ///< that measurement's time [s]
   double ua = 0;          ///< servovalve command [V]
+  /// The law's own answer was refused (non-finite, from a plugin): ua is the
+  /// fallback 0 V instead, never the refused value (plugin_law.h).
+  bool refused = false;
 };
 
 class ControlLaw {
@@ -61,8 +65,29 @@ class PassiveLaw final : public ControlLaw {
   std::string name() const override { return "passive"; }
 };
 
-/// "pa" (gains designed per params.pole_assignment.design_set, convention 12)
-/// or "passive". Throws std::invalid_argument for an unknown name.
-std::unique_ptr<ControlLaw> make_law(const std::string& name, const config::Params& params);
+/// "pa" (gains designed per params.pole_assignment.design_set, convention 12),
+/// "passive", "lqr" (lqr.h), "skyhook", "groundhook" (hook_laws.h) or
+/// "plugin:PATH.so" (plugin_law.h), configured by the TOML file `law_config`
+/// ("" = the law's defaults; pa and passive take none). docs/laws.md.
+/// Throws std::invalid_argument for an unknown name or a bad config, and
+/// PluginError for a plugin that cannot be loaded.
+std::unique_ptr<ControlLaw> make_law(const std::string& name, const config::Params& params,
+                                     const std::string& law_config);
+
+/// make_law(spec, params) with a law spec "NAME" or "NAME@CONFIG.toml": the
+/// form the processes pass on (`--law NAME --law-config FILE` becomes
+/// "NAME@FILE"), so `qcar simulate`, qcar-controller and replay build the
+/// law through this one call.
+std::unique_ptr<ControlLaw> make_law(const std::string& spec, const config::Params& params);
+
+/// The spec "NAME@CONFIG" of a name and a config path ("" : the name alone).
+std::string law_spec(const std::string& name, const std::string& law_config);
+
+/// Splits a spec into {name, config} (the config "" when there is none).
+std::pair<std::string, std::string> split_law_spec(const std::string& spec);
+
+/// Empty if `name` is a law name make_law accepts (pa, passive, lqr,
+/// skyhook, groundhook, plugin:PATH), else the message saying why not.
+std::string law_name_error(const std::string& name);
 
 }  // namespace qcar::controller
