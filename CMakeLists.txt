@@ -48,3 +48,6 @@ add_subdirectory(bench)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()
+
+# cmake --install, find_package(qcar), cpack -G DEB (cmake/install.cmake).
+include(cmake/install.cmake)

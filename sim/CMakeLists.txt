@@ -5,7 +5,9 @@ add_library(qcar_sim
   src/closed_loop.cpp
   src/open_loop.cpp
   src/paper.cpp
-  src/cli_util.cpp)
+  src/cli_util.cpp
+  src/iso2631.cpp
+  src/compare_laws.cpp)
 add_library(qcar::sim ALIAS qcar_sim)
 target_include_directories(qcar_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_sim
@@ -19,7 +21,8 @@ add_executable(qcar
   src/cmd_design.cpp
   src/cmd_run.cpp
   src/cmd_latency.cpp
-  src/scenario.cpp)
+  src/scenario.cpp
+  src/cmd_compare_laws.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 # DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
 target_link_libraries(qcar PRIVATE qcar::idl toml11::toml11)
@@ -28,7 +31,7 @@ target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)
-  add_executable(sim_test test/sim_test.cpp)
+  add_executable(sim_test test/sim_test.cpp test/compare_laws_test.cpp)
   target_link_libraries(sim_test PRIVATE qcar::sim GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(sim_test DISCOVERY_TIMEOUT 60)

@@ -15,3 +15,24 @@ include(GoogleTest)
 # Timing-sensitive (real processes, liveliness leases on 2 shared cores):
 # run alone, never beside the CPU-heavy diagnosis tests.
 gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# Control-law plugins across processes (issue 15): lockstep equality and a live swap.
+add_executable(plugin_integration_test plugin_integration_test.cpp)
+target_link_libraries(plugin_integration_test PRIVATE
+  qcar::idl qcar::sim qcar::recorder qcar::config qcar::controller nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(plugin_integration_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml"
+  QCAR_LAW_DIR="${QCAR_LAW_DIR}")
+add_dependencies(plugin_integration_test qcar qcar-plant qcar-road qcar-controller qcar_law_hook)
+gtest_discover_tests(plugin_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# cmake --install to a temporary prefix, the out-of-tree example plugin built
+# against it, run in the installed qcar (issue 15 item 2). Needs every
+# installed target built first (the install rules are in cmake/install.cmake).
+add_executable(install_test install_test.cpp)
+target_link_libraries(install_test PRIVATE qcar::idl qcar::recorder GTest::gtest_main)
+target_compile_definitions(install_test PRIVATE
+  QCAR_CMAKE_COMMAND="${CMAKE_COMMAND}" QCAR_BUILD_DIR="${CMAKE_BINARY_DIR}")
+add_dependencies(install_test qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay qcar_law_hook)
+gtest_discover_tests(install_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS install)

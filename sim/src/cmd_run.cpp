@@ -193,6 +193,7 @@ void run_scenario(const RunOptions& ro) {
     c.args.insert(c.args.end(), qos.begin(), qos.end());
     c.args.insert(c.args.end(), {"--law", cs.law, "--strength", std::to_string(cs.strength), "--id",
                                  std::to_string(i + 1), "--name", c.role});
+    if (!cs.law_config.empty()) c.args.insert(c.args.end(), {"--law-config", cs.law_config});
     c.start = cs.start;
     c.kill = cs.kill;
     c.stop = cs.stop;

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "qcar/config/load.h"
+#include "qcar/controller/law.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
@@ -22,6 +23,7 @@ struct SimulateOptions {
   std::string mode = "active";
   std::string road = "step";
   std::string controller;
+  std::string law_config;
   double duration = 0;
   std::string out;
   bool json = false;
@@ -84,8 +86,13 @@ void run_simulate(const SimulateOptions& o) {
     throw UsageError(fmt::format("--road: {}", e.what()));
   }
   sc.controller = !o.controller.empty() ? o.controller : (mode == plant::Mode::Active ? "pa" : "passive");
-  if (sc.controller != "pa" && sc.controller != "passive")
-    throw UsageError(fmt::format("--controller: '{}' is not one of pa, passive", sc.controller));
+  if (auto why = controller::law_name_error(sc.controller); !why.empty()) throw UsageError("--controller: " + why);
+  try {  // a plugin that does not load, a bad law config: bad input, before the run
+    controller::make_law(sc.controller, params, o.law_config);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  sc.controller = controller::law_spec(sc.controller, o.law_config);
   if (o.duration < 0) throw UsageError("--duration must be > 0");
   sc.duration = o.duration;
 
@@ -131,7 +138,9 @@ void add_simulate_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("simulate", "Simulate the rig in one process (closed loop, or open loop from measured inputs)");
   sub->add_option("--mode", opt->mode, "passive | active")->check(CLI::IsMember({"passive", "active"}));
   sub->add_option("--road", opt->road, "step | iso:CLASS:KMH[:SEED] (e.g. iso:D:100:7)");
-  sub->add_option("--controller", opt->controller, "pa | passive (default: pa when active)");
+  sub->add_option("--controller", opt->controller,
+                  "pa | passive | lqr | skyhook | groundhook | plugin:PATH.so (default: pa when active)");
+  sub->add_option("--law-config", opt->law_config, "the law's config file (TOML numbers; docs/laws.md)");
   sub->add_option("--duration", opt->duration, "simulated time [s] (default: the road's own)");
   sub->add_option("--out", opt->out, "write the signals as a measured-data CSV");
   sub->add_flag("--json", opt->json, "print a JSON summary");

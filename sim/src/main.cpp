@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   qcar::sim::add_paper_command(app);
   qcar::sim::add_run_command(app);
   qcar::sim::add_latency_command(app);
+  qcar::sim::add_compare_laws_command(app);
   qcar::recorder::add_record_command(app);
   qcar::diagnose::add_diagnose_command(app);
   // Commands of the other libraries register here (one line each).

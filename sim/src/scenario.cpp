@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <toml.hpp>
 
+#include "qcar/controller/law.h"
 #include "qcar/idl/dds.h"
 
 namespace qcar::sim {
@@ -122,12 +123,17 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
     for (const auto& c : list.as_array()) {
       const std::string p = fmt::format("controller[{}].", i++);
       if (!c.is_table()) fail(origin, p.substr(0, p.size() - 1), "must be a table");
-      check_keys(c, {"law", "strength", "start", "kill", "stop"}, p, origin);
+      check_keys(c, {"law", "law_config", "strength", "start", "kill", "stop"}, p, origin);
       ControllerSpec cs;
       for (const auto& [k, v] : c.as_table()) {
         const std::string key = p + k;
-        if (k == "law") cs.law = one_of(v, key, origin, {"pa", "passive"});
-        else if (k == "strength") {
+        if (k == "law") {
+          cs.law = string(v, key, origin);
+          if (auto why = controller::law_name_error(cs.law); !why.empty()) fail(origin, key, why);
+        } else if (k == "law_config") {
+          cs.law_config = string(v, key, origin);
+          if (cs.law_config.empty()) fail(origin, key, "must not be empty");
+        } else if (k == "strength") {
           if (!v.is_integer() || v.as_integer() < 0 || v.as_integer() > 1000000)
             fail(origin, key, "must be an integer in [0, 1000000]");
           cs.strength = static_cast<std::uint32_t>(v.as_integer());
@@ -180,6 +186,19 @@ Scenario load_scenario_file(const std::string& path) {
   Scenario sc = parse_scenario(ss.str(), path);
   if (!sc.params_file.empty() && std::filesystem::path(sc.params_file).is_relative())
     sc.params_file = (std::filesystem::path(path).parent_path() / sc.params_file).string();
+  // A law config and a plugin path with a '/' are relative to the scenario
+  // file too (a bare plugin name is looked up next to the binaries).
+  const auto dir = std::filesystem::path(path).parent_path();
+  for (auto& cs : sc.controllers) {
+    if (!cs.law_config.empty() && std::filesystem::path(cs.law_config).is_relative())
+      cs.law_config = (dir / cs.law_config).string();
+    const std::string pre = "plugin:";
+    if (cs.law.rfind(pre, 0) == 0) {
+      const std::string lib = cs.law.substr(pre.size());
+      if (lib.find('/') != std::string::npos && std::filesystem::path(lib).is_relative())
+        cs.law = pre + (dir / lib).string();
+    }
+  }
   return sc;
 }
 

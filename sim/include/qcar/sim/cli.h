@@ -18,6 +18,7 @@ class UsageError : public std::runtime_error {
 void add_design_command(CLI::App& app);
 void add_simulate_command(CLI::App& app);
 void add_paper_command(CLI::App& app);
+void add_compare_laws_command(CLI::App& app);
 
 void set_exit_code(int code);
 int exit_code();

@@ -5,7 +5,7 @@
 //            duration [s] (default: the road's), rate [Hz], transport = "shm"|"udp"|"datasharing",
 //            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s]
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
-//   [[controller]]  law = "pa"|"passive", strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
+//   [[controller]]  law = "pa"|"passive"|"lqr"|"skyhook"|"groundhook"|"plugin:PATH.so", law_config, strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
 //   [record] file (.mcap; relative to --out DIR, else to the working directory; default run.mcap),
 //            topics = ["qcar/measurement", ...] (default: every qcar topic), chunk_ms [ms] (default 100)
 //            The table's presence turns recording on (qcar-recorder, started before the others).
@@ -33,6 +33,7 @@ struct ControllerSpec {
   double start = 0;   ///< [s] wall time after the plant starts
   double kill = -1;   ///< [s] SIGKILL at this time (< 0: never)
   double stop = -1;   ///< [s] SIGTERM at this time (< 0: never)
+  std::string law_config;  ///< --law-config of the process ("" : the law's defaults)
 };
 
 /// [record]: qcar-recorder started by `qcar run` (see docs/scenario.md).
