@@ -29,7 +29,12 @@ int sh(const std::string& cmd, const std::string& log) {
   return WIFEXITED(r) ? WEXITSTATUS(r) : 128;
 }
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string q(const fs::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
+}
 
 TEST(Install, ExamplePluginBuildsAgainstTheInstalledSdkAndRunsInTheInstalledQcar) {
   const fs::path tmp = fs::temp_directory_path() / ("qcar_install_test_" + std::to_string(getpid()));
@@ -64,24 +69,24 @@ TEST(Install, ExamplePluginBuildsAgainstTheInstalledSdkAndRunsInTheInstalledQcar
   std::ofstream(tmp / "sky.toml") << "c_sky = 2800.0\n";
   const std::string qcar = q(prefix / "bin/qcar");
   ASSERT_EQ(sh(qcar + " simulate --controller plugin:" + so.string() + " --law-config " + q(tmp / "plugin.toml") +
-                   " --duration 1.2 --out " + q(tmp / "plugin.csv"),
+                   " --duration 1.6 --out " + q(tmp / "plugin.csv"),
                log.string()),
             0)
       << slurp(log);
-  ASSERT_EQ(sh(qcar + " simulate --controller skyhook --law-config " + q(tmp / "sky.toml") + " --duration 1.2 --out " +
+  ASSERT_EQ(sh(qcar + " simulate --controller skyhook --law-config " + q(tmp / "sky.toml") + " --duration 1.6 --out " +
                    q(tmp / "sky.csv"),
                log.string()),
             0)
       << slurp(log);
   const auto a = qcar::recorder::read_measured_csv((tmp / "plugin.csv").string());
   const auto b = qcar::recorder::read_measured_csv((tmp / "sky.csv").string());
-  ASSERT_EQ(a.rows(), 1201u);
+  ASSERT_EQ(a.rows(), 1601u);
   ASSERT_EQ(b.rows(), a.rows());
   std::size_t nonzero = 0;
   for (const char* c : {"ua", "xb", "xw", "fhyd"})
     for (std::size_t k = 0; k < a.rows(); ++k) ASSERT_EQ(a.col(c)[k], b.col(c)[k]) << c << " row " << k;
   for (double u : a.col("ua")) nonzero += u != 0;
-  EXPECT_GT(nonzero, 1000u);
+  EXPECT_GT(nonzero, 500u);  // the step comes at 1 s
   EXPECT_EQ(a.metadata.at("controller"), "plugin:hook");
 
   // The installed plugin by its bare name, and the installed `qcar run` (it

@@ -131,7 +131,7 @@ TEST(PluginLockstep, QcarRunWithThePluginEqualsQcarSimulateBitForBit) {
   const auto pa = qcar::sim::run_closed_loop(sc);
   std::size_t differ = 0;
   for (std::size_t k = 0; k < pa.samples.size(); ++k) differ += pa.samples[k].ua != ref.samples[k].ua;
-  EXPECT_GT(differ, ref.samples.size() / 2);
+  EXPECT_GT(differ, 500u);  // of the 600 periods after the step at 1 s (the rig is at rest before)
 }
 
 // A plugin that does not load is bad input for every process that takes a law.

@@ -12,7 +12,7 @@ set_target_properties(qcar_sdk PROPERTIES EXPORT_NAME sdk)
 # Plugins qcar ships (built from examples/controller-plugin/, the very
 # sources the out-of-tree example builds) go where the loader looks for a
 # bare file name: <bin>/../lib/qcar/laws/.
-set(QCAR_LAW_DIR "${CMAKE_BINARY_DIR}/lib/qcar/laws")
+set(QCAR_LAW_DIR "${CMAKE_BINARY_DIR}/lib/qcar/laws" CACHE INTERNAL "where the build tree puts law plugins")
 function(qcar_add_law_plugin target)
   add_library(${target} MODULE ${ARGN})
   target_link_libraries(${target} PRIVATE qcar::sdk)

@@ -33,7 +33,7 @@ struct ControllerSpec {
   double start = 0;   ///< [s] wall time after the plant starts
   double kill = -1;   ///< [s] SIGKILL at this time (< 0: never)
   double stop = -1;   ///< [s] SIGTERM at this time (< 0: never)
-  std::string law_config;  ///< --law-config of the process ("" : the law's defaults)
+  std::string law_config{};  ///< --law-config of the process ("" : the law's defaults)
 };
 
 /// [record]: qcar-recorder started by `qcar run` (see docs/scenario.md).
