@@ -169,7 +169,7 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
   qi::Process a(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--law", "pa", "--strength", "10",
                                                                                   "--id", "1"},
                 dir / "a.log");
-  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "8", "--out",
+  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "20", "--out",
                                                                                  dir / "sig.csv", "--summary",
                                                                                  dir / "sum.json"},
                     dir / "plant.log");
@@ -213,7 +213,7 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
   const auto& ctl = d.col("controller");
   const auto& cmd_seq = d.col("cmd_seq");
   const auto& fb = d.col("fallback");
-  ASSERT_EQ(d.rows(), 8001u);
+  ASSERT_EQ(d.rows(), 20001u);
   // Runs of the controller column: exactly PA, plugin, PA.
   std::vector<std::pair<double, std::size_t>> runs;
   for (std::size_t k = 0; k < ctl.size(); ++k)
