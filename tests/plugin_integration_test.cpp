@@ -157,7 +157,8 @@ TEST(PluginLockstep, ABrokenPluginIsRefusedByEveryEntryPointNamingTheFile) {
 // (strength 20, id 2) once the plant is past period 200: it takes over; it is
 // SIGKILLed once it has driven 300 periods: PA takes back over after the
 // plugin's liveliness lease. The test triggers on the plant's status, not on
-// the wall clock, so the hand-overs happen whatever the machine's speed.
+// the wall clock, so the hand-overs happen whatever the machine's speed (20 s
+// simulated: at 12000 periods/s the plugin's ~0.5 s start-up falls inside the run).
 TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) {
   TempDir dir;
   const int domain = qi::private_domain(17);
