@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "controller_node.h"
+#include "qcar/controller/law.h"
 #include "qcar/config/load.h"
 #include "qcar/idl/node.h"
 
@@ -18,10 +19,12 @@ int main(int argc, char** argv) {
                 qi::kDds | qi::kParams | qi::kPreset | qi::kRate | qi::kRig | qi::kName | qi::kQuiet, defaults);
   bool stay = false;
   auto& app = node.app();
-  app.add_option("--law", o.law, "Control law: pa (pole assignment) | passive (ua = 0)")
-      ->check(CLI::IsMember({"pa", "passive"}))
+  std::string law_config;
+  app.add_option("--law", o.law, "Control law: pa (pole assignment) | passive (ua = 0) | lqr | skyhook | groundhook | plugin:PATH.so")
+      ->check([](const std::string& s) { return qcar::controller::law_name_error(s); })
       ->capture_default_str();
-  app.add_option("--strength", o.strength, "Ownership strength on qcar/command (the strongest live controller wins)")
+  app.add_option("--law-config", law_config, "The law's config file (TOML numbers; docs/laws.md)");
+  app.add_option("--strength", o.strength, "Strength carried by every command: the plant applies the strongest answer in time")
       ->capture_default_str();
   app.add_option("--id", o.id, "Controller id sent with each command (default: the pid)");
   app.add_flag("--stay", stay, "Keep running when the plant finishes (default: exit with it)");
@@ -37,6 +40,10 @@ int main(int argc, char** argv) {
         o.rig = c.rig;
         o.name = c.name;
         o.exit_when_plant_finishes = !stay;
+        // The law is built once here so that a plugin that does not load or a
+        // bad law config is bad input (exit 2), named before any DDS starts.
+        qcar::controller::make_law(o.law, o.params, law_config);
+        o.law = qcar::controller::law_spec(o.law, law_config);
       },
       [&] {
         qcar::controller_app::ControllerNode cn(o);
