@@ -12,6 +12,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libceres-dev libzstd-dev
+  libssl-dev openssl
   gnuplot-nox
   clang
 )

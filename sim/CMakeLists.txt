@@ -25,6 +25,8 @@ target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 target_link_libraries(qcar PRIVATE qcar::idl toml11::toml11)
 # qcar record ... and qcar diagnose ...
 target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
+# qcar keys ..., and --secure for qcar run / qcar latency
+target_link_libraries(qcar PRIVATE qcar::security)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)

@@ -4,5 +4,5 @@ target_include_directories(qcar_controller_node PUBLIC ${CMAKE_CURRENT_SOURCE_DI
 target_link_libraries(qcar_controller_node PUBLIC qcar::controller qcar::idl qcar::sim)
 
 add_executable(qcar-controller main.cpp)
-target_link_libraries(qcar-controller PRIVATE qcar_controller_node qcar::config CLI11::CLI11)
+target_link_libraries(qcar-controller PRIVATE qcar_controller_node qcar::config CLI11::CLI11 qcar::security)
 set_target_properties(qcar-controller PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -9,6 +9,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "qcar/security/secure.h"
+
 #include "controller_node.h"
 #include "qcar/config/load.h"
 
@@ -34,6 +36,8 @@ int main(int argc, char** argv) {
   app.add_option("--rig", o.rig, "Rig id");
   app.add_option("--name", o.name, "Process name in qcar/status");
   app.add_flag("--stay", stay, "Keep running when the plant finishes");
+  qcar::security::SecureOptions sec;
+  qcar::security::add_secure_options(app, sec);
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);
@@ -43,6 +47,7 @@ int main(int argc, char** argv) {
     o.timing = qi::timing_from_string(qos);
     o.transport = qi::transport_from_string(transport);
     o.exit_when_plant_finishes = !stay;
+    qcar::security::enable_security(sec, "controller", "qcar-controller");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qcar-controller: error: %s\n", e.what());
     return 2;

@@ -75,6 +75,15 @@ std::string profile_set(Timing t) {
   return "?";
 }
 
+namespace {
+ParticipantExtras& extras_storage() {
+  static ParticipantExtras e;
+  return e;
+}
+}  // namespace
+void set_participant_extras(ParticipantExtras extras) { extras_storage() = std::move(extras); }
+const ParticipantExtras& participant_extras() { return extras_storage(); }
+
 std::string participant_profile(Transport t) { return "qcar.participant." + to_string(t); }
 
 std::string endpoint_profile(const std::string& set, const std::string& topic_key, bool writer, Transport transport) {
@@ -143,7 +152,10 @@ Participant::Participant(int domain, Transport transport, const std::string& nam
   check(factory->get_participant_qos_from_profile(profile, pqos),
         "Participant '" + name + "': participant profile '" + profile + "' (is the profiles file loaded?)");
   pqos.name(name);
-  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos);
+  const ParticipantExtras& extras = participant_extras();
+  for (const auto& [key, value] : extras.properties) pqos.properties().properties().emplace_back(key, value);
+  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos, extras.listener,
+                                             dds::StatusMask::none());
   if (!participant_)
     throw DdsError("Participant '" + name + "': create_participant(domain " + std::to_string(domain) +
                    ", profile " + profile + ") returned nullptr");

@@ -6,5 +6,5 @@ target_link_libraries(qcar_plant_node
   PRIVATE qcar::recorder fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(qcar-plant main.cpp)
-target_link_libraries(qcar-plant PRIVATE qcar_plant_node qcar::config CLI11::CLI11)
+target_link_libraries(qcar-plant PRIVATE qcar_plant_node qcar::config CLI11::CLI11 qcar::security)
 set_target_properties(qcar-plant PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

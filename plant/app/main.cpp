@@ -9,6 +9,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "qcar/security/secure.h"
+
 #include "plant_node.h"
 #include "qcar/config/load.h"
 
@@ -48,6 +50,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out_csv, "Write the signals (measured-data CSV) at the end");
   app.add_option("--summary", o.summary_json, "Write counters and timing (JSON) at the end");
   app.add_option("--timing", o.timing_csv, "Write raw per-period timestamps (CSV) at the end");
+  qcar::security::SecureOptions sec;
+  qcar::security::add_secure_options(app, sec);
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive a launching `qcar run`
@@ -60,6 +64,7 @@ int main(int argc, char** argv) {
     o.timing = !realtime ? qi::Timing::Lockstep : reliable ? qi::Timing::RealtimeReliable : qi::Timing::Realtime;
     o.transport = qi::transport_from_string(transport);
     o.duration = duration > 0 ? duration : o.params.step_road.duration;
+    qcar::security::enable_security(sec, "plant", "qcar-plant");  // a bridge: --identity of role plant
   } catch (const CLI::ValidationError& e) {
     std::fprintf(stderr, "qcar-plant: error: %s\n", e.what());
     return 2;

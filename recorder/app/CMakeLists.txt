@@ -8,11 +8,11 @@ target_include_directories(qcar_recorder_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(qcar_recorder_node PUBLIC qcar::recorder qcar::idl PRIVATE fmt::fmt)
 
 add_executable(qcar-recorder recorder_main.cpp)
-target_link_libraries(qcar-recorder PRIVATE qcar_recorder_node CLI11::CLI11)
+target_link_libraries(qcar-recorder PRIVATE qcar_recorder_node CLI11::CLI11 qcar::security)
 set_target_properties(qcar-recorder PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 add_executable(qcar-replay replay_main.cpp)
-target_link_libraries(qcar-replay PRIVATE qcar_recorder_node CLI11::CLI11)
+target_link_libraries(qcar-replay PRIVATE qcar_recorder_node CLI11::CLI11 qcar::security)
 set_target_properties(qcar-replay PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)

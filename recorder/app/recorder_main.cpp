@@ -10,6 +10,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "qcar/security/secure.h"
+
 #include "recorder_node.h"
 
 int main(int argc, char** argv) {
@@ -36,6 +38,8 @@ int main(int argc, char** argv) {
   app.add_option("--batch-us", o.batch_us, "Wait this long after a wake-up before draining [us] (0: drain at once)")
       ->check(CLI::Range(0, 50000));
   app.add_option("--history", o.history_depth, "Reader history depth per instance")->check(CLI::Range(16, 1 << 20));
+  qcar::security::SecureOptions sec;
+  qcar::security::add_secure_options(app, sec);
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive a launching `qcar run`
@@ -45,6 +49,7 @@ int main(int argc, char** argv) {
     o.writer.chunk_duration_ns = static_cast<std::uint64_t>(chunk_ms * 1e6);
     o.writer.sync = sync;
     if (uncompressed) o.writer.compression = "";
+    qcar::security::enable_security(sec, "recorder", "qcar-recorder");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qcar-recorder: error: %s\n", e.what());
     return 2;

@@ -9,6 +9,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "qcar/security/keystore.h"
+#include "qcar/security/secure.h"
+
 #include "qcar/recorder/mcap.h"
 #include "replay_node.h"
 
@@ -30,12 +33,15 @@ int main(int argc, char** argv) {
   app.add_option("--transport", transport, "shm | udp | datasharing")
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
   app.add_option("--profiles", profiles, "QoS profiles XML (default: $QCAR_PROFILES or ../share/qcar/qcar_profiles.xml)");
+  qcar::security::SecureOptions sec;
+  qcar::security::add_secure_options(app, sec);
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   try {
     o.transport = qi::transport_from_string(transport);
     o.timing = qi::timing_from_string(timing);
+    qcar::security::enable_security(sec, "replay", "qcar-replay");
     qi::install_stop_handlers();
     qi::load_profiles(qi::find_profiles_file(profiles));
     const auto r = qcar::recorder_app::replay(o);
@@ -44,6 +50,9 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(r.loops), r.recorded_s, r.wall_s);
     return 0;
   } catch (const qcar::recorder::mcap::McapError& e) {
+    std::fprintf(stderr, "qcar-replay: error: %s\n", e.what());
+    return 2;
+  } catch (const qcar::security::SecurityError& e) {
     std::fprintf(stderr, "qcar-replay: error: %s\n", e.what());
     return 2;
   } catch (const std::invalid_argument& e) {

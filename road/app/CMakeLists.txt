@@ -4,5 +4,5 @@ target_include_directories(qcar_road_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qcar_road_node PUBLIC qcar::road qcar::idl)
 
 add_executable(qcar-road main.cpp)
-target_link_libraries(qcar-road PRIVATE qcar_road_node qcar::config CLI11::CLI11)
+target_link_libraries(qcar-road PRIVATE qcar_road_node qcar::config CLI11::CLI11 qcar::security)
 set_target_properties(qcar-road PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -36,6 +36,7 @@
 #include "qcar/idl/launch.h"
 #include "qcar/recorder/mcap.h"
 #include "qcar/recorder/measured_csv.h"
+#include "qcar/security/secure.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
@@ -56,6 +57,7 @@ struct RunOptions {
   std::string transport;
   std::string profiles;
   std::string record;  ///< --record FILE.mcap
+  std::string secure;  ///< --secure DIR (keystore)
   bool json = false;
 };
 
@@ -234,6 +236,15 @@ void run_scenario(const RunOptions& ro) {
       rec.args.insert(rec.args.end(), {"--topics", list});
     }
     if (sc.record.chunk_ms > 0) rec.args.insert(rec.args.end(), {"--chunk-ms", fmt::format("{}", sc.record.chunk_ms)});
+  }
+
+  // DDS Security: every process its own identity (its role name) from the keystore.
+  const std::string keystore = ro.secure.empty() ? sc.security : ro.secure;
+  try {
+    for (auto& c : children) security::secure_child(keystore, c.role, c.args);
+    if (recording) security::secure_child(keystore, rec.role, rec.args);
+  } catch (const security::SecurityError& e) {
+    throw UsageError(e.what());
   }
 
   fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
@@ -480,6 +491,7 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--record", opt->record,
                   "Record every qcar topic (or [record].topics) to FILE.mcap with qcar-recorder (turns [record] on)");
   sub->add_flag("--json", opt->json, "Print the summary as JSON");
+  sub->add_option("--secure", opt->secure, "DDS Security keystore DIR: each process its identity (docs/security.md)");
   sub->callback([opt] { run_scenario(*opt); });
 }
 

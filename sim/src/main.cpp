@@ -11,6 +11,7 @@
 #include "qcar/diagnose/cli.h"
 #include "qcar/recorder/cli.h"
 #include "qcar/sim/dds_cli.h"
+#include "qcar/security/cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"qcar - 1/4-car active-suspension rig: simulation, PA design, DDS co-simulation"};
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   qcar::sim::add_latency_command(app);
   qcar::recorder::add_record_command(app);
   qcar::diagnose::add_diagnose_command(app);
+  qcar::security::add_keys_command(app);
   // Commands of the other libraries register here (one line each).
 
   try {

@@ -85,7 +85,8 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
   if (root.contains("run")) {
     const auto& run = root.at("run");
     if (!run.is_table()) fail(origin, "run", "must be a table");
-    check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout"}, "run.",
+    check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout",
+                     "security"}, "run.",
                origin);
     for (const auto& [k, v] : run.as_table()) {
       const std::string key = "run." + k;
@@ -98,6 +99,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       else if (k == "params") sc.params_file = string(v, key, origin);
       else if (k == "preset") sc.preset = one_of(v, key, origin, {"table", "paper-design"});
       else if (k == "timeout") sc.timeout = non_negative(v, key, origin, true);
+      else if (k == "security") sc.security = string(v, key, origin);  // a keystore DIR (docs/security.md)
     }
   }
   if (root.contains("road")) {

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -249,6 +250,17 @@ class Participant {
 };
 
 std::string participant_profile(Transport t);
+
+/// What every Participant created afterwards gets besides its profile: extra
+/// properties (qcar::security's nine dds.sec.* entries, per process because
+/// they name the process's own files) and a listener for participant events
+/// (authentication; StatusMask::none(), so no entity status is routed to it).
+struct ParticipantExtras {
+  std::vector<std::pair<std::string, std::string>> properties;
+  eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
+};
+void set_participant_extras(ParticipantExtras extras);
+const ParticipantExtras& participant_extras();
 
 // Non-template parts of Writer/Reader (status queries), explicit for the qcar types.
 int writer_matched(eprosima::fastdds::dds::DataWriter* w, const std::string& topic);

@@ -57,6 +57,7 @@ struct Scenario {
   std::string params_file;
   std::string preset = "table";
   double timeout = 0;   ///< [s]; <= 0: derived from the duration
+  std::string security;  ///< DDS Security keystore DIR; "" = unsecured (docs/security.md)
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;
