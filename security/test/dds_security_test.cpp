@@ -201,4 +201,161 @@ TEST_F(Secured, UnauthenticatedCommanderIsIgnoredAndCannotReadMeasurements) {
   EXPECT_NE(sec.plant_log.find("refused"), std::string::npos) << sec.plant_log;
 }
 
+
+/// Waits up to `timeout` for pred.
+bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return pred();
+}
+
+// A certificate from a foreign CA (a complete keystore of its own): the rig's
+// participant refuses its authentication and never matches it, while a
+// participant of the rig's own CA matches.
+TEST_F(Secured, ForeignCaParticipantIsRefusedByAuthentication) {
+  const int domain = qi::private_domain(41);
+  const auto tr = qi::Transport::Shm;
+  const std::string w = qi::endpoint_profile("bench_reliable", "ping", true, tr);
+  const std::string r = qi::endpoint_profile("bench_reliable", "ping", false, tr);
+  as(a_, "latency");
+  qi::Participant rig(domain, tr, "rig");
+  auto reader = rig.reader<msg::Ping, msg::PingPubSubType>(qi::topic::ping, r);
+  const auto refused0 = qs::refused_participants();
+  as_unchecked(qs::identity_files(b_, "latency"));  // valid in its own keystore
+  qi::Participant foreign(domain, tr, "foreign");
+  auto fw = foreign.writer<msg::Ping, msg::PingPubSubType>(qi::topic::ping, w);
+  as(a_, "latency2");
+  qi::Participant friendly(domain, tr, "friendly");
+  auto ow = friendly.writer<msg::Ping, msg::PingPubSubType>(qi::topic::ping, w);
+  ASSERT_TRUE(ow.wait_matched(1, 15s)) << "control: a participant of the rig's CA must match";
+  EXPECT_TRUE(eventually([&] { return qs::refused_participants() > refused0; }, 10s))
+      << "no failed authentication reported for the foreign participant";
+  std::this_thread::sleep_for(1s);
+  EXPECT_EQ(fw.matched(), 0) << "the foreign-CA writer matched the rig's reader";
+  EXPECT_EQ(reader.matched(), 1) << "the rig's reader must match the friendly writer only";
+}
+
+// A valid identity whose permissions lack publishing qcar/command (a
+// recorder's): Fast DDS's access control refuses the command writer; the
+// same participant may read commands and write its status, and a
+// controller's identity may create the command writer (control).
+TEST_F(Secured, RecorderIdentityCannotCreateACommandWriter) {
+  const int domain = qi::private_domain(43);
+  const auto tr = qi::Transport::Shm;
+  const std::string cw = qi::endpoint_profile("lockstep", "command", true, tr);
+  as(a_, "recorder");
+  qi::Participant rec(domain, tr, "recorder");
+  EXPECT_NO_THROW((rec.writer<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.w")));
+  EXPECT_NO_THROW((rec.reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
+      qi::topic::command, qi::endpoint_profile("lockstep", "command", false, tr))));
+  EXPECT_THROW((rec.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(qi::topic::command, cw, 50u)),
+               qi::DdsError);
+  as(a_, "controller-1");
+  qi::Participant ctl(domain, tr, "controller");
+  EXPECT_NO_THROW((ctl.writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(qi::topic::command, cw, 50u)));
+  // Nor may a controller write the plant's measurements.
+  EXPECT_THROW((ctl.writer<msg::Measurement, msg::MeasurementPubSubType>(
+                   qi::topic::measurement, qi::endpoint_profile("lockstep", "measurement", true, tr))),
+               qi::DdsError);
+}
+
+/// A copy of keystore a whose plant identity `spoil` changes.
+std::string spoiled(const std::string& a, const fs::path& dir, const std::function<void(const fs::path&)>& spoil) {
+  const fs::path d = dir / "ks";
+  fs::remove_all(d);
+  fs::copy(a, d, fs::copy_options::recursive);
+  spoil(d);
+  return d.string();
+}
+
+/// Fast DDS itself refuses the participant (no pre-flight check), and
+/// qcar-plant refuses to start naming `file` and `reason` (exit 2).
+void expect_refused_everywhere(const Secured& t, const std::string& ks, const std::string& file_suffix,
+                               const std::string& reason, const std::string& log) {
+  const auto f = qs::identity_files(ks, "plant");
+  {
+    qi::ParticipantExtras e;
+    e.properties = qs::participant_properties(f);
+    qi::set_participant_extras(e);
+    EXPECT_THROW(qi::Participant(qi::private_domain(47), qi::Transport::Shm, "spoiled"), qi::DdsError)
+        << "Fast DDS created a participant with " << file_suffix;
+    qi::set_participant_extras({});
+  }
+  qi::Process plant(bin("qcar-plant"),
+                    {"--profiles", QCAR_PROFILES_FILE, "--domain", std::to_string(qi::private_domain(47)), "--secure",
+                     ks, "--identity", "plant", "--duration", "0.01"},
+                    log);
+  EXPECT_EQ(wait_ok(plant, 20s), 2);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find(file_suffix), std::string::npos) << text;
+  EXPECT_NE(text.find(reason), std::string::npos) << text;
+  (void)t;
+}
+
+std::string read_all(const fs::path& p) { return slurp(p); }
+void write_all(const fs::path& p, const std::string& s) {
+  std::ofstream f(p, std::ios::binary | std::ios::trunc);
+  f << s;
+}
+
+// Control for the refusals below: the unspoiled identity makes a participant.
+TEST_F(Secured, ValidIdentityMakesAParticipant) {
+  as_unchecked(qs::identity_files(a_, "plant"));
+  EXPECT_NO_THROW(qi::Participant(qi::private_domain(53), qi::Transport::Shm, "valid"));
+}
+
+TEST_F(Secured, TamperedPermissionsAreRefused) {
+  const auto ks = spoiled(a_, dir_, [](const fs::path& d) {
+    const fs::path p = d / "identities/plant/permissions.p7s";
+    std::string s = read_all(p);
+    const auto pos = s.find("<topic>qcar/road</topic>");
+    ASSERT_NE(pos, std::string::npos);
+    s.replace(pos, 24, "<topic>qcar/*</topic>   ");  // the same length: the plant would subscribe everything
+    write_all(p, s);
+  });
+  expect_refused_everywhere(*this, ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
+}
+
+TEST_F(Secured, PermissionsResignedByAForeignCaAreRefused) {
+  const auto ks = spoiled(a_, dir_, [&](const fs::path& d) {
+    write_all(d / "identities/plant/permissions.p7s",
+              qs::smime_sign(read_all(d / "identities/plant/permissions.xml"), b_ + "/ca/permissions_ca.pem",
+                             b_ + "/ca/permissions_ca.key"));
+  });
+  expect_refused_everywhere(*this, ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
+}
+
+TEST_F(Secured, ForeignCaCertificateIsRefused) {
+  const auto ks = spoiled(a_, dir_, [&](const fs::path& d) {
+    fs::copy_file(b_ + "/identities/latency/cert.pem", d / "identities/plant/cert.pem",
+                  fs::copy_options::overwrite_existing);
+    fs::copy_file(b_ + "/identities/latency/key.pem", d / "identities/plant/key.pem",
+                  fs::copy_options::overwrite_existing);
+  });
+  expect_refused_everywhere(*this, ks, "identities/plant/cert.pem", "certificate refused by", file("plant.log"));
+}
+
+TEST_F(Secured, ExpiredCertificateIsRefused) {
+  const auto ks = spoiled(a_, dir_, [](const fs::path& d) {
+    qs::AddOptions o;
+    o.force = true;
+    o.validity = {-10 * 86400, -86400};  // ended yesterday
+    qs::add_identity(d.string(), "plant", qs::Role::Plant, o);
+  });
+  expect_refused_everywhere(*this, ks, "identities/plant/cert.pem", "expired", file("plant.log"));
+}
+
+// `qcar run --secure` requires every process's identity and names a missing one.
+TEST_F(Secured, RunNamesAMissingIdentity) {
+  const auto ks = spoiled(a_, dir_, [](const fs::path& d) { fs::remove_all(d / "identities/controller-1"); });
+  qi::Process run(bin("qcar"), {"run", "--secure", ks, "--profiles", QCAR_PROFILES_FILE}, file("run.log"));
+  EXPECT_EQ(wait_ok(run, 20s), 2);
+  const std::string text = slurp(file("run.log"));
+  EXPECT_NE(text.find("no identity 'controller-1'"), std::string::npos) << text;
+  EXPECT_NE(text.find("qcar keys add " + ks + " controller-1 --role controller"), std::string::npos) << text;
+}
+
 }  // namespace
