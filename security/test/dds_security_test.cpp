@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <functional>
 #include <filesystem>
 #include <fstream>
@@ -356,6 +357,99 @@ TEST_F(Secured, RunNamesAMissingIdentity) {
   const std::string text = slurp(file("run.log"));
   EXPECT_NE(text.find("no identity 'controller-1'"), std::string::npos) << text;
   EXPECT_NE(text.find("qcar keys add " + ks + " controller-1 --role controller"), std::string::npos) << text;
+}
+
+
+/// The index of the first row at/after `from` whose controller column equals id; -1 if none.
+long first_row_with(const std::vector<double>& ctl, double id, std::size_t from = 0) {
+  for (std::size_t i = from; i < ctl.size(); ++i)
+    if (ctl[i] == id) return static_cast<long>(i);
+  return -1;
+}
+
+// The secured default scenario (lockstep, every process its own identity)
+// equals `qcar simulate` bit for bit, on every signal of every period; and
+// the processes did authenticate each other.
+TEST_F(Secured, SecuredDefaultScenarioEqualsSimulateBitForBit) {
+  qi::Process run(bin("qcar"), {"run", "--secure", a_, "--out", file("run"), "--profiles", QCAR_PROFILES_FILE},
+                  file("run.log"));
+  ASSERT_EQ(wait_ok(run, 100s), 0) << slurp(file("run.log"));
+  qi::Process sim(bin("qcar"), {"simulate", "--out", file("sim.csv")}, file("sim.log"));
+  ASSERT_EQ(wait_ok(sim, 60s), 0) << slurp(file("sim.log"));
+  const auto plant_log = slurp(file("run/plant.log"));
+  EXPECT_NE(plant_log.find("secured: identity plant (role plant)"), std::string::npos) << plant_log;
+  EXPECT_NE(plant_log.find("authenticated by plant"), std::string::npos) << plant_log;
+  EXPECT_EQ(plant_log.find("refused"), std::string::npos) << plant_log;
+  const auto d = qcar::recorder::read_measured_csv(file("run/signals.csv"));
+  const auto ref = qcar::recorder::read_measured_csv(file("sim.csv"));
+  ASSERT_EQ(d.rows(), ref.rows());
+  ASSERT_EQ(d.rows(), 15001u);
+  std::size_t compared = 0;
+  for (const char* c : {"t", "xr", "xb", "xw", "ab", "ua", "fhyd", "p1", "p2", "xs"}) {
+    if (!ref.has(c)) continue;
+    ASSERT_TRUE(d.has(c)) << c;
+    ++compared;
+    const auto& x = d.col(c);
+    const auto& y = ref.col(c);
+    std::size_t differ = 0, first = 0;
+    for (std::size_t k = 0; k < x.size(); ++k)
+      if (std::memcmp(&x[k], &y[k], sizeof(double)) != 0 && differ++ == 0) first = k;
+    EXPECT_EQ(differ, 0u) << "column " << c << " differs at " << differ << " periods, first k = " << first;
+  }
+  EXPECT_GE(compared, 6u);
+  const auto& ua = d.col("ua");
+  EXPECT_GT(*std::max_element(ua.begin(), ua.end()), 0.5) << "the controller must have acted (the comparison means something)";
+}
+
+// Issue 3 item 6's failover, secured: controller A (strength 10), B (20)
+// takes over, B is SIGKILLed and A takes back within the lease, with the same
+// bounds as the unsecured test (tests/dds_integration_test.cpp).
+TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
+  const int domain = qi::private_domain(61);
+  const double rate = 250;
+  const auto rt = std::vector<std::string>{"--qos", "realtime", "--rate", "250"};
+  qi::Process road(bin("qcar-road"), common(domain, "road") + rt, file("road.log"));
+  qi::Process a(bin("qcar-controller"),
+                common(domain, "controller-1") + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
+                file("a.log"));
+  qi::Process plant(bin("qcar-plant"),
+                    common(domain, "plant") + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "6",
+                                                                       "--out", file("sig.csv"), "--fallback-after",
+                                                                       "0.5"},
+                    file("plant.log"));
+  std::this_thread::sleep_for(2000ms);
+  qi::Process b(bin("qcar-controller"),
+                common(domain, "controller-2") + rt + std::vector<std::string>{"--strength", "20", "--id", "2"},
+                file("b.log"));
+  std::this_thread::sleep_for(2500ms);
+  b.signal(SIGKILL);
+  ASSERT_EQ(wait_ok(plant, 30s), 0) << slurp(file("plant.log"));
+  wait_ok(a, 10s);
+  wait_ok(road, 10s);
+  EXPECT_NE(slurp(file("plant.log")).find("authenticated by plant"), std::string::npos);
+
+  const auto d = qcar::recorder::read_measured_csv(file("sig.csv"));
+  const auto& ctl = d.col("controller");
+  const auto& seq = d.col("cmd_seq");
+  const long a0 = first_row_with(ctl, 1);
+  ASSERT_GE(a0, 0) << "controller A never drove the plant";
+  const long b0 = first_row_with(ctl, 2, a0);
+  ASSERT_GT(b0, a0) << "controller B never took over";
+  EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
+  const long a1 = first_row_with(ctl, 1, b0);
+  ASSERT_GT(a1, b0) << "controller A never took back over after B was killed";
+  const auto& on_time = d.col("on_time");
+  long b_last = a1 - 1;
+  while (b_last > b0 && !(ctl[b_last] == 2 && on_time[b_last] == 1)) --b_last;
+  EXPECT_LE(static_cast<double>(a1 - b_last), (0.250 + 0.050 + 0.060) * rate)
+      << "failover took " << (a1 - b_last) << " periods";
+  std::printf("secured takeover: last A seq %.0f, first B seq %.0f; failover: %ld periods (%.0f ms)\n", seq[b0 - 1],
+              seq[b0], a1 - b_last, 1000.0 * static_cast<double>(a1 - b_last) / rate);
+  long others = 0;
+  for (long k = b0; k <= b_last; ++k)
+    if (ctl[k] != 2.0) ++others;
+  EXPECT_EQ(others, 0) << "rows not driven by B while it owned the rig";
+  EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
 }
 
 }  // namespace
