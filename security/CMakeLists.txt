@@ -31,3 +31,14 @@ if(BUILD_TESTING)
   # Real-time runs on 2 shared cores: alone, like dds_integration_test.
   gtest_discover_tests(dds_security_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS security)
 endif()
+
+# Eavesdropping across two network namespaces: needs root (ip netns, AF_PACKET).
+if(BUILD_TESTING)
+  add_executable(eavesdrop_test test/eavesdrop_test.cpp)
+  target_link_libraries(eavesdrop_test PRIVATE qcar::security GTest::gtest_main)
+  target_compile_definitions(eavesdrop_test PRIVATE
+    QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+    QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+  add_dependencies(eavesdrop_test qcar-plant qcar-road qcar-controller)
+  gtest_discover_tests(eavesdrop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "security;root")
+endif()
