@@ -84,6 +84,23 @@ ParticipantExtras& extras_storage() {
 void set_participant_extras(ParticipantExtras extras) { extras_storage() = std::move(extras); }
 const ParticipantExtras& participant_extras() { return extras_storage(); }
 
+namespace {
+/// What Fast DDS 2.9 cannot do with DDS Security, refused before it fails obscurely.
+void check_secured(const dds::DomainParticipantQos& q, Transport t, const std::string& name) {
+  using eprosima::fastrtps::rtps::DiscoveryProtocol_t;
+  if (t == Transport::DataSharing)
+    throw DdsError("Participant '" + name +
+                   "': data-sharing delivery cannot be secured (Fast DDS 2.9 fails the writes); use --transport shm "
+                   "or udp with --secure");
+  const auto dp = q.wire_protocol().builtin.discovery_config.discoveryProtocol;
+  if (dp == DiscoveryProtocol_t::CLIENT || dp == DiscoveryProtocol_t::SERVER || dp == DiscoveryProtocol_t::BACKUP ||
+      dp == DiscoveryProtocol_t::SUPER_CLIENT)
+    throw DdsError("Participant '" + name +
+                   "': Fast DDS 2.9's Discovery Server has no security; a secured run without multicast uses "
+                   "initial peers (docs/security.md)");
+}
+}  // namespace
+
 std::string participant_profile(Transport t) { return "qcar.participant." + to_string(t); }
 
 std::string endpoint_profile(const std::string& set, const std::string& topic_key, bool writer, Transport transport) {
@@ -153,6 +170,7 @@ Participant::Participant(int domain, Transport transport, const std::string& nam
         "Participant '" + name + "': participant profile '" + profile + "' (is the profiles file loaded?)");
   pqos.name(name);
   const ParticipantExtras& extras = participant_extras();
+  if (!extras.properties.empty()) check_secured(pqos, transport, name);  // docs/security.md: Fast DDS 2.9's limits
   for (const auto& [key, value] : extras.properties) pqos.properties().properties().emplace_back(key, value);
   participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos, extras.listener,
                                              dds::StatusMask::none());

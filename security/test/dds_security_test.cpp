@@ -413,7 +413,7 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
                 common(domain, "controller-1") + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 file("a.log"));
   qi::Process plant(bin("qcar-plant"),
-                    common(domain, "plant") + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "6",
+                    common(domain, "plant") + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "9",
                                                                        "--out", file("sig.csv"), "--fallback-after",
                                                                        "0.5"},
                     file("plant.log"));
@@ -421,7 +421,12 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   qi::Process b(bin("qcar-controller"),
                 common(domain, "controller-2") + rt + std::vector<std::string>{"--strength", "20", "--id", "2"},
                 file("b.log"));
-  std::this_thread::sleep_for(2500ms);
+  // B's secured discovery (authentication handshakes with every participant)
+  // takes longer than an unsecured one on a loaded machine: kill it once it drives.
+  EXPECT_TRUE(eventually([&] { return slurp(file("plant.log")).find("following controller 2") != std::string::npos; },
+                         5s))
+      << slurp(file("plant.log"));
+  std::this_thread::sleep_for(500ms);
   b.signal(SIGKILL);
   ASSERT_EQ(wait_ok(plant, 30s), 0) << slurp(file("plant.log"));
   wait_ok(a, 10s);
@@ -450,6 +455,40 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
     if (ctl[k] != 2.0) ++others;
   EXPECT_EQ(others, 0) << "rows not driven by B while it owned the rig";
   EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
+}
+
+
+// `qcar keys`: init, add, info as a user types them; bad input exits 2 naming what.
+TEST_F(Secured, KeysCommandCreatesListsAndRefusesBadInput) {
+  const std::string ks = file("cli-ks");
+  auto qcar = [&](const std::vector<std::string>& args, const std::string& log) {
+    qi::Process p(bin("qcar"), args, file(log));
+    return wait_ok(p, 20s);
+  };
+  ASSERT_EQ(qcar({"keys", "init", ks}, "init.log"), 0) << slurp(file("init.log"));
+  ASSERT_EQ(qcar({"keys", "add", ks, "bridge-1", "--role", "plant", "--days", "30"}, "add.log"), 0)
+      << slurp(file("add.log"));
+  EXPECT_EQ(qcar({"keys", "init", ks}, "again.log"), 2);
+  EXPECT_NE(slurp(file("again.log")).find("is a keystore already"), std::string::npos) << slurp(file("again.log"));
+  EXPECT_EQ(qcar({"keys", "add", ks, "x", "--role", "admin"}, "role.log"), 2);
+  EXPECT_EQ(qcar({"keys", "add", file("nowhere"), "x", "--role", "plant"}, "nowhere.log"), 2);
+  EXPECT_NE(slurp(file("nowhere.log")).find("not a keystore"), std::string::npos) << slurp(file("nowhere.log"));
+  ASSERT_EQ(qcar({"keys", "info", ks}, "info.log"), 0);
+  const std::string info = slurp(file("info.log"));
+  EXPECT_NE(info.find("bridge-1"), std::string::npos) << info;
+  EXPECT_NE(info.find("plant"), std::string::npos) << info;
+  EXPECT_EQ(qs::verify_identity(qs::identity_files(ks, "bridge-1")), "plant");
+}
+
+// Data-sharing delivery cannot be secured in Fast DDS 2.9: refused with the reason.
+TEST_F(Secured, DataSharingWithSecurityIsRefused) {
+  as_unchecked(qs::identity_files(a_, "plant"));
+  try {
+    qi::Participant p(qi::private_domain(59), qi::Transport::DataSharing, "ds");
+    ADD_FAILURE() << "a secured data-sharing participant was created";
+  } catch (const qi::DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("data-sharing delivery cannot be secured"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -37,6 +37,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -49,6 +50,7 @@
 #include "qcar/idl/launch.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/dds_cli.h"
+#include "qcar/security/secure.h"
 
 namespace qcar::sim {
 namespace {
@@ -68,6 +70,7 @@ struct LatencyOptions {
   int domain = -1;
   double budget = 0.5;  // part of a period an answer may take
   double spin = -1;  // [s] the plant's (and the pinger's) poll before blocking (qcar-plant --spin); < 0: its default
+  std::string secure;  // --secure DIR: the loop's processes with identities road, controller-1, plant
 };
 
 struct Stats {
@@ -345,18 +348,19 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
   const double rate = realtime ? o.rate : control_rate;
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
                                      "--transport", o.transport, "--rate", fmt::format("{}", rate)};
-  auto with = [&](std::vector<std::string> extra) {
+  auto with = [&](std::vector<std::string> extra, const std::string& identity = {}) {
     auto a = common;
+    security::secure_child(o.secure, identity, a);  // no-op unless --secure
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   };
   const std::string timing = (dir / "timing.csv").string();
-  idl::Process road(idl::find_binary("qcar-road"), with({"--qos", qos}), (dir / "road.log").string());
-  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
+  idl::Process road(idl::find_binary("qcar-road"), with({"--qos", qos}, "road"), (dir / "road.log").string());
+  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}, "controller-1"), (dir / "controller.log").string());
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",
-                          fmt::format("{}", spin_of(o))});
+                          fmt::format("{}", spin_of(o))}, "plant");
   if (realtime) plant_args.push_back("--realtime");
   if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
   idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
@@ -582,6 +586,86 @@ void run_latency(const LatencyOptions& o) {
                j["ping_pong"]["floor_misses"].get<std::size_t>());
 }
 
+/// `qcar latency --secure DIR`: what DDS Security costs the loop, side by
+/// side in one run: the lockstep loop (steps/s, step p50/p99) and the
+/// real-time loop at --rate (round trip p50/p99, deadline misses), each
+/// without and with security (same transport, same samples).
+void run_security_cost(const LatencyOptions& o) {
+  if (o.samples < 10) throw UsageError("--samples must be >= 10");
+  if (o.transport == "datasharing") throw UsageError("--secure: data-sharing delivery cannot be secured (shm or udp)");
+  try {
+    for (const char* id : {"road", "controller-1", "plant"}) {
+      std::vector<std::string> unused;
+      security::secure_child(o.secure, id, unused);
+    }
+  } catch (const security::SecurityError& e) {
+    throw UsageError(e.what());
+  }
+  const std::string profiles = idl::find_profiles_file(o.profiles);
+  const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
+  const double rate = o.rate > 0 ? o.rate : 1000.0;
+  fs::path dir = fs::temp_directory_path() / fmt::format("qcar-latency-{}", getpid());
+  fs::create_directories(dir);
+  idl::g_stop = false;
+  idl::install_stop_handlers();
+  nlohmann::json j;
+  j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", rate},
+                 {"samples", o.samples}, {"keystore", o.secure}};
+  struct Row {
+    double steps_per_s = 0;
+    Stats step, rtt;
+    std::size_t misses = 0;
+  };
+  std::map<std::string, Row> rows;
+  for (const bool secured : {false, true}) {
+    LatencyOptions lo = o;
+    if (!secured) lo.secure.clear();
+    const std::string key = secured ? "secured" : "unsecured";
+    // lockstep: back to back
+    lo.rate = 0;
+    const auto ls = run_loop(lo, domain, profiles, dir, 1000.0);
+    Row& r = rows[key];
+    std::vector<double> steps;
+    for (std::size_t k = 1; k + 2 < ls.meas_tx.size(); ++k)
+      if (ls.meas_tx[k] > 0 && ls.meas_tx[k + 1] > 0) steps.push_back(static_cast<double>(ls.meas_tx[k + 1] - ls.meas_tx[k]));
+    r.step = stats_us(steps);
+    if (ls.meas_tx.size() > 3 && ls.meas_tx[ls.meas_tx.size() - 2] > ls.meas_tx[1])
+      r.steps_per_s = static_cast<double>(ls.meas_tx.size() - 3) * 1e9 /
+                      static_cast<double>(ls.meas_tx[ls.meas_tx.size() - 2] - ls.meas_tx[1]);
+    // real time at the rate
+    lo.rate = rate;
+    const auto rt = run_loop(lo, domain, profiles, dir, rate);
+    std::vector<double> rtt(rt.rtt.size() > 2 ? rt.rtt.begin() + 1 : rt.rtt.begin(),
+                            rt.rtt.size() > 2 ? rt.rtt.end() - 1 : rt.rtt.end());
+    const double budget_ns = o.budget * 1e9 / rate;
+    for (const double v : rtt)
+      if (!(v > 0) || v > budget_ns) ++r.misses;
+    r.rtt = stats_us(rtt);
+    j[key] = {{"lockstep", {{"steps_per_s", r.steps_per_s}, {"step_us", to_json(r.step)}}},
+              {"realtime", {{"rtt_us", to_json(r.rtt)}, {"deadline_misses", r.misses}}}};
+  }
+  fs::remove_all(dir);
+  const Row &u = rows["unsecured"], &s = rows["secured"];
+  j["secured_over_unsecured"] = {{"lockstep_steps_per_s", u.steps_per_s > 0 ? s.steps_per_s / u.steps_per_s : 0.0},
+                                 {"realtime_rtt_p50", u.rtt.p50 > 0 ? s.rtt.p50 / u.rtt.p50 : 0.0},
+                                 {"realtime_rtt_p99", u.rtt.p99 > 0 ? s.rtt.p99 / u.rtt.p99 : 0.0}};
+  if (o.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  fmt::print("qcar latency --secure {}: {} {}, {} samples per loop\n", o.secure, o.transport, o.reliability, o.samples);
+  fmt::print("  {:<34} {:>12} {:>12} {:>8}\n", "", "unsecured", "secured", "ratio");
+  auto line = [](const char* name, double a, double b) {
+    fmt::print("  {:<34} {:>12.1f} {:>12.1f} {:>7.2f}x\n", name, a, b, a > 0 ? b / a : 0.0);
+  };
+  line("lockstep steps/s", u.steps_per_s, s.steps_per_s);
+  line("lockstep step p50 [us]", u.step.p50, s.step.p50);
+  line("lockstep step p99 [us]", u.step.p99, s.step.p99);
+  line(fmt::format("real time {} Hz round trip p50 [us]", rate).c_str(), u.rtt.p50, s.rtt.p50);
+  line(fmt::format("real time {} Hz round trip p99 [us]", rate).c_str(), u.rtt.p99, s.rtt.p99);
+  fmt::print("  {:<34} {:>12} {:>12}\n", "real time deadline misses", u.misses, s.misses);
+}
+
 }  // namespace
 
 void add_latency_command(CLI::App& app) {
@@ -604,7 +688,10 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--profiles", o->profiles, "QoS profiles XML");
   sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
       ->check(CLI::Range(0, 231));
-  sub->callback([o] { run_latency(*o); });
+  sub->add_option("--secure", o->secure,
+                  "Keystore DIR: the loop without and with DDS Security side by side, lockstep and real time "
+                  "(identities road, controller-1, plant)");
+  sub->callback([o] { o->secure.empty() ? run_latency(*o) : run_security_cost(*o); });
 }
 
 }  // namespace qcar::sim

@@ -241,6 +241,8 @@ void run_scenario(const RunOptions& ro) {
   // DDS Security: every process its own identity (its role name) from the keystore.
   const std::string keystore = ro.secure.empty() ? sc.security : ro.secure;
   try {
+    if (!keystore.empty() && sc.transport == "datasharing")
+      throw security::SecurityError("--secure: data-sharing delivery cannot be secured; use transport shm or udp");
     for (auto& c : children) security::secure_child(keystore, c.role, c.args);
     if (recording) security::secure_child(keystore, rec.role, rec.args);
   } catch (const security::SecurityError& e) {

@@ -182,6 +182,8 @@ Scenario load_scenario_file(const std::string& path) {
   Scenario sc = parse_scenario(ss.str(), path);
   if (!sc.params_file.empty() && std::filesystem::path(sc.params_file).is_relative())
     sc.params_file = (std::filesystem::path(path).parent_path() / sc.params_file).string();
+  if (!sc.security.empty() && std::filesystem::path(sc.security).is_relative())
+    sc.security = (std::filesystem::path(path).parent_path() / sc.security).string();
   return sc;
 }
 
