@@ -118,7 +118,7 @@ struct RogueOutcome {
   std::string plant_log;
 };
 
-RogueOutcome rogue_run(const Secured& t, bool secured, const std::vector<std::string>& road_args,
+RogueOutcome rogue_run(bool secured, const std::vector<std::string>& road_args,
                        const std::vector<std::string>& plant_args, const std::string& dir,
                        const std::function<void()>& watcher_identity) {
   RogueOutcome out;
@@ -187,11 +187,11 @@ TEST_F(Secured, UnauthenticatedCommanderIsIgnoredAndCannotReadMeasurements) {
   };
   fs::create_directories(file("u"));
   fs::create_directories(file("s"));
-  const auto control = rogue_run(*this, false, rt, plant_args(false), file("u"), [] {});
+  const auto control = rogue_run(false, rt, plant_args(false), file("u"), [] {});
   EXPECT_GT(rows_driven_by(control.d, 666), 200u) << "control case: the rogue should drive an unsecured plant";
   EXPECT_GT(control.rogue_measurements, 200u);
 
-  const auto sec = rogue_run(*this, true, rt + std::vector<std::string>{"--secure", a_, "--identity", "road"},
+  const auto sec = rogue_run(true, rt + std::vector<std::string>{"--secure", a_, "--identity", "road"},
                              plant_args(true), file("s"), [&] { as(a_, "recorder"); });
   EXPECT_EQ(rows_driven_by(sec.d, 666), 0u) << "the secured plant applied a command of the unauthenticated rogue";
   const auto& ua = sec.d.col("ua");
@@ -274,7 +274,7 @@ std::string spoiled(const std::string& a, const fs::path& dir, const std::functi
 
 /// Fast DDS itself refuses the participant (no pre-flight check), and
 /// qcar-plant refuses to start naming `file` and `reason` (exit 2).
-void expect_refused_everywhere(const Secured& t, const std::string& ks, const std::string& file_suffix,
+void expect_refused_everywhere(const std::string& ks, const std::string& file_suffix,
                                const std::string& reason, const std::string& log) {
   const auto f = qs::identity_files(ks, "plant");
   {
@@ -293,7 +293,6 @@ void expect_refused_everywhere(const Secured& t, const std::string& ks, const st
   const std::string text = slurp(log);
   EXPECT_NE(text.find(file_suffix), std::string::npos) << text;
   EXPECT_NE(text.find(reason), std::string::npos) << text;
-  (void)t;
 }
 
 std::string read_all(const fs::path& p) { return slurp(p); }
@@ -317,7 +316,7 @@ TEST_F(Secured, TamperedPermissionsAreRefused) {
     s.replace(pos, 24, "<topic>qcar/*</topic>   ");  // the same length: the plant would subscribe everything
     write_all(p, s);
   });
-  expect_refused_everywhere(*this, ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
+  expect_refused_everywhere(ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
 }
 
 TEST_F(Secured, PermissionsResignedByAForeignCaAreRefused) {
@@ -326,7 +325,7 @@ TEST_F(Secured, PermissionsResignedByAForeignCaAreRefused) {
               qs::smime_sign(read_all(d / "identities/plant/permissions.xml"), b_ + "/ca/permissions_ca.pem",
                              b_ + "/ca/permissions_ca.key"));
   });
-  expect_refused_everywhere(*this, ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
+  expect_refused_everywhere(ks, "identities/plant/permissions.p7s", "signature does not verify", file("plant.log"));
 }
 
 TEST_F(Secured, ForeignCaCertificateIsRefused) {
@@ -336,7 +335,7 @@ TEST_F(Secured, ForeignCaCertificateIsRefused) {
     fs::copy_file(b_ + "/identities/latency/key.pem", d / "identities/plant/key.pem",
                   fs::copy_options::overwrite_existing);
   });
-  expect_refused_everywhere(*this, ks, "identities/plant/cert.pem", "certificate refused by", file("plant.log"));
+  expect_refused_everywhere(ks, "identities/plant/cert.pem", "certificate refused by", file("plant.log"));
 }
 
 TEST_F(Secured, ExpiredCertificateIsRefused) {
@@ -346,7 +345,7 @@ TEST_F(Secured, ExpiredCertificateIsRefused) {
     o.validity = {-10 * 86400, -86400};  // ended yesterday
     qs::add_identity(d.string(), "plant", qs::Role::Plant, o);
   });
-  expect_refused_everywhere(*this, ks, "identities/plant/cert.pem", "expired", file("plant.log"));
+  expect_refused_everywhere(ks, "identities/plant/cert.pem", "expired", file("plant.log"));
 }
 
 // `qcar run --secure` requires every process's identity and names a missing one.
