@@ -214,10 +214,17 @@ std::string between(const std::string& text, const std::string& open, const std:
   return text.substr(a + open.size(), b - a - open.size());
 }
 
-std::time_t parse_iso(const std::string& s) {
+/// A grant's time read both as UTC and as local time: Fast DDS 2.9 reads the
+/// permissions' <validity> times as the local time of the computer (mktime).
+struct GrantTime {
+  std::time_t utc = -1, local = -1;
+};
+GrantTime parse_iso(const std::string& s) {
   std::tm tm{};
-  if (!strptime(s.c_str(), "%Y-%m-%dT%H:%M:%S", &tm)) return static_cast<std::time_t>(-1);
-  return timegm(&tm);
+  if (!strptime(s.c_str(), "%Y-%m-%dT%H:%M:%S", &tm)) return {};
+  std::tm local = tm;
+  local.tm_isdst = -1;
+  return {timegm(&tm), std::mktime(&local)};
 }
 
 /// Verifies an S/MIME document against a CA; returns the signed content
@@ -401,8 +408,11 @@ void add_identity(const std::string& dir, const std::string& name, Role role, co
   write_file((id / "key.pem").string(), key_pem(key.get()), true);
   write_file((id / "cert.pem").string(), cert_pem(cert.get()));
   write_file((id / "role").string(), to_string(role) + "\n");
+  // The grant starts 26 h before the certificate: Fast DDS 2.9 reads these
+  // times as local time, and 26 h covers every offset from UTC-12 to UTC+14.
+  // (Its end is the certificate's: east of UTC the grant ends that many hours early.)
   const std::string perm =
-      permissions_xml("qcar_" + name, "CN=" + name, role, iso_from_now(v.from_s), iso_from_now(v.to_s));
+      permissions_xml("qcar_" + name, "CN=" + name, role, iso_from_now(v.from_s - 26 * 3600), iso_from_now(v.to_s));
   write_file((id / "permissions.xml").string(), perm);
   write_file((id / "permissions.p7s").string(), smime_sign(perm, pca, pca_key));
 }
@@ -498,11 +508,14 @@ std::string verify_identity(const IdentityFiles& f) {
     fail(f.permissions + ": grant is for '" + grant_subject + "', the certificate " + f.cert + " is '" + subject + "'");
   const std::time_t now = std::time(nullptr);
   const std::string nb = between(perm, "<not_before>", "</not_before>"), na = between(perm, "<not_after>", "</not_after>");
-  const std::time_t tb = parse_iso(nb), ta = parse_iso(na);
-  if (tb == static_cast<std::time_t>(-1) || ta == static_cast<std::time_t>(-1))
+  const GrantTime tb = parse_iso(nb), ta = parse_iso(na);
+  if (tb.utc == static_cast<std::time_t>(-1) || ta.utc == static_cast<std::time_t>(-1))
     fail(f.permissions + ": grant validity '" + nb + "' .. '" + na + "' is not ISO 8601");
-  if (now < tb) fail(f.permissions + ": grant not valid before " + nb + " UTC");
-  if (now > ta) fail(f.permissions + ": grant expired " + na + " UTC");
+  // Valid only when valid read either way (as Fast DDS 2.9 reads it: local time).
+  if (now < std::max(tb.utc, tb.local))
+    fail(f.permissions + ": grant not valid before " + nb + " (Fast DDS reads it as this computer's local time)");
+  if (now > std::min(ta.utc, ta.local))
+    fail(f.permissions + ": grant expired " + na + " (Fast DDS reads it as this computer's local time)");
   const fs::path role_file = id_dir / "role";
   std::string role;
   if (fs::exists(role_file)) {

@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <ctime>
 #include <csignal>
 #include <cstring>
 #include <functional>
@@ -302,9 +304,20 @@ void write_all(const fs::path& p, const std::string& s) {
 }
 
 // Control for the refusals below: the unspoiled identity makes a participant.
+// Fast DDS 2.9 reads the grant's validity as local time: a fresh identity
+// must work on a computer at any offset from UTC.
 TEST_F(Secured, ValidIdentityMakesAParticipant) {
   as_unchecked(qs::identity_files(a_, "plant"));
-  EXPECT_NO_THROW(qi::Participant(qi::private_domain(53), qi::Transport::Shm, "valid"));
+  const char* old = std::getenv("TZ");
+  const std::string saved = old ? old : "";
+  for (const char* tz : {"UTC", "Etc/GMT+12", "America/Los_Angeles", "Pacific/Kiritimati"}) {
+    setenv("TZ", tz, 1);
+    tzset();
+    EXPECT_NO_THROW(qi::Participant(qi::private_domain(53), qi::Transport::Shm, "valid")) << "TZ=" << tz;
+    EXPECT_NO_THROW(qs::verify_identity(qs::identity_files(a_, "plant"))) << "TZ=" << tz;
+  }
+  if (old) setenv("TZ", saved.c_str(), 1); else unsetenv("TZ");
+  tzset();
 }
 
 TEST_F(Secured, TamperedPermissionsAreRefused) {
