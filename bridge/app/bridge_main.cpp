@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "qcar/security/secure.h"
 #include "rig_main.h"
 #include "udp_rig.h"
 
@@ -26,10 +27,13 @@ int main(int argc, char** argv) {
   double duration = -1;
   node.app().add_option("--rig-link", rig_link, "The rig's HOST:PORT (qcar-rig-emulator or a real rig)")->required();
   qcar::plant_app::add_rig_options(node.app(), o, mode, duration);
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md); a bridge has the plant role
+  qcar::security::add_secure_options(node.app(), sec);
   std::unique_ptr<qcar::bridge_app::UdpRig> rig;
   return node.run(
       argc, argv,
       [&] {
+        qcar::security::enable_security(sec, "plant", "qcar-bridge");
         qcar::plant_app::take_node_options(node.options(), o, mode, duration);
         rig = std::make_unique<qcar::bridge_app::UdpRig>(rig_link, o.rig, o.params.simulation.control_rate);
       },

@@ -4,6 +4,8 @@
 // 130 stopped.
 #include <cstdio>
 
+#include "qcar/security/secure.h"
+
 #include "controller_node.h"
 #include "qcar/controller/law.h"
 #include "qcar/config/load.h"
@@ -19,6 +21,8 @@ int main(int argc, char** argv) {
                 qi::kDds | qi::kParams | qi::kPreset | qi::kRate | qi::kRig | qi::kName | qi::kQuiet, defaults);
   bool stay = false;
   auto& app = node.app();
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md)
+  qcar::security::add_secure_options(app, sec);
   std::string law_config;
   app.add_option("--law", o.law, "Control law: pa (pole assignment) | passive (ua = 0) | lqr | skyhook | groundhook | plugin:PATH.so")
       ->check([](const std::string& s) { return qcar::controller::law_name_error(s); })
@@ -32,6 +36,7 @@ int main(int argc, char** argv) {
   return node.run(
       argc, argv,
       [&] {
+        qcar::security::enable_security(sec, "controller", "qcar-controller");
         o.params = qcar::config::load_params(c.params, c.preset);
         if (c.rate > 0) o.params.simulation.control_rate = c.rate;
         o.timing = c.timing_mode();

@@ -4,6 +4,7 @@
 // included: the message names it), 2 bad input, 130 stopped.
 #include <fmt/format.h>
 
+#include "qcar/security/secure.h"
 #include "rig_main.h"
 
 int main(int argc, char** argv) {
@@ -18,8 +19,14 @@ int main(int argc, char** argv) {
   std::string mode = "active";
   double duration = -1;
   qcar::plant_app::add_rig_options(node.app(), o, mode, duration);
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md); a bridge has the plant role
+  qcar::security::add_secure_options(node.app(), sec);
   return node.run(
-      argc, argv, [&] { qcar::plant_app::take_node_options(node.options(), o, mode, duration); },
+      argc, argv,
+      [&] {
+        qcar::security::enable_security(sec, "plant", "qcar-plant");
+        qcar::plant_app::take_node_options(node.options(), o, mode, duration);
+      },
       [&] {
         qcar::plant::Rig rig(o.params, o.mode);
         qcar::loop::SimRig backend(rig);

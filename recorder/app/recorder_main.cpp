@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "qcar/idl/node.h"
+#include "qcar/security/secure.h"
 #include "qcar/idl/topics.h"
 #include "recorder_node.h"
 
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   bool sync = false, uncompressed = false;
   std::vector<std::string> meta;
   auto& app = node.app();
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md)
+  qcar::security::add_secure_options(app, sec);
   app.add_option("--out", o.out, "Output FILE.mcap")->required();
   app.add_option("--topics", o.topics, "Topics to record, comma-separated (default: all: " + qi::topic_list() + ")")
       ->delimiter(',');
@@ -45,6 +48,7 @@ int main(int argc, char** argv) {
   return node.run(
       argc, argv,
       [&] {
+        qcar::security::enable_security(sec, "recorder", "qcar-recorder");
         o.transport = c.transport_mode();
         o.timing = c.timing_mode();
         o.domain = c.domain;

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "qcar/idl/node.h"
+#include "qcar/security/secure.h"
 #include "qcar/recorder/mcap.h"
 #include "replay_node.h"
 
@@ -19,6 +20,8 @@ int main(int argc, char** argv) {
   qi::Node node("qcar-replay", "qcar-replay - publish a recording's qcar topics with their original timing",
                 qi::kDds | qi::kName | qi::kQuiet, defaults);
   auto& app = node.app();
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md)
+  qcar::security::add_secure_options(app, sec);
   app.add_option("FILE", o.file, "MCAP recording")->required();
   app.add_option("--topics", o.topics, "Topics to replay, comma-separated (default: every recorded qcar topic)")
       ->delimiter(',');
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
   return node.run(
       argc, argv,
       [&] {
+        qcar::security::enable_security(sec, "replay", "qcar-replay");
         o.transport = c.transport_mode();
         o.timing = c.timing_mode();
         o.domain = c.domain;

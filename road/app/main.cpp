@@ -3,6 +3,8 @@
 // skeleton (qcar/idl/node.h): 0 ok, 1 failure, 2 bad input, 130 stopped.
 #include <cstdio>
 
+#include "qcar/security/secure.h"
+
 #include "qcar/config/load.h"
 #include "qcar/idl/node.h"
 #include "road_node.h"
@@ -17,6 +19,8 @@ int main(int argc, char** argv) {
   std::string road = "step";
   bool stay = false;
   auto& app = node.app();
+  qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md)
+  qcar::security::add_secure_options(app, sec);
   app.add_option("--road", road, "Road profile: step | iso:CLASS:KMH[:SEED] (e.g. iso:D:100:7)")->capture_default_str();
   app.add_option("--window", o.window, "Samples published ahead of the plant's progress")
       ->check(CLI::Range(1, 60))
@@ -26,6 +30,7 @@ int main(int argc, char** argv) {
   return node.run(
       argc, argv,
       [&] {
+        qcar::security::enable_security(sec, "road", "qcar-road");
         o.params = qcar::config::load_params(c.params, c.preset);
         if (c.rate > 0) o.params.simulation.control_rate = c.rate;
         o.spec = qcar::road::RoadSpec::parse(road);

@@ -39,6 +39,7 @@
 #include "qcar/controller/provenance.h"
 #include "qcar/recorder/mcap.h"
 #include "qcar/recorder/measured_csv.h"
+#include "qcar/security/secure.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
@@ -65,6 +66,8 @@ struct RunOptions {
   std::string params, preset, mode, road, timing;
   double duration = 0;
   bool quiet = false;    ///< no progress line
+  std::string secure;  ///< --secure DIR (keystore)
+  bool json = false;
 };
 
 /// What the recorder wrote, read back from the closed file's summary and its
@@ -325,6 +328,16 @@ void run_scenario(const RunOptions& ro) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   };
+  // DDS Security: every process its own identity (its role name) from the keystore.
+  const std::string keystore = ro.secure.empty() ? sc.security : ro.secure;
+  try {
+    if (!keystore.empty() && sc.transport == "datasharing")
+      throw security::SecurityError("--secure: data-sharing delivery cannot be secured; use transport shm or udp");
+    for (auto& c : children) security::secure_child(keystore, c.role, c.args);
+    if (recording) security::secure_child(keystore, rec.role, rec.args);
+  } catch (const security::SecurityError& e) {
+    throw UsageError(e.what());
+  }
 
   fmt::print(stderr, "qcar run: scenario '{}' ({}), {} rig, road {}, {} controller(s), {}, {}, domain {}\n", sc.name,
              sc.origin, plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport,
@@ -632,6 +645,8 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--duration", opt->duration, "Run length [s] (overrides run.duration; default: the road's)")
       ->check(CLI::PositiveNumber);
   sub->add_flag("--quiet", opt->quiet, "No progress line on stderr (about once a second otherwise)");
+  sub->add_flag("--json", opt->json, "Print the summary as JSON");
+  sub->add_option("--secure", opt->secure, "DDS Security keystore DIR: each process its identity (docs/security.md)");
   sub->callback([opt] { run_scenario(*opt); });
 }
 
