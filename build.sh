@@ -12,7 +12,6 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libceres-dev libzstd-dev
-  gnuplot-nox
   clang
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium

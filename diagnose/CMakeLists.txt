@@ -15,7 +15,7 @@ add_library(qcar::diagnose ALIAS qcar_diagnose)
 target_include_directories(qcar_diagnose PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_diagnose
   PUBLIC qcar::config qcar::plant qcar::recorder qcar::road
-  PRIVATE qcar::sim Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
+  PRIVATE qcar::sim qcar::report Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
 set_target_properties(qcar_diagnose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(BUILD_TESTING)

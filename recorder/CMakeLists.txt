@@ -8,10 +8,11 @@ add_library(qcar_recorder
   src/mcap_reader.cpp
   src/mcap_recover.cpp
   src/cdr.cpp
-  src/tools.cpp)
+  src/tools.cpp
+  src/record_report.cpp)
 add_library(qcar::recorder ALIAS qcar_recorder)
 target_include_directories(qcar_recorder PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(qcar_recorder PRIVATE fmt::fmt PkgConfig::ZSTD nlohmann_json::nlohmann_json)
+target_link_libraries(qcar_recorder PRIVATE fmt::fmt PkgConfig::ZSTD nlohmann_json::nlohmann_json qcar::report)
 set_target_properties(qcar_recorder PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # `qcar record ...` (CLI11 only here, so the core library stays lean).

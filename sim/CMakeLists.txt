@@ -4,12 +4,14 @@ add_library(qcar_sim
   src/closed_loop.cpp
   src/open_loop.cpp
   src/paper.cpp
+  src/paper_report.cpp
+  src/run_report.cpp
   src/cli_util.cpp)
 add_library(qcar::sim ALIAS qcar_sim)
 target_include_directories(qcar_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_sim
   PUBLIC qcar::config qcar::plant qcar::road qcar::controller qcar::recorder qcar::loop nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt Eigen3::Eigen)
+  PRIVATE fmt::fmt Eigen3::Eigen qcar::report)
 
 add_executable(qcar
   src/main.cpp

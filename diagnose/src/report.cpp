@@ -1,15 +1,12 @@
-// HTML report with gnuplot SVG plots (see report.h).
+// HTML report with inline SVG plots of qcar::report (see report.h).
 #include "qcar/diagnose/report.h"
 
-#include <unistd.h>
-
 #include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include <fmt/format.h>
+
+#include "qcar/report/plot.h"
 
 namespace qcar::diagnose {
 namespace {
@@ -28,64 +25,11 @@ std::string html_escape(const std::string& s) {
   return o;
 }
 
-std::filesystem::path temp_dir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "qcar-report-XXXXXX").string();
-  if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("render_report(): cannot create a temporary directory");
-  return tmpl;
-}
-
-struct TempDir {
-  std::filesystem::path path = temp_dir();
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
-
-// Columns of data -> a whitespace table file, every `stride`-th row.
-void write_table(const std::filesystem::path& p, const std::vector<const std::vector<double>*>& cols,
-                 std::size_t stride) {
-  std::ofstream f(p);
-  const std::size_t n = cols.empty() ? 0 : cols[0]->size();
-  for (std::size_t i = 0; i < n; i += stride) {
-    for (std::size_t c = 0; c < cols.size(); ++c) f << (c ? " " : "") << fmt::format("{:.9g}", (*cols[c])[i]);
-    f << '\n';
-  }
-}
-
 }  // namespace
 
-std::string gnuplot_svg(const std::string& script, int width, int height) {
-  TempDir dir;
-  const auto svg = dir.path / "plot.svg";
-  const auto gp = dir.path / "plot.gp";
-  {
-    std::ofstream f(gp);
-    f << fmt::format("set terminal svg size {},{} dynamic enhanced font 'sans,11' background rgb 'white'\n", width, height);
-    f << fmt::format("set output '{}'\n", svg.string());
-    f << script << "\nunset output\n";
-  }
-  const std::string cmd = fmt::format("gnuplot '{}' 2>&1", gp.string());
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (pipe == nullptr) throw std::runtime_error("render_report(): cannot run gnuplot");
-  std::string msg;
-  char buf[512];
-  while (fgets(buf, sizeof buf, pipe) != nullptr) msg += buf;
-  const int rc = pclose(pipe);
-  if (rc != 0 || !std::filesystem::exists(svg))
-    throw std::runtime_error(fmt::format("render_report(): gnuplot failed (is Debian's gnuplot-nox installed?): {}", msg));
-  std::ifstream in(svg);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string s = ss.str();
-  const auto pos = s.find("<svg");
-  return pos == std::string::npos ? s : s.substr(pos);
-}
-
 std::string render_report(const Result& r) {
-  TempDir dir;
+  namespace rp = qcar::report;
   const std::size_t n = r.t.size();
-  const std::size_t stride = std::max<std::size_t>(1, n / 3000);
   const double t_split = r.segment.heldout_begin_s;
   std::vector<std::string> plots;
   const bool has_ext = !r.extended_effects.empty();
@@ -99,24 +43,19 @@ std::string render_report(const Result& r) {
       rb[i] = r.measured[c][i] - base[i];
       re[i] = r.measured[c][i] - ext[i];
     }
-    const auto file = dir.path / fmt::format("ch{}.dat", c);
-    write_table(file, {&r.t, &r.measured[c], &base, &ext, &rb, &re}, stride);
     const std::string name = to_string(ch), unit = unit_of(ch);
-    std::string s = fmt::format(
-        "set title '{0}: measured, baseline{1}'\nset xlabel 't [s]'\nset ylabel '{0} [{2}]'\nset grid\n"
-        "set key outside right\nset arrow from {3},graph 0 to {3},graph 1 nohead dt 2 lc rgb 'gray40'\n"
-        "set label 'held-out' at {3},graph 0.95 offset 0.5,0\n"
-        "plot '{4}' u 1:2 w l lw 1 lc rgb '#888888' t 'measured', '' u 1:3 w l lw 1.5 lc rgb '#d62728' t 'baseline'",
-        name, has_ext ? " and extended model" : " model", unit, t_split, file.string());
-    if (has_ext) s += ", '' u 1:4 w l lw 1.5 lc rgb '#1f77b4' t 'extended'";
-    plots.push_back("<h3>" + html_escape(name) + " time history</h3>" + gnuplot_svg(s, 1000, 320));
-    std::string s2 = fmt::format(
-        "set title '{0} residual (measured - model); noise floor {1:.3g} {2}'\nset xlabel 't [s]'\nset ylabel 'residual [{2}]'\n"
-        "set grid\nset key outside right\nset arrow from {3},graph 0 to {3},graph 1 nohead dt 2 lc rgb 'gray40'\n"
-        "plot '{4}' u 1:5 w l lw 1 lc rgb '#d62728' t 'baseline'",
-        name, r.baseline[c].noise_floor, unit, t_split, file.string());
-    if (has_ext) s2 += ", '' u 1:6 w l lw 1 lc rgb '#1f77b4' t 'extended'";
-    plots.push_back("<h3>" + html_escape(name) + " residual</h3>" + gnuplot_svg(s2, 1000, 280));
+    const rp::Marker split{t_split, "held-out", "held-out", "#666666", true};
+    rp::Plot p(fmt::format("diag-{}-history", name), fmt::format("{}: measured, baseline{}", name, has_ext ? " and extended model" : " model"));
+    p.x({"t", "s"}).y({name, unit}).size(1000, 320).marker(split);
+    p.line("measured", r.t, r.measured[c], "#888888");
+    p.line("baseline", r.t, base, "#d62728");
+    if (has_ext) p.line("extended", r.t, ext, "#1f77b4");
+    plots.push_back("<h3>" + html_escape(name) + " time history</h3>" + p.svg());
+    rp::Plot p2(fmt::format("diag-{}-residual", name), fmt::format("{} residual (measured - model); noise floor {:.3g} {}", name, r.baseline[c].noise_floor, unit));
+    p2.x({"t", "s"}).y({"residual", unit}).size(1000, 280).marker(split);
+    p2.line("baseline", r.t, rb, "#d62728");
+    if (has_ext) p2.line("extended", r.t, re, "#1f77b4");
+    plots.push_back("<h3>" + html_escape(name) + " residual</h3>" + p2.svg());
   }
 
   // Residual against the variable that explains it.
@@ -146,24 +85,24 @@ std::string render_report(const Result& r) {
       const double rw = (r.measured[iw][i] - tb.at(Channel::Xw)[i]);
       y[i] = (rw - rb) * 1e3;
     }
-    const auto file = dir.path / "explain.dat";
-    write_table(file, {xv, &y}, stride);
-    const std::string s = fmt::format(
-        "set title 'baseline residual of Xw - Xb against the explaining variable (top candidate: {})'\n"
-        "set xlabel \"{}\"\nset ylabel 'residual of Xw - Xb [mm]'\nset grid\n"
-        "plot '{}' u 1:2 w p pt 7 ps 0.25 lc rgb '#d62728' notitle",
-        top.empty() ? "none" : top, xlabel, file.string());
-    plots.push_back("<h3>Residual against the explaining variable</h3>" + gnuplot_svg(s, 800, 420));
+    rp::Plot pe("diag-explain", fmt::format("baseline residual of Xw - Xb against the explaining variable (top candidate: {})", top.empty() ? "none" : top));
+    pe.x({xlabel, ""}).y({"residual of Xw - Xb", "mm"}).size(800, 420);
+    rp::Series sc;
+    sc.name = "residual";
+    sc.x = *xv;
+    sc.y = y;
+    sc.kind = rp::Kind::Points;
+    sc.color = "#d62728";
+    sc.width = 1.2;
+    sc.legend = false;
+    pe.add(sc);
+    plots.push_back("<h3>Residual against the explaining variable</h3>" + pe.svg());
     if (has_ext && std::find(r.extended_effects.begin(), r.extended_effects.end(), "body_friction") != r.extended_effects.end() &&
         !r.extended_trace.ffric.empty()) {
-      const auto f2 = dir.path / "friction.dat";
-      write_table(f2, {&r.extended_trace.vb, &r.extended_trace.ffric}, std::max<std::size_t>(1, n / 6000));
-      const std::string s3 = fmt::format(
-          "set title 'fitted body-bearing friction against body velocity (cf. the paper, Fig. 2)'\n"
-          "set xlabel \"body velocity Xb' [m/s]\"\nset ylabel 'friction force [N]'\nset grid\n"
-          "plot '{}' u 1:2 w l lw 1 lc rgb '#1f77b4' notitle",
-          f2.string());
-      plots.push_back("<h3>Fitted friction force (hysteresis)</h3>" + gnuplot_svg(s3, 800, 420));
+      rp::Plot pf("diag-friction", "fitted body-bearing friction against body velocity (cf. the paper, Fig. 2)");
+      pf.x({"body velocity Xb'", "m/s"}).y({"friction force", "N"}).size(800, 420);
+      pf.line("fitted friction", r.extended_trace.vb, r.extended_trace.ffric, "#1f77b4");
+      plots.push_back("<h3>Fitted friction force (hysteresis)</h3>" + pf.svg());
     }
   }
 

@@ -5,6 +5,7 @@
 #include <iostream>
 #include <memory>
 
+#include "qcar/recorder/record_report.h"
 #include "qcar/recorder/tools.h"
 
 namespace qcar::recorder {
@@ -55,6 +56,11 @@ void add_record_command(CLI::App& app) {
   recov->add_option("FILE", a->file, "MCAP file")->required();
   recov->add_option("--out", a->out, "Output file (default: rewrite FILE in place, atomically)");
   recov->callback([a] { record_recover(a->file, a->out, std::cerr); });
+
+  auto* rep = rec->add_subcommand("report", "HTML page of a recorded run: controllers, fallbacks, round trips (record_report.h)");
+  rep->add_option("FILE", a->file, "MCAP file")->required();
+  rep->add_option("--out", a->out, "Output HTML (default: FILE with .html; written atomically)");
+  rep->callback([a] { record_report(a->file, a->out, std::cerr); });
 }
 
 }  // namespace qcar::recorder

@@ -7,6 +7,7 @@
 #include "qcar/sim/cli.h"
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/paper.h"
+#include "qcar/sim/paper_report.h"
 
 namespace qcar::sim {
 
@@ -16,6 +17,7 @@ void add_paper_command(CLI::App& app) {
     std::string params;
     std::string iso_class = "E";
     std::uint64_t seed = 1;
+    std::string report;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("paper", "Reproduce the paper's appendix, Tables III-IV and section 9");
@@ -24,14 +26,18 @@ void add_paper_command(CLI::App& app) {
   sub->add_option("--iso-class", opt->iso_class, "ISO 8608 class of section 9's road (default E, 'very poor')")
       ->check(CLI::IsMember({"A", "B", "C", "D", "E"}));
   sub->add_option("--seed", opt->seed, "random-road seed");
+  sub->add_option("--report", opt->report, "also write an HTML page with the paper's figures from qcar's simulations (sim/src/paper_report.cpp)");
   sub->callback([opt] {
     const config::Params p = load_cli_params(opt->params, "table");
+    if (!opt->report.empty() && !check_report_path(opt->report).empty())
+      throw UsageError("--report " + opt->report + ": " + check_report_path(opt->report));
     PaperOptions po;
     po.iso_class = opt->iso_class[0];
     po.seed = opt->seed;
     const auto report = reproduce_paper(p, po);
     if (opt->json) std::cout << report.dump(2) << "\n";
     else std::cout << render_paper_text(report);
+    if (!opt->report.empty()) write_file_atomic(opt->report, render_paper_report(report, p, po));
   });
 }
 

@@ -40,6 +40,7 @@
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
 #include "qcar/sim/dds_cli.h"
+#include "qcar/sim/run_report.h"
 #include "qcar/sim/scenario.h"
 
 namespace qcar::sim {
@@ -174,6 +175,7 @@ void run_scenario(const RunOptions& ro) {
   }
   const std::string signals = (dir / "signals.csv").string();
   const std::string plant_summary = (dir / "plant-summary.json").string();
+  const std::string timing_csv = (dir / "timing.csv").string();  // for DIR/report.html
 
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
                                      "--transport", sc.transport, "--rate", fmt::format("{}", rate)};
@@ -217,6 +219,7 @@ void run_scenario(const RunOptions& ro) {
     p.args.insert(p.args.end(), {"--mode", plant::to_string(sc.mode), "--duration", fmt::format("{}", duration),
                                  "--out", signals, "--summary", plant_summary, "--timing", sc.timing});
     if (bridged && !emulated) p.args.insert(p.args.end(), {"--rig-link", sc.bridge.rig});
+    if (!temp_dir) for (const auto& a : plant_timing_args(timing_csv)) p.args.push_back(a);
     children.push_back(std::move(p));
   }
   for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
@@ -489,6 +492,12 @@ void run_scenario(const RunOptions& ro) {
                       {"bytes", recsum->bytes}, {"lost", lost}, {"topics", topics}};
   }
   if (!temp_dir) write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
+  if (!temp_dir) {  // DIR/report.html: sim/src/run_report.cpp
+    RunReportInput rin{fmt::format("qcar run: scenario '{}'", sc.name), run_report_facts(j), signals, timing_csv, rate,
+                       idl::realtime_ns() - static_cast<std::int64_t>(elapsed() * 1e9), {}};
+    for (const auto& c : children) add_run_report_events(rin, c.role, c.start, c.kill, c.stop);
+    write_run_report(rin, (dir / "report.html").string());
+  }
 
   if (ro.json) {
     std::cout << j.dump(2) << "\n";
@@ -526,6 +535,7 @@ void run_scenario(const RunOptions& ro) {
                    t.seq_backwards, t.seq_skips, t.max_lag_s * 1e3);
     }
     if (!temp_dir) fmt::print("  wrote {} and {}\n", signals, (dir / "summary.json").string());
+    if (!temp_dir) fmt::print("  report (pictures) {}\n", (dir / "report.html").string());
   }
   if (temp_dir) fs::remove_all(dir);
 }
@@ -538,7 +548,7 @@ void add_run_command(CLI::App& app) {
       "run", "Run a scenario as separate processes over DDS (plant, road, controllers) and print its summary");
   sub->add_option("scenario", opt->scenario, "Scenario TOML (docs/scenario.md); default: active rig, PA, step road");
   sub->add_flag("--realtime", opt->realtime, "Real time instead of lockstep (overrides run.timing = lockstep)");
-  sub->add_option("--out", opt->out, "Write DIR/signals.csv (measured-data format) and DIR/summary.json");
+  sub->add_option("--out", opt->out, "Write DIR/signals.csv (measured-data format), DIR/summary.json and DIR/report.html (pictures)");
   sub->add_option("--domain", opt->domain, "DDS domain id (default: private, from the pid)")->check(CLI::Range(0, 232));
   sub->add_option("--transport", opt->transport, "shm | udp | datasharing (overrides run.transport)")
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));

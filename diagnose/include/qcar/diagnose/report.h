@@ -1,6 +1,6 @@
 #pragma once
 // The HTML report of a diagnosis: one self-contained page (no external
-// file, script or font), plots rendered by gnuplot to SVG and inlined:
+// file, script or font), plots drawn as inline SVG by qcar::report:
 // measured vs baseline vs extended time histories, the residuals, the
 // residual against the variable that explains it (for body friction the
 // fitted friction force against body velocity: the hysteresis of the
@@ -12,11 +12,7 @@
 
 namespace qcar::diagnose {
 
-/// Runs `gnuplot` (must be on PATH; throws std::runtime_error naming it if
-/// not) and returns the page.
+/// The page.
 std::string render_report(const Result& r);
-
-/// gnuplot script -> SVG text (the script must not set the output).
-std::string gnuplot_svg(const std::string& script, int width, int height);
 
 }  // namespace qcar::diagnose
