@@ -79,7 +79,11 @@ Page& Page::table(const std::vector<std::string>& header, const std::vector<std:
   t += "</tr>\n";
   for (const auto& r : rows) {
     t += "<tr>";
-    for (std::size_t i = 0; i < r.size(); ++i) t += fmt::format("<td{}>{}</td>", i == 0 ? " class=\"l\"" : "", escape(r[i]));
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      // Numbers right-aligned (digits line up), words left.
+      const bool number = !r[i].empty() && r[i].find_first_not_of("0123456789+-.eE% ") == std::string::npos;
+      t += fmt::format("<td{}>{}</td>", i == 0 || !number ? " class=\"l\"" : "", escape(r[i]));
+    }
     t += "</tr>\n";
   }
   body_ += t + "</table>\n";
@@ -87,7 +91,7 @@ Page& Page::table(const std::vector<std::string>& header, const std::vector<std:
 }
 
 Page& Page::facts(const std::vector<std::pair<std::string, std::string>>& kv, const std::string& id) {
-  std::string t = id.empty() ? "<table>" : "<table id=\"" + escape(id) + "\">";
+  std::string t = id.empty() ? "<table class=\"facts\">" : "<table class=\"facts\" id=\"" + escape(id) + "\">";
   for (const auto& [k, v] : kv)
     t += fmt::format("<tr><th class=\"l\">{}</th><td class=\"l\">{}</td></tr>\n", escape(k), escape(v));
   body_ += t + "</table>\n";

@@ -30,13 +30,13 @@ std::string axis_title(const Axis& a) { return a.unit.empty() ? a.label : a.labe
 
 /// A tick label: as few digits as the step needs.
 std::string tick_label(double v, double step, bool log) {
-  if (std::abs(v) < 1e-12 * std::max(1.0, std::abs(step))) v = 0;
   if (log) return fmt::format("{:g}", v);
+  if (std::abs(v) < 1e-9 * std::abs(step)) v = 0;
   const double a = std::max(std::abs(v), std::abs(step));
   if (a >= 1e5 || (a < 1e-3 && v != 0)) return fmt::format("{:.3g}", v);
   int dec = std::max(0, static_cast<int>(-std::floor(std::log10(step) + 1e-9)));
   const double mant = step / std::pow(10.0, std::floor(std::log10(step) + 1e-9));
-  if (std::abs(mant - 2.5) < 1e-6) ++dec;
+  if (std::abs(mant - 2.5) < 1e-6 && step < 10) ++dec;
   return fmt::format("{:.{}f}", v, dec);
 }
 
@@ -349,6 +349,13 @@ std::string Plot::svg() const {
                    "font-size=\"13\">{}</text>\n",
                    top + plot_h / 2, escape(axis_title(y_)));
 
+  // Marker lines under the data (the data stays visible), their labels over it.
+  for (const auto& m : markers_) {
+    if (m.x < x0 || m.x > x1) continue;
+    o << fmt::format("<line class=\"marker\" data-marker=\"{0}\" data-x=\"{1:.6g}\" x1=\"{2:.1f}\" y1=\"{3:.1f}\" "
+                     "x2=\"{2:.1f}\" y2=\"{4:.1f}\" stroke=\"{5}\" stroke-width=\"1.6\"{6}/>\n",
+                     escape(m.kind), m.x, sx(m.x), top, top + plot_h, m.color, m.dashed ? " stroke-dasharray=\"5 3\"" : "");
+  }
   // Series.
   o << fmt::format("<g clip-path=\"url(#{}-clip)\">\n", escape(id_));
   const std::size_t max_points = static_cast<std::size_t>(std::max(400.0, 2 * plot_w));
@@ -369,7 +376,7 @@ std::string Plot::svg() const {
         ++drawn;
       }
     } else if (s.kind == Kind::Points) {
-      const auto idx = thin(s, sx, max_points * 2);
+      const auto idx = thin(s, sx, 50000);  // a scatter shows its density: thinned only when huge
       std::string d;
       for (std::size_t i : idx)
         if (ok(i)) {
@@ -416,25 +423,35 @@ std::string Plot::svg() const {
   }
   o << "</g>\n";
   // Reference lines and markers over the data.
+  std::vector<std::pair<double, double>> placed;  // (right end, baseline) of the labels drawn
   for (const auto& h : hlines_) {
     if (!usable(h.y, y_.log) || h.y < y0 || h.y > y1) continue;
+    // Labels of close lines side by side, not on top of each other.
+    double lx = left + plot_w - 4;
+    const double ly = sy(h.y) - 4, w = text_width(h.label, 11.5) + 14;
+    for (bool moved = true; moved;) {
+      moved = false;
+      for (const auto& [px, py] : placed)
+        if (std::abs(py - ly) < 13 && lx > px - w && lx - w < px) {
+          lx = px - w;
+          moved = true;
+        }
+    }
+    placed.push_back({lx, ly});
     o << fmt::format("<g class=\"hline-item\"><line class=\"hline\" data-hline=\"{0}\" data-y=\"{1:.6g}\" x1=\"{2:.1f}\" "
                      "y1=\"{3:.1f}\" x2=\"{4:.1f}\" y2=\"{3:.1f}\" stroke=\"{5}\" stroke-width=\"1.2\" "
                      "stroke-dasharray=\"3 3\"/><text x=\"{6:.1f}\" y=\"{7:.1f}\" text-anchor=\"end\" font-size=\"11.5\" "
                      "fill=\"{5}\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">{0}</text></g>\n",
-                     escape(h.label), h.y, left, sy(h.y), left + plot_w, h.color, left + plot_w - 4, sy(h.y) - 4);
+                     escape(h.label), h.y, left, sy(h.y), left + plot_w, h.color, lx, ly);
   }
   for (std::size_t i = 0; i < markers_.size(); ++i) {
     const auto& m = markers_[i];
     if (m.x < x0 || m.x > x1) continue;
     const double px = sx(m.x);
     const bool flip = px > left + plot_w * 0.7;
-    o << fmt::format("<g class=\"marker-item\"><line class=\"marker\" data-marker=\"{0}\" data-x=\"{1:.6g}\" x1=\"{2:.1f}\" "
-                     "y1=\"{3:.1f}\" x2=\"{2:.1f}\" y2=\"{4:.1f}\" stroke=\"{5}\" stroke-width=\"1.6\"{6}/>"
-                     "<text x=\"{7:.1f}\" y=\"{8:.1f}\" text-anchor=\"{9}\" font-size=\"11.5\" fill=\"{5}\" stroke=\"#fff\" "
-                     "stroke-width=\"3\" paint-order=\"stroke\">{10}</text></g>\n",
-                     escape(m.kind), m.x, px, top, top + plot_h, m.color, m.dashed ? " stroke-dasharray=\"5 3\"" : "",
-                     flip ? px - 4 : px + 4, top + 14 + 13.0 * (i % 3), flip ? "end" : "start", escape(m.label));
+    o << fmt::format("<text class=\"marker-label\" x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"{}\" font-size=\"11.5\" "
+                     "fill=\"{}\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>\n",
+                     flip ? px - 4 : px + 4, top + 14 + 13.0 * (i % 3), flip ? "end" : "start", m.color, escape(m.label));
   }
   o << "</svg>";
   return o.str();

@@ -90,7 +90,6 @@ std::string render_run_page(const RunData& r) {
 
   Page page(r.title);
   page.paragraph("Source: " + r.source);
-  page.facts(r.facts, "run-facts");
   for (const auto& note : r.notes) page.paragraph(note);
 
   // Counters of the command stream.
@@ -218,6 +217,8 @@ std::string render_run_page(const RunData& r) {
                                 beyond ? fmt::format("; {} round trips beyond (up to {:.3f} ms) are not drawn", beyond, mx)
                                        : std::string()));
   }
+  page.heading("Run details", 2, "details");
+  page.facts(r.facts, "run-facts");
   return page.render();
 }
 

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -61,7 +62,20 @@ inline std::string attr(const std::string& s, std::size_t pos, const std::string
   const auto a = tag.find(key);
   if (a == std::string::npos) return "";
   const auto b = tag.find('"', a + key.size());
-  return tag.substr(a + key.size(), b - a - key.size());
+  const std::string raw = tag.substr(a + key.size(), b - a - key.size());
+  std::string v;  // entities back to text
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    bool done = false;
+    for (const auto& [e, c] : {std::pair<const char*, char>{"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&#39;", '\''}})
+      if (raw.compare(i, std::strlen(e), e) == 0) {
+        v += c;
+        i += std::strlen(e) - 1;
+        done = true;
+        break;
+      }
+    if (!done) v += raw[i];
+  }
+  return v;
 }
 
 struct SeriesInfo {

@@ -131,9 +131,9 @@ struct FailoverRun {
   std::string error;
   FailoverRun() {
     fs::create_directories(dir);
-    // Lockstep is not paced: 20 s of run time last longer than the kill's 2.5 s on this machine.
+    // Lockstep is not paced (about 5000 periods/s here): 30 s of run time outlast the kill at 2.5 s wall.
     std::ofstream(dir / "failover.toml") << "[run]\nname = \"failover\"\nmode = \"active\"\ntiming = \"lockstep\"\n"
-                                            "duration = 20.0\n[road]\nprofile = \"step\"\n"
+                                            "duration = 30.0\n[road]\nprofile = \"step\"\n"
                                             "[record]\nfile = \"run.mcap\"\n"
                                             "[[controller]]\nlaw = \"pa\"\nstrength = 20\nkill = 2.5\n"
                                             "[[controller]]\nlaw = \"pa\"\nstrength = 10\n";

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -46,11 +47,16 @@ TEST(Plot, LongSeriesAreThinnedButKeepTheirPeak) {
   p.line("signal", t, y);
   const std::string s = p.svg();
   const auto info = svg_by_id(s, "p3");
-  const long pts = info.series.at("signal").points;
-  EXPECT_LT(pts, 20000);
-  EXPECT_GT(pts, 1000);
-  // The y axis reaches the spike (ticks up to at least 50) and the polyline has a vertex at its pixel.
-  EXPECT_NE(s.find(">50</text>"), std::string::npos);
+  const long npts = info.series.at("signal").points;
+  EXPECT_LT(npts, 20000);
+  EXPECT_GT(npts, 1000);
+  // The spike survives: the highest vertex drawn is the spike's pixel (frame top 58 px, height 256 px,
+  // y range [-1, 50] with 5 % margins: 50 sits 2.55 / 56.1 of the height below the top).
+  const auto a = s.find("<polyline points=\"", s.find("data-series=\"signal\"")) + 18;
+  std::istringstream pts(s.substr(a, s.find('"', a) - a));
+  double ymin = 1e9;
+  for (std::string xy; pts >> xy;) ymin = std::min(ymin, std::stod(xy.substr(xy.find(',') + 1)));
+  EXPECT_NEAR(ymin, 58 + 256 * 2.55 / 56.1, 0.6);
 }
 
 TEST(Plot, MismatchedSeriesAndEmptyIdAreRefused) {

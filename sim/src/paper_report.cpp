@@ -260,7 +260,11 @@ std::string render_paper_report(const json& report, const config::Params& table,
   const auto& iso = table.iso_road;
   {
     rp::Plot p("fig-iso-psd", "Generated road profile PSD against the ISO 8608 classes (eq. 2)");
-    p.x({"spatial frequency Omega", "rad/m", true}).y({"displacement PSD Phi(Omega)", "m^3", true}).size(960, 460);
+    const double phi_lo = road::iso_psd(iso, iso.reference_psd.begin()->first, iso.omega_high) / 10;
+    const double phi_hi = road::iso_psd(iso, iso.reference_psd.rbegin()->first, iso.omega_low) * 10;
+    p.x({"spatial frequency Omega", "rad/m", true, 0.01, 30.0})
+        .y({"displacement PSD Phi(Omega)", "m^3", true, phi_lo, phi_hi})
+        .size(960, 460);
     const double fs = 400.0;
     const std::size_t seg = 8192;
     const std::vector<std::string> speed_colors = {"#000000", "#CC79A7", "#56B4E9"};
@@ -279,7 +283,7 @@ std::string render_paper_report(const json& report, const config::Params& table,
       std::vector<double> om, phi;
       for (std::size_t k = 0; k < f.size(); ++k) {
         const double o = 2 * std::numbers::pi * f[k] / v;
-        if (o > iso.omega_high * 1.5) break;
+        if (o > iso.omega_high) break;  // eq. 2 is zero above OmegaN: leakage only
         om.push_back(o);
         // Eq. 4 (convention 7): A_n^2 = Phi dOmega / pi, so var = sum Phi dOmega / (2 pi) and Phi = S(f) v;
         // the one-sided option A_n^2 = 2 Phi dOmega gives Phi = S(f) v / (2 pi).
@@ -301,7 +305,7 @@ std::string render_paper_report(const json& report, const config::Params& table,
         hi.push_back(v * 2);
       }
       const std::string c = class_colors[ci++ % class_colors.size()];
-      p.line(fmt::format("class {} (eq. 2, Phi(Omega0) = {:g} m^3)", cls, ref), om, phi, c, true);
+      p.line(fmt::format("class {} (eq. 2)", cls), om, phi, c, true);
       rp::Series b;
       b.name = fmt::format("class {} band edge", cls);
       b.x = om;
@@ -312,12 +316,17 @@ std::string render_paper_report(const json& report, const config::Params& table,
       p.add(b);
     }
     page.figure(p, fmt::format(
-                       "Eq. 2 for classes A-E (dashed, reference PSD Phi(Omega0) at Omega0 = 1 rad/m from Table I, waviness "
+                       "Eq. 2 for classes A-E (dashed; reference PSD Phi(Omega0) at Omega0 = 1 rad/m from Table I: {}; waviness "
                        "w = {:g}, flat below Omega1 = {:g} rad/m, zero above OmegaN = {:g} rad/m; thin lines: the upper "
                        "edge of each class band, twice its reference, half way (geometrically) to the next class) and "
                        "the PSD of the profile qcar's road source generates (class {}, seed {}, N = {} tones, eqs. 4 "
                        "and 6), estimated from 100 s sampled at 400 Hz by Welch's method (Hann, 8192 samples, 50 % "
                        "overlap), at each of the paper's speeds: the same road in space at every speed.",
+                       [&] {
+                         std::string t;
+                         for (const auto& [c, v] : iso.reference_psd) t += fmt::format("{}{} {:g} m^3", t.empty() ? "" : ", ", c, v);
+                         return t;
+                       }(),
                        iso.waviness, iso.omega_low, iso.omega_high, opt.iso_class, opt.seed, iso.n_waves));
   }
   {
@@ -349,7 +358,7 @@ std::string render_paper_report(const json& report, const config::Params& table,
       rp::Plot p(accel ? "fig-iso-speed-ab" : "fig-iso-speed-susp",
                  fmt::format("Class {} road: RMS {} against speed (section 9)", opt.iso_class,
                              accel ? "body acceleration" : "suspension travel"));
-      p.x({"vehicle speed", "km/h"}).y({accel ? "RMS body acceleration" : "RMS suspension travel Xw - Xb",
+      p.x({"vehicle speed", "km/h", false, iso.speeds_kmh.front() - 10, iso.speeds_kmh.back() + 10}).y({accel ? "RMS body acceleration" : "RMS suspension travel Xw - Xb",
                                         accel ? "m/s^2" : "mm", false, 0.0, std::nullopt});
       p.size(960, 360);
       for (const std::string plant_name : {"nominal", "paper-design"})

@@ -111,7 +111,9 @@ namespace qcar::sim {
 
 std::vector<std::pair<std::string, std::string>> run_report_facts(const nlohmann::json& j) {
   std::vector<std::pair<std::string, std::string>> f;
-  const auto str = [](const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); };
+  const auto str = [](const nlohmann::json& v) {
+    return v.is_string() ? v.get<std::string>() : v.is_number_float() ? fmt::format("{:.6g}", v.get<double>()) : v.dump();
+  };
   if (j.contains("scenario"))
     for (const auto& [k, v] : j["scenario"].items()) f.push_back({"scenario." + k, str(v)});
   if (j.contains("plant"))
