@@ -117,9 +117,18 @@ TEST(PaperPage, EveryFigureWithItsSeriesAndThePaperNumbers) {
                 {"PS passive, nominal plant", "PS passive, paper-design plant", "AS PA, gains on the nominal plant",
                  "AS PA, gains on the paper-design plant (their design model)"},
                 500);
-  // Captions name the paper figure each stands for.
-  for (const char* fig : {"Fig. 2", "Fig. 10", "Fig. 11", "Fig. 14", "Fig. 15", "Fig. 16", "Fig. 17", "Fig. 18"})
-    EXPECT_NE(dom.find(std::string("Stands for ") + fig), std::string::npos) << fig;
+  // Each caption names the paper figure it stands for, and the parameter set.
+  for (const auto& [id, fig] : std::vector<std::pair<std::string, std::string>>{
+           {"fig-friction-velocity", "Fig. 2 "}, {"fig-step-ab", "Fig. 10."}, {"fig-step-road", "Fig. 11 "},
+           {"fig-step-xb", "Fig. 14 "}, {"fig-step-ua", "Fig. 15 "}, {"fig-step-vb", "Fig. 16 "},
+           {"fig-step-susp", "Figs. 13 and 17"}, {"fig-iso-time", "Fig. 18 "}}) {
+    const auto a = dom.find("id=\"figure-" + id + "\"");
+    ASSERT_NE(a, std::string::npos) << id;
+    const auto cap = dom.substr(dom.find("<figcaption>", a), dom.find("</figure>", a) - dom.find("<figcaption>", a));
+    EXPECT_NE(cap.find("Stands for"), std::string::npos) << id;
+    EXPECT_NE(cap.find(fig), std::string::npos) << id << ": " << cap;
+    EXPECT_NE(cap.find("Parameter set: built-in reference set"), std::string::npos) << id << ": " << cap;
+  }
 }
 
 /// One lockstep run with two controllers, the owner (strength 20) SIGKILLed

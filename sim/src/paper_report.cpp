@@ -181,7 +181,7 @@ std::string render_paper_report(const json& report, const config::Params& table,
     p.line("general friction, eq. 9", times(ps), col(ps, ff), kPS);
     p.line("simple friction, eq. 10", times(ps_simple), col(ps_simple, ff), "#009E73", true);
     page.figure(p, "The same friction forces as a function of time: the stick phases (flat at the force the stuck "
-                   "bearing holds) around each velocity reversal. " + fric_text);
+                   "bearing holds) around each velocity reversal. " + fric_text + " " + set_text);
   }
 
   // ---- step input (Figs. 10-17) ----------------------------------------------
@@ -209,7 +209,7 @@ std::string render_paper_report(const json& report, const config::Params& table,
     p.line("Xrd demand (before the filter)", tp, d, "#000000", true);
     p.line("Xr road (PI road actuator)", tp, col(ps, [](const LoopSample& s) { return 1e3 * s.state.xr; }), "#009E73");
     page.figure(p, "Stands for Fig. 11 (the mixed ramp/step demand of +-50 mm through a first-order filter, and the "
-                   "measured road input). " + step_set);
+                   "measured road input). " + step_set + set_text);
   }
   const auto ab = [](const LoopSample& s) { return s.state.ab; };
   step_fig("fig-step-ab", "Body acceleration, passive vs PA active (paper Fig. 10)", {"body acceleration Xb''", "m/s^2"}, ab,
@@ -327,7 +327,8 @@ std::string render_paper_report(const json& report, const config::Params& table,
                          for (const auto& [c, v] : iso.reference_psd) t += fmt::format("{}{} {:g} m^3", t.empty() ? "" : ", ", c, v);
                          return t;
                        }(),
-                       iso.waviness, iso.omega_low, iso.omega_high, opt.iso_class, opt.seed, iso.n_waves));
+                       iso.waviness, iso.omega_low, iso.omega_high, opt.iso_class, opt.seed, iso.n_waves) +
+                       " " + set_text);
   }
   {
     // Fig. 18: the time responses at the paper's speeds (paper-design plant, where the claim holds).
@@ -391,7 +392,8 @@ std::string render_paper_report(const json& report, const config::Params& table,
                          opt.iso_class, opt.seed, iso.duration,
                          report["section9"]["claim_holds_nominal"].get<bool>() ? "yes" : "no",
                          report["section9"]["claim_holds_paper_design"].get<bool>() ? "yes" : "no",
-                         report["section9"]["why"].get<std::string>()));
+                         report["section9"]["why"].get<std::string>()) +
+                         " " + set_text);
     }
   }
 
@@ -431,7 +433,8 @@ std::string render_paper_report(const json& report, const config::Params& table,
                        "damping 0.15; AS 1.6 Hz, 0.76 ('the magnitude response is dramatically reduced around the "
                        "natural frequency of the car body and its peak shifts slightly to a higher frequency').",
                        d.K[0], d.K[1], d.K[2], d.K[3], d.K[4], k1.gain, k1.f_hz, k2.gain, k2.f_hz, k3.gain, k3.f_hz,
-                       k4.gain, k4.f_hz));
+                       k4.gain, k4.f_hz) +
+                       " " + set_text);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   page.paragraph(fmt::format("Figures simulated and drawn in {:.1f} s.", secs));
