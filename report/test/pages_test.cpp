@@ -99,7 +99,7 @@ TEST(PaperPage, EveryFigureWithItsSeriesAndThePaperNumbers) {
   expect_series(dom, "fig-iso-psd",
                 {"generated class E at 50 km/h (Welch)", "generated class E at 100 km/h (Welch)",
                  "generated class E at 150 km/h (Welch)"},
-                100);
+                40);  // 1/20-decade bands over about three decades
   for (char c = 'A'; c <= 'E'; ++c) {
     const auto s = svg_by_id(dom, "fig-iso-psd");
     bool found = false;

@@ -2,6 +2,7 @@
 #include "qcar/sim/paper_report.h"
 
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -265,33 +266,6 @@ std::string render_paper_report(const json& report, const config::Params& table,
     p.x({"spatial frequency Omega", "rad/m", true, 0.01, 30.0})
         .y({"displacement PSD Phi(Omega)", "m^3", true, phi_lo, phi_hi})
         .size(960, 460);
-    const double fs = 400.0;
-    const std::size_t seg = 8192;
-    const std::vector<std::string> speed_colors = {"#000000", "#CC79A7", "#56B4E9"};
-    std::size_t si = 0;
-    for (double kmh : iso.speeds_kmh) {
-      road::RoadSpec spec;
-      spec.kind = road::RoadSpec::Kind::Iso;
-      spec.iso_class = opt.iso_class;
-      spec.speed_kmh = kmh;
-      spec.seed = opt.seed;
-      auto src = road::make_road(spec, table, fs);
-      std::vector<double> xr(static_cast<std::size_t>(fs * 100));
-      for (auto& v : xr) v = src->next().xr;
-      const auto [f, S] = welch_psd(xr, fs, seg);
-      const double v = kmh / 3.6;
-      std::vector<double> om, phi;
-      for (std::size_t k = 0; k < f.size(); ++k) {
-        const double o = 2 * std::numbers::pi * f[k] / v;
-        if (o > iso.omega_high) break;  // eq. 2 is zero above OmegaN: leakage only
-        om.push_back(o);
-        // Eq. 4 (convention 7): A_n^2 = Phi dOmega / pi, so var = sum Phi dOmega / (2 pi) and Phi = S(f) v;
-        // the one-sided option A_n^2 = 2 Phi dOmega gives Phi = S(f) v / (2 pi).
-        phi.push_back(iso.one_sided_amplitude ? S[k] * v / (2 * std::numbers::pi) : S[k] * v);
-      }
-      p.line(fmt::format("generated class {} at {:.0f} km/h (Welch)", opt.iso_class, kmh), om, phi,
-             speed_colors[si++ % speed_colors.size()]);
-    }
     std::vector<double> om;
     for (double lg = -2; lg <= std::log10(iso.omega_high * 1.5); lg += 0.02) om.push_back(std::pow(10.0, lg));
     const std::vector<std::string> class_colors = {"#009E73", "#56B4E9", "#E69F00", "#0072B2", "#D55E00"};
@@ -315,13 +289,55 @@ std::string render_paper_report(const json& report, const config::Params& table,
       b.legend = false;
       p.add(b);
     }
+    const double fs = 400.0;
+    const std::size_t seg = 8192;
+    const std::vector<std::string> speed_colors = {"#000000", "#CC79A7", "#56B4E9"};
+    std::size_t si = 0;
+    for (double kmh : iso.speeds_kmh) {
+      road::RoadSpec spec;
+      spec.kind = road::RoadSpec::Kind::Iso;
+      spec.iso_class = opt.iso_class;
+      spec.speed_kmh = kmh;
+      spec.seed = opt.seed;
+      auto src = road::make_road(spec, table, fs);
+      std::vector<double> xr(static_cast<std::size_t>(fs * 100));
+      for (auto& v : xr) v = src->next().xr;
+      const auto [f, S] = welch_psd(xr, fs, seg);
+      const double v = kmh / 3.6;
+      // Averaged over bands of 1/20 decade (the tones are resolved one by one
+      // at the higher speeds: a comb, not a readable line).
+      std::vector<double> om, phi;
+      long band = std::numeric_limits<long>::min();
+      double so = 0, sp = 0;
+      int cnt = 0;
+      const auto flush = [&] {
+        if (cnt) om.push_back(so / cnt), phi.push_back(sp / cnt);
+        so = sp = 0;
+        cnt = 0;
+      };
+      for (std::size_t k = 0; k < f.size(); ++k) {
+        const double o = 2 * std::numbers::pi * f[k] / v;
+        if (o > iso.omega_high) break;  // eq. 2 is zero above OmegaN: leakage only
+        const long b = static_cast<long>(std::floor(std::log10(o) * 20));
+        if (b != band) flush(), band = b;
+        so += o;
+        // Eq. 4 (convention 7): A_n^2 = Phi dOmega / pi, so var = sum Phi dOmega / (2 pi) and Phi = S(f) v;
+        // the one-sided option A_n^2 = 2 Phi dOmega gives Phi = S(f) v / (2 pi).
+        sp += iso.one_sided_amplitude ? S[k] * v / (2 * std::numbers::pi) : S[k] * v;
+        ++cnt;
+      }
+      flush();
+      p.line(fmt::format("generated class {} at {:.0f} km/h (Welch)", opt.iso_class, kmh), om, phi,
+             speed_colors[si++ % speed_colors.size()]);
+    }
     page.figure(p, fmt::format(
                        "Eq. 2 for classes A-E (dashed; reference PSD Phi(Omega0) at Omega0 = 1 rad/m from Table I: {}; waviness "
                        "w = {:g}, flat below Omega1 = {:g} rad/m, zero above OmegaN = {:g} rad/m; thin lines: the upper "
                        "edge of each class band, twice its reference, half way (geometrically) to the next class) and "
                        "the PSD of the profile qcar's road source generates (class {}, seed {}, N = {} tones, eqs. 4 "
                        "and 6), estimated from 100 s sampled at 400 Hz by Welch's method (Hann, 8192 samples, 50 % "
-                       "overlap), at each of the paper's speeds: the same road in space at every speed.",
+                       "overlap) and averaged over bands of 1/20 decade, at each of the paper's speeds: the same road in space at every "
+                       "speed.",
                        [&] {
                          std::string t;
                          for (const auto& [c, v] : iso.reference_psd) t += fmt::format("{}{} {:g} m^3", t.empty() ? "" : ", ", c, v);
