@@ -22,7 +22,7 @@ bool usable(double v, bool log) { return std::isfinite(v) && (!log || v > 0); }
 double text_width(const std::string& s, double px = 12.5) {
   double w = 0;
   for (unsigned char c : s)
-    if ((c & 0xC0) != 0x80) w += (c == ' ' || c == 'i' || c == 'l' || c == '.' || c == ',') ? 0.3 : 0.56;
+    if ((c & 0xC0) != 0x80) w += (c == ' ' || c == 'i' || c == 'l' || c == '.' || c == ',') ? 0.32 : 0.62;
   return w * px;
 }
 
@@ -444,14 +444,25 @@ std::string Plot::svg() const {
                      "fill=\"{5}\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">{0}</text></g>\n",
                      escape(h.label), h.y, left, sy(h.y), left + plot_w, h.color, lx, ly);
   }
-  for (std::size_t i = 0; i < markers_.size(); ++i) {
-    const auto& m = markers_[i];
-    if (m.x < x0 || m.x > x1) continue;
-    const double px = sx(m.x);
-    const bool flip = px > left + plot_w * 0.7;
+  // Marker labels: each in the first row from the top where it overlaps no other label.
+  std::vector<std::vector<std::pair<double, double>>> label_rows;  // per row: [x0, x1] taken
+  for (const auto& m : markers_) {
+    if (m.x < x0 || m.x > x1 || m.label.empty()) continue;
+    const double px = sx(m.x), w = text_width(m.label, 11.5) + 8;
+    const bool flip = px + 4 + w > left + plot_w;
+    const double a = flip ? px - 4 - w : px + 4, b = a + w;
+    std::size_t row = 0;
+    for (;; ++row) {
+      if (row == label_rows.size()) label_rows.emplace_back();
+      bool free = true;
+      for (const auto& [u, v] : label_rows[row]) free &= b < u || a > v;
+      if (free || row >= 6) break;
+    }
+    label_rows[row].push_back({a, b});
     o << fmt::format("<text class=\"marker-label\" x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"{}\" font-size=\"11.5\" "
                      "fill=\"{}\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">{}</text>\n",
-                     flip ? px - 4 : px + 4, top + 14 + 13.0 * (i % 3), flip ? "end" : "start", m.color, escape(m.label));
+                     flip ? px - 4 : px + 4, top + 14 + 13.0 * static_cast<double>(row), flip ? "end" : "start", m.color,
+                     escape(m.label));
   }
   o << "</svg>";
   return o.str();

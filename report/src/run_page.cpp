@@ -123,7 +123,7 @@ std::string render_run_page(const RunData& r) {
 
   if (!r.controller.empty()) {
     Plot p("run-controller", "Which controller drove each period");
-    p.x(taxis).y({"controller id (0 = fallback)", "", false, -0.3, std::max(2.0, *std::max_element(ctl.begin(), ctl.end())) + 0.5});
+    p.x(taxis).y({"controller id (0 = fallback)", "", false, -0.3, std::max(2.0, *std::max_element(ctl.begin(), ctl.end())) + 1.4});  // room for the labels
     p.size(960, 240);
     Series s;
     s.name = "driving controller (signals: controller, fallback)";

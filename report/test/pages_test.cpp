@@ -38,6 +38,14 @@ fs::path scratch() {
   return p;
 }
 
+/// Removes the scratch directory after a run without failures (kept to look at otherwise).
+struct ScratchCleanup : ::testing::Environment {
+  void TearDown() override {
+    if (!::testing::UnitTest::GetInstance()->Failed()) fs::remove_all(scratch());
+  }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
 /// Every named series of a figure is there, laid out by the browser, with at least `min_points` points.
 void expect_series(const std::string& dom, const std::string& fig, const std::vector<std::string>& names,
                    long min_points) {

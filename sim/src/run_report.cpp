@@ -96,7 +96,7 @@ void write_run_report(const RunReportInput& in, const std::string& out_html) {
       t = r.t[k];
       how = fmt::format("period {}", k);
     }
-    r.events.push_back({t, e.kind, fmt::format("{} ({:.2f} s wall, {})", e.label, e.wall_s, how)});
+    r.events.push_back({t, e.kind, fmt::format("{} at {:.2f} s wall ({})", e.label, e.wall_s, how)});
   }
   if (!in.events.empty())
     r.notes.push_back("The scenario's kills, stops and starts happen on the wall clock of `qcar run`; each is marked at "
@@ -127,9 +127,9 @@ std::vector<std::pair<std::string, std::string>> run_report_facts(const nlohmann
 }
 
 void add_run_report_events(RunReportInput& in, const std::string& role, double start, double kill, double stop) {
-  if (start > 0) in.events.push_back({start, "start", fmt::format("{} started (scenario start = {:g} s)", role, start)});
-  if (kill >= 0) in.events.push_back({kill, "kill", fmt::format("{} SIGKILL (scenario kill = {:g} s)", role, kill)});
-  if (stop >= 0) in.events.push_back({stop, "stop", fmt::format("{} SIGTERM (scenario stop = {:g} s)", role, stop)});
+  if (start > 0) in.events.push_back({start, "start", fmt::format("{} started", role)});
+  if (kill >= 0) in.events.push_back({kill, "kill", fmt::format("{} SIGKILL", role)});
+  if (stop >= 0) in.events.push_back({stop, "stop", fmt::format("{} SIGTERM", role)});
 }
 
 }  // namespace qcar::sim
