@@ -126,7 +126,7 @@ std::string render_run_page(const RunData& r) {
     p.x(taxis).y({"controller id (0 = fallback)", "", false, -0.3, std::max(2.0, *std::max_element(ctl.begin(), ctl.end())) + 1.4});  // room for the labels
     p.size(960, 240);
     Series s;
-    s.name = "driving controller (signals: controller, fallback)";
+    s.name = "driving controller (0 = fallback)";
     s.kind = Kind::Step;
     s.x = r.t;
     s.y = ctl;
