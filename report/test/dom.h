@@ -108,8 +108,9 @@ inline SvgInfo svg_by_id(const std::string& dom, const std::string& id) {
   for (std::size_t q = 0; (q = r.text.find("<g class=\"series\"", q)) != std::string::npos; ++q) {
     SeriesInfo si;
     si.kind = attr(r.text, q, "data-kind");
-    si.points = std::stol("0" + attr(r.text, q, "data-points"));
-    si.samples = std::stol("0" + attr(r.text, q, "data-samples"));
+    const auto number = [](const std::string& v) { return v.empty() ? -1L : std::stol(v); };
+    si.points = number(attr(r.text, q, "data-points"));
+    si.samples = number(attr(r.text, q, "data-samples"));
     si.drawn = attr(r.text, q, "data-drawn") == "1";
     r.series[attr(r.text, q, "data-series")] = si;
   }
