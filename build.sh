@@ -13,7 +13,6 @@ PACKAGES=(
   libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libceres-dev libzstd-dev
   libssl-dev openssl
-  gnuplot-nox
   clang
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
