@@ -19,12 +19,15 @@ add_executable(qcar
   src/cmd_design.cpp
   src/cmd_run.cpp
   src/cmd_latency.cpp
-  src/scenario.cpp)
+  src/scenario.cpp
+  src/run_hosts.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 # DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
 target_link_libraries(qcar PRIVATE qcar::idl toml11::toml11)
 # qcar record ... and qcar diagnose ...
 target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
+# qcar hosts ... and qcar run --hosts netns (network namespaces, issue 11)
+target_link_libraries(qcar PRIVATE qcar::hosts qcar::hosts_cli)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)

@@ -9,6 +9,7 @@
 
 #include "qcar/sim/cli.h"
 #include "qcar/diagnose/cli.h"
+#include "qcar/hosts/cli.h"
 #include "qcar/recorder/cli.h"
 #include "qcar/sim/dds_cli.h"
 
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
   qcar::sim::add_latency_command(app);
   qcar::recorder::add_record_command(app);
   qcar::diagnose::add_diagnose_command(app);
+  qcar::hosts::add_hosts_command(app);
   // Commands of the other libraries register here (one line each).
 
   try {
