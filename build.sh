@@ -13,6 +13,7 @@ PACKAGES=(
   libtoml11-dev nlohmann-json3-dev libcli11-dev libfmt-dev
   libceres-dev libzstd-dev
   gnuplot-nox
+  iproute2 iptables fastdds-tools
   clang
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium

@@ -1,4 +1,5 @@
-# plant, road and controller as separate services over UDPv4 (each in its own
+# plant, road, controller and recorder as separate services over UDPv4 (the
+# containers' counterpart of `qcar run --hosts netns`: one host per process) (each in its own
 # container, so shared memory and data-sharing are not available between them).
 # The XML QoS profiles are mounted read-only from the repository and named by
 # QCAR_PROFILES, so editing idl/qcar_profiles.xml needs no rebuild.
@@ -23,13 +24,16 @@ x-qcar: &qcar
 services:
   road:
     <<: *qcar
+    networks: {qcar: {ipv4_address: 10.231.0.1}}
     command: ["qcar-road", "--road", "step", "--domain", "42", "--transport", "udp", "--qos", "lockstep"]
   controller:
     <<: *qcar
+    networks: {qcar: {ipv4_address: 10.231.0.2}}
     command: ["qcar-controller", "--law", "pa", "--strength", "10", "--domain", "42", "--transport", "udp",
               "--qos", "lockstep"]
   recorder:
     <<: *qcar
+    networks: {qcar: {ipv4_address: 10.231.0.3}}
     volumes:
       - ../idl/qcar_profiles.xml:/etc/qcar/qcar_profiles.xml:ro
       - ./out:/out
@@ -46,6 +50,7 @@ services:
     stop_grace_period: 10s
   plant:
     <<: *qcar
+    networks: {qcar: {ipv4_address: 10.231.0.4}}
     depends_on:
       road: {condition: service_started}
       controller: {condition: service_started}
@@ -56,5 +61,11 @@ services:
     command: ["qcar-plant", "--mode", "active", "--domain", "42", "--transport", "udp", "--lockstep",
               "--duration", "15", "--out", "/out/signals.csv", "--summary", "/out/plant-summary.json"]
 
+# Fixed addresses (the same /24 as `qcar run --hosts netns`, docs/hosts.md), so
+# an initial-peers list or a discovery server can name them; compose.server.yaml
+# adds the discovery server (`[run] discovery = "server"`).
 networks:
-  qcar: {}
+  qcar:
+    ipam:
+      config:
+        - subnet: 10.231.0.0/24

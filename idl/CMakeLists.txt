@@ -21,6 +21,7 @@ add_library(qcar_idl
   src/shm.cpp
   src/validate.cpp
   src/launch.cpp
+  src/discovery.cpp
   ${QCAR_IDL_GEN})
 add_library(qcar::idl ALIAS qcar_idl)
 target_include_directories(qcar_idl PUBLIC

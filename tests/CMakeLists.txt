@@ -15,3 +15,19 @@ include(GoogleTest)
 # Timing-sensitive (real processes, liveliness leases on 2 shared cores):
 # run alone, never beside the CPU-heavy diagnosis tests.
 gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
+# Across hosts (issue 11): every process in a network namespace of its own,
+# faults by iptables in the namespaces. As root; label netns.
+add_executable(hosts_dds_test hosts_dds_test.cpp)
+target_link_libraries(hosts_dds_test PRIVATE
+  qcar::hosts qcar::idl qcar::sim qcar::recorder qcar::config fmt::fmt nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(hosts_dds_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(hosts_dds_test qcar-plant qcar-road qcar-controller qcar-recorder)
+if(TARGET qcar)
+  add_dependencies(hosts_dds_test qcar)
+endif()
+# Each host is its own network stack, so these may run beside each other
+# (ctest -j2); real time at 1 kHz still wants the cores: RUN_SERIAL for those.
+gtest_discover_tests(hosts_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS netns)

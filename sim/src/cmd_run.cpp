@@ -40,6 +40,7 @@
 #include "qcar/sim/cli_util.h"
 #include "qcar/sim/closed_loop.h"
 #include "qcar/sim/dds_cli.h"
+#include "qcar/sim/run_hosts.h"
 #include "qcar/sim/scenario.h"
 
 namespace qcar::sim {
@@ -56,6 +57,7 @@ struct RunOptions {
   std::string transport;
   std::string profiles;
   std::string record;  ///< --record FILE.mcap
+  std::string hosts, discovery;  ///< --hosts none|netns, --discovery multicast|peers|server
   bool json = false;
 };
 
@@ -141,6 +143,11 @@ void run_scenario(const RunOptions& ro) {
   }
   if (ro.realtime && sc.timing == "lockstep") sc.timing = "realtime";
   if (!ro.transport.empty()) sc.transport = ro.transport;
+  if (!ro.hosts.empty()) sc.hosts = ro.hosts;
+  if (!ro.discovery.empty()) sc.discovery = ro.discovery;
+  if (sc.discovery != "multicast" && sc.hosts != "netns")
+    throw UsageError(fmt::format("--discovery {} needs --hosts netns (the peers are the hosts)", sc.discovery));
+  if (sc.hosts == "netns") sc.transport = "udp";  // hosts share no memory: the UDP profile
   if (sc.controllers.empty() && sc.timing == "lockstep")
     throw UsageError("a lockstep run needs at least one controller");
 
@@ -151,7 +158,7 @@ void run_scenario(const RunOptions& ro) {
   const bool lockstep = sc.timing == "lockstep";
   const double timeout = sc.timeout > 0 ? sc.timeout : (lockstep ? 60.0 + 20.0 * duration : 30.0 + 2.0 * duration);
 
-  const std::string profiles = idl::find_profiles_file(ro.profiles);
+  std::string profiles = idl::find_profiles_file(ro.profiles);
   const int domain = ro.domain >= 0 ? ro.domain : idl::private_domain();
   fs::path dir;
   bool temp_dir = false;
@@ -166,6 +173,15 @@ void run_scenario(const RunOptions& ro) {
     temp_dir = true;
   }
   const std::string signals = (dir / "signals.csv").string();
+  // --hosts netns: a host per process, the run's discovery in dir/profiles.xml (run_hosts.h).
+  std::unique_ptr<RunHosts> hosts;
+  if (sc.hosts == "netns") {
+    std::vector<std::string> roles = {"road", "plant", "recorder"};
+    for (std::size_t i = 0; i < sc.controllers.size(); ++i) roles.push_back(fmt::format("controller-{}", i + 1));
+    hosts = std::make_unique<RunHosts>(roles, idl::discovery_from_string(sc.discovery), profiles, dir.string());
+    profiles = hosts->profiles();
+    fmt::print(stderr, "qcar run: {}\n", hosts->describe());
+  }
   const std::string plant_summary = (dir / "plant-summary.json").string();
 
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
@@ -257,7 +273,7 @@ void run_scenario(const RunOptions& ro) {
       }
   };
   auto start = [&](Child& c) {
-    c.proc = idl::Process(c.binary, c.args, c.log);
+    c.proc = hosts ? hosts->spawn(c.role, c.binary, c.args, c.log) : idl::Process(c.binary, c.args, c.log);
     c.started = true;
   };
   // Last: SIGTERM closes the file (summary, footer); a recorder that does not
@@ -399,6 +415,7 @@ void run_scenario(const RunOptions& ro) {
   j["response"] = to_json(m);
   j["plant"] = counters;
   j["wall_time_s"] = wall;
+  if (hosts) j["hosts"] = hosts->to_json();
   std::optional<RecordingSummary> recsum;
   if (recording) {
     recsum = read_recording(record_file);
@@ -437,6 +454,7 @@ void run_scenario(const RunOptions& ro) {
   } else {
     fmt::print("qcar run: {} s of {} rig, road {}, {} controller(s), {} over {} (domain {})\n", duration,
                plant::to_string(sc.mode), sc.road.to_string(), sc.controllers.size(), sc.timing, sc.transport, domain);
+    if (hosts) fmt::print("  {}\n", hosts->describe());
     fmt::print("  body acceleration   peak {:+.4f} / {:+.4f} m/s^2, RMS {:.4f} m/s^2\n", m.ab_max, m.ab_min, m.ab_rms);
     fmt::print("  suspension travel   peak {:+.5f} / {:+.5f} m,     RMS {:.5f} m\n", m.susp_max, m.susp_min,
                m.susp_rms);
@@ -479,6 +497,10 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--profiles", opt->profiles, "QoS profiles XML (default: $QCAR_PROFILES or the shipped file)");
   sub->add_option("--record", opt->record,
                   "Record every qcar topic (or [record].topics) to FILE.mcap with qcar-recorder (turns [record] on)");
+  sub->add_option("--hosts", opt->hosts, "none | netns: every process on a network namespace of its own, over UDP (as root)")
+      ->check(CLI::IsMember({"none", "netns"}));
+  sub->add_option("--discovery", opt->discovery, "multicast | peers | server (with --hosts netns; overrides run.discovery)")
+      ->check(CLI::IsMember({"multicast", "peers", "server"}));
   sub->add_flag("--json", opt->json, "Print the summary as JSON");
   sub->callback([opt] { run_scenario(*opt); });
 }

@@ -85,7 +85,8 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
   if (root.contains("run")) {
     const auto& run = root.at("run");
     if (!run.is_table()) fail(origin, "run", "must be a table");
-    check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout"}, "run.",
+    check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout",
+                     "hosts", "discovery"}, "run.",
                origin);
     for (const auto& [k, v] : run.as_table()) {
       const std::string key = "run." + k;
@@ -98,6 +99,8 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       else if (k == "params") sc.params_file = string(v, key, origin);
       else if (k == "preset") sc.preset = one_of(v, key, origin, {"table", "paper-design"});
       else if (k == "timeout") sc.timeout = non_negative(v, key, origin, true);
+      else if (k == "hosts") sc.hosts = one_of(v, key, origin, {"none", "netns"});
+      else if (k == "discovery") sc.discovery = one_of(v, key, origin, {"multicast", "peers", "server"});
     }
   }
   if (root.contains("road")) {
@@ -166,6 +169,8 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       }
     }
   }
+  if (sc.discovery != "multicast" && sc.hosts != "netns")
+    fail(origin, "run.discovery", "'" + sc.discovery + "' needs run.hosts = \"netns\" (the peers are the hosts)");
   if (!controllers_given && sc.mode == plant::Mode::Passive) sc.controllers = {ControllerSpec{"passive"}};
   if (sc.controllers.empty() && sc.timing == "lockstep")
     fail(origin, "controller", "a lockstep run needs at least one controller (the plant waits for its commands)");

@@ -3,7 +3,8 @@
 //
 //   [run]    name, mode = "active"|"passive", timing = "lockstep"|"realtime"|"realtime_reliable",
 //            duration [s] (default: the road's), rate [Hz], transport = "shm"|"udp"|"datasharing",
-//            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s]
+//            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s],
+//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server"
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
 //   [[controller]]  law = "pa"|"passive", strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
 //   [record] file (.mcap; relative to --out DIR, else to the working directory; default run.mcap),
@@ -57,6 +58,8 @@ struct Scenario {
   std::string params_file;
   std::string preset = "table";
   double timeout = 0;   ///< [s]; <= 0: derived from the duration
+  std::string hosts = "none";           ///< "none" | "netns": every process on a host of its own (run_hosts.h)
+  std::string discovery = "multicast";  ///< "multicast" | "peers" | "server" (with hosts = "netns")
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;

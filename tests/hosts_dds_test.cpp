@@ -1,0 +1,472 @@
+// Across hosts (issue 11): the real qcar processes, each in a network
+// namespace of its own (qcar::hosts), over UDP, with faults injected by
+// iptables inside the namespaces and link down/up. As root; none skips: a
+// test that cannot make hosts fails and says why.
+//
+// Lockstep runs are compared bit for bit with the in-process run (as
+// dds_integration_test does); the recorder's file, exported to the
+// measured-data CSV, is compared with it too (every period recorded).
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "qcar/config/load.h"
+#include "qcar/hosts/hosts.h"
+#include "qcar/idl/discovery.h"
+#include "qcar/idl/launch.h"
+#include "qcar/recorder/mcap.h"
+#include "qcar/recorder/measured_csv.h"
+#include "qcar/sim/closed_loop.h"
+
+namespace qi = qcar::idl;
+namespace qh = qcar::hosts;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("qcar_hosts_test_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    if (!::testing::Test::HasFailure()) fs::remove_all(path);
+  }
+  std::string operator/(const std::string& f) const { return (path / f).string(); }
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+std::string ip_path() {
+  for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"})
+    if (access(p, X_OK) == 0) return p;
+  return "ip";
+}
+
+/// A network with one host per process and the run's profile copy.
+struct Net {
+  TempDir& dir;
+  std::unique_ptr<qh::Network> net;
+  std::string profiles;
+  int domain = 0;
+  Net(TempDir& d, std::vector<std::string> hosts, qi::Discovery disc = qi::Discovery::Multicast) : dir(d) {
+    const auto why = qh::unavailable_reason();
+    if (!why.empty()) throw qh::HostsError("test hosts cannot be made on this machine: " + why);
+    net = std::make_unique<qh::Network>(hosts);
+    qi::DiscoverySettings ds;
+    ds.mode = disc;
+    for (const auto& h : net->hosts()) ds.peers.push_back(h.ip);
+    profiles = dir / "profiles.xml";
+    qi::write_discovery_profiles(QCAR_PROFILES_FILE, profiles, ds);
+    // Each host is its own network stack: no domain is shared with the rest
+    // of the machine; still a private one, as every DDS test uses.
+    domain = 1 + getpid() % 200;
+  }
+  std::vector<std::string> common() const {
+    return {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", "udp"};
+  }
+  qi::Process spawn(const std::string& host, const std::string& exe, const std::vector<std::string>& args) const {
+    const auto argv = net->exec_argv(host, bin(exe), args);
+    return qi::Process(ip_path(), std::vector<std::string>(argv.begin() + 1, argv.end()), dir / (host + ".log"));
+  }
+};
+
+int wait_ok(qi::Process& p, std::chrono::milliseconds timeout, const std::string& what) {
+  auto c = p.wait(timeout);
+  if (!c) {
+    ADD_FAILURE() << what << " did not exit within " << timeout.count() << " ms";
+    return p.stop();
+  }
+  return *c;
+}
+
+bool wait_ready(const std::string& log, qi::Process& rec) {
+  const auto end = std::chrono::steady_clock::now() + 30s;
+  while (std::chrono::steady_clock::now() < end) {
+    if (slurp(log).find("qcar-recorder: ready:") != std::string::npos) return true;
+    if (!rec.running()) return false;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
+void compare_bitwise(const qcar::sim::ClosedLoopResult& ref, const qcar::recorder::MeasuredData& d,
+                     const std::string& what) {
+  ASSERT_EQ(d.rows(), ref.samples.size()) << what << ": rows";
+  struct Col {
+    const char* name;
+    double (*get)(const qcar::sim::LoopSample&);
+  };
+  const Col cols[] = {
+      {"t", [](const qcar::sim::LoopSample& s) { return s.sensors.t; }},
+      {"xr", [](const qcar::sim::LoopSample& s) { return s.sensors.xr; }},
+      {"xb", [](const qcar::sim::LoopSample& s) { return s.sensors.xb; }},
+      {"xw", [](const qcar::sim::LoopSample& s) { return s.sensors.xw; }},
+      {"ab", [](const qcar::sim::LoopSample& s) { return s.sensors.ab; }},
+      {"vb", [](const qcar::sim::LoopSample& s) { return s.sensors.vb; }},
+      {"vw", [](const qcar::sim::LoopSample& s) { return s.sensors.vw; }},
+      {"ua", [](const qcar::sim::LoopSample& s) { return s.ua; }},
+      {"fhyd", [](const qcar::sim::LoopSample& s) { return s.sensors.fhyd; }},
+  };
+  std::size_t compared = 0;
+  for (const auto& c : cols) {
+    if (!d.has(c.name)) continue;
+    ++compared;
+    const auto& v = d.col(c.name);
+    std::size_t differ = 0, first = 0;
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (v[k] != c.get(ref.samples[k]) && differ++ == 0) first = k;
+    EXPECT_EQ(differ, 0u) << what << ": column " << c.name << " differs at " << differ << " samples, first at k = "
+                          << first;
+  }
+  EXPECT_GE(compared, 5u) << what << ": too few columns compared";
+}
+
+qcar::sim::ClosedLoopResult reference(double duration) {
+  qcar::sim::ClosedLoopScenario sc;
+  sc.params = qcar::config::reference_params();
+  sc.road = qcar::road::RoadSpec::parse("step");
+  sc.controller = "pa";
+  sc.duration = duration;
+  return qcar::sim::run_closed_loop(sc);
+}
+
+/// Runs `qcar args...` to completion; exit code, stdout in `out`.
+int run_qcar(const std::vector<std::string>& args, const std::string& log, std::string& out,
+             std::chrono::seconds timeout, const std::function<void(qi::Process&)>& during = {}) {
+  qi::Process p(bin("qcar"), args, log);
+  if (during) during(p);
+  const auto c = p.wait(timeout);
+  out = slurp(log);
+  if (!c) {
+    ADD_FAILURE() << "qcar " << args.front() << " did not end within " << timeout.count() << " s";
+    return p.stop();
+  }
+  return *c;
+}
+
+// ------------------------------------------------------------ lockstep under faults
+
+struct LockstepResult {
+  double steps_per_s = 0;
+  std::uint64_t periods = 0;
+};
+
+/// A lockstep run of `duration` s with road, controller, plant and recorder
+/// each on a host; `faults` is called once every process runs.
+LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<void(qh::Network&, Net&)>& faults) {
+  LockstepResult r;
+  Net n(dir, {"road", "controller", "plant", "recorder"});
+  const auto rec_log = dir / "recorder.log";
+  qi::Process rec = n.spawn("recorder", "qcar-recorder",
+                            n.common() + std::vector<std::string>{"--timing", "lockstep", "--out", dir / "run.mcap"});
+  EXPECT_TRUE(wait_ready(rec_log, rec)) << slurp(rec_log);
+  faults(*n.net, n);
+  qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"});
+  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + std::vector<std::string>{"--law", "pa"});
+  qi::Process plant = n.spawn("plant", "qcar-plant",
+                              n.common() + std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
+                                                                    dir / "sig.csv", "--summary", dir / "sum.json"});
+  EXPECT_EQ(wait_ok(plant, 100s, "qcar-plant"), 0) << slurp(dir / "plant.log");
+  EXPECT_EQ(wait_ok(ctl, 10s, "qcar-controller"), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(wait_ok(road, 10s, "qcar-road"), 0) << slurp(dir / "road.log");
+  rec.signal(SIGTERM);
+  EXPECT_EQ(wait_ok(rec, 15s, "qcar-recorder"), 0) << slurp(rec_log);
+  if (::testing::Test::HasFailure()) return r;
+  const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
+  r.steps_per_s = sum.value("steps_per_s", 0.0);
+  r.periods = sum.value("periods", std::uint64_t{0});
+  const auto ref = reference(duration);
+  compare_bitwise(ref, qcar::recorder::read_measured_csv(dir / "sig.csv"), "plant signals.csv");
+  // The recorder on its own host: every period, bit for bit (its export of qcar/measurement).
+  std::string out;
+  EXPECT_EQ(run_qcar({"record", "export", dir / "run.mcap", "--out", dir / "rec.csv"}, dir / "export.log", out, 60s), 0)
+      << out;
+  compare_bitwise(ref, qcar::recorder::read_measured_csv(dir / "rec.csv"), "recorder's file");
+  return r;
+}
+
+}  // namespace
+
+// Baseline for the figures: the same run with no fault.
+TEST(HostsLockstep, NoFaultEqualsSimulate) {
+  TempDir dir;
+  const auto r = lockstep_run(dir, 1.0, [](qh::Network&, Net&) {});
+  std::cout << fmt::format("[ figure ] lockstep across hosts, no fault: {:.0f} steps/s ({} periods)\n", r.steps_per_s,
+                           r.periods);
+  RecordProperty("steps_per_s", fmt::format("{:.0f}", r.steps_per_s));
+}
+
+// 20 % random loss on every path of the loop and on the recorder's link.
+TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
+  TempDir dir;
+  std::vector<qh::Fault> f;
+  const auto r = lockstep_run(dir, 1.0, [&](qh::Network& net, Net&) {
+    f.push_back(net.loss("plant", "controller", 0.20));
+    f.push_back(net.loss("plant", "road", 0.20));
+    f.push_back(net.link_loss("recorder", 0.20));
+  });
+  std::cout << fmt::format("[ figure ] lockstep across hosts, 20 % loss: {:.0f} steps/s ({} periods)\n",
+                           r.steps_per_s, r.periods);
+  RecordProperty("steps_per_s", fmt::format("{:.0f}", r.steps_per_s));
+}
+
+// 5 % random loss plant <-> controller and bursts (60 ms dropped every 300 ms)
+// plant <-> road.
+TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
+  TempDir dir;
+  std::vector<qh::Fault> f;
+  const auto r = lockstep_run(dir, 1.0, [&](qh::Network& net, Net&) {
+    f.push_back(net.loss("plant", "controller", 0.05));
+    f.push_back(net.burst_loss("plant", "road", 60ms, 240ms));
+  });
+  std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
+}
+
+// The controller's link down for 1 s mid-run and back; then a 0.5 s
+// partition of controller and plant: the loop waits, resumes, and the run
+// still equals the in-process one.
+TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
+  TempDir dir;
+  std::vector<qh::Fault> f;
+  std::thread injector;
+  lockstep_run(dir, 2.0, [&](qh::Network& net, Net&) {
+    injector = std::thread([&net, &f] {
+      std::this_thread::sleep_for(800ms);
+      auto down = net.link_down_for("controller", 1000ms);
+      std::this_thread::sleep_for(1500ms);
+      down.clear();
+      auto cut = net.partition("controller", "plant");
+      std::this_thread::sleep_for(500ms);
+      cut.clear();
+    });
+  });
+  if (injector.joinable()) injector.join();
+}
+
+// ------------------------------------------------------------ real time under faults
+
+// Real time at 1 kHz: controller and plant partitioned for 1 s mid-run. The
+// plant counts the missing commands, falls back to ua = 0 after
+// fallback_after (0.1 s), says FALLBACK in its status, and follows the
+// controller again once the partition heals; the recorder, behind a 20 %
+// lossy link, counts its losses per topic.
+TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
+  TempDir dir;
+  Net n(dir, {"road", "controller", "plant", "recorder"});
+  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  const auto rec_log = dir / "recorder.log";
+  qi::Process rec = n.spawn("recorder", "qcar-recorder",
+                            n.common() + std::vector<std::string>{"--timing", "realtime", "--out", dir / "run.mcap"});
+  ASSERT_TRUE(wait_ready(rec_log, rec)) << slurp(rec_log);
+  auto lossy = n.net->link_loss("recorder", 0.20);
+  qi::Process road = n.spawn("road", "qcar-road", n.common() + rt + std::vector<std::string>{"--road", "step"});
+  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa"});
+  std::this_thread::sleep_for(1s);  // the controller matched before the plant's clock starts
+  const double duration = 3.5;
+  qi::Process plant = n.spawn("plant", "qcar-plant",
+                              n.common() + std::vector<std::string>{"--realtime", "--duration", fmt::format("{}", duration),
+                                                                    "--fallback-after", "0.1", "--out", dir / "sig.csv",
+                                                                    "--summary", dir / "sum.json"});
+  std::this_thread::sleep_for(1500ms);
+  {
+    auto cut = n.net->partition("controller", "plant");
+    std::this_thread::sleep_for(1000ms);
+  }
+  ASSERT_EQ(wait_ok(plant, 30s, "qcar-plant"), 0) << slurp(dir / "plant.log");
+  EXPECT_EQ(wait_ok(ctl, 10s, "qcar-controller"), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(wait_ok(road, 10s, "qcar-road"), 0) << slurp(dir / "road.log");
+  rec.signal(SIGTERM);
+  EXPECT_EQ(wait_ok(rec, 15s, "qcar-recorder"), 0) << slurp(rec_log);
+
+  const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
+  const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
+  const auto& fb = d.col("fallback");
+  const auto& ctlid = d.col("controller");
+  const auto& ua = d.col("ua");
+  // The longest run of fallback periods: the partition's 1 s less fallback_after.
+  std::size_t run = 0, longest = 0, end_of_longest = 0;
+  for (std::size_t k = 0; k < fb.size(); ++k) {
+    run = fb[k] != 0 ? run + 1 : 0;
+    if (run > longest) {
+      longest = run;
+      end_of_longest = k;
+    }
+    if (fb[k] != 0) ASSERT_EQ(ua[k], 0.0) << "fallback period " << k << " with ua != 0";
+  }
+  EXPECT_GE(longest, 700u) << "no fallback of ~0.9 s during the 1 s partition";
+  EXPECT_LE(longest, 1200u) << "fallback lasted beyond the partition";
+  std::size_t before = 0, after = 0;
+  const std::size_t start_of_longest = end_of_longest + 1 - longest;
+  for (std::size_t k = 0; k < fb.size(); ++k)
+    if (ctlid[k] == 1 && fb[k] == 0) {
+      if (k < start_of_longest) ++before;
+      if (k > end_of_longest) ++after;
+    }
+  EXPECT_GT(before, 300u) << "the controller did not drive the plant before the partition";
+  EXPECT_GT(after, 300u) << "the plant did not hand back to the controller after the partition";
+  EXPECT_GE(sum.value("missing_commands", 0), 700) << sum.dump();
+  EXPECT_GE(sum.value("fallback_periods", 0), 700) << sum.dump();
+  std::cout << fmt::format("[ figure ] real time across hosts, 1 s partition: late {}, missing {}, fallback {}\n",
+                           sum.value("late_commands", 0), sum.value("missing_commands", 0),
+                           sum.value("fallback_periods", 0));
+
+  // The plant said so in its status (as recorded).
+  std::string out;
+  ASSERT_EQ(run_qcar({"record", "cat", dir / "run.mcap", "--topics", "qcar/status"}, dir / "cat.log", out, 60s), 0)
+      << out;
+  EXPECT_NE(out.find("FALLBACK"), std::string::npos) << "no FALLBACK status recorded:\n" << out.substr(0, 4000);
+
+  // The recorder counted its losses per topic: about 20 % of qcar/measurement.
+  namespace mc = qcar::recorder::mcap;
+  const auto bytes = mc::load_file(dir / "run.mcap");
+  const mc::IndexedReader reader(mc::ByteSpan(bytes.data(), bytes.size()), dir / "run.mcap");
+  std::map<std::string, std::string> md;
+  for (const auto& mi : reader.metadata_indexes())
+    if (mi.name == "qcar.recorder") md = reader.read_metadata(mi).metadata;
+  ASSERT_FALSE(md.empty()) << "no qcar.recorder metadata";
+  for (const std::string topic : {"qcar/measurement", "qcar/command", "qcar/state"}) {
+    ASSERT_TRUE(md.count(topic + ".seq_gaps")) << topic;
+    const double msgs = std::stod(md.at(topic + ".messages"));
+    const double lost = std::stod(md.at(topic + ".seq_gaps")) + std::stod(md.at(topic + ".dds_sample_lost"));
+    std::cout << fmt::format("[ figure ] recorder behind 20 % loss: {} {} messages, {} counted lost ({:.1f} %)\n", topic,
+                             msgs, lost, 100 * lost / (msgs + lost));
+    if (topic != "qcar/command") {  // commands: the partition's second has none to lose
+      EXPECT_GE(lost / (msgs + lost), 0.10) << topic;
+      EXPECT_LE(lost / (msgs + lost), 0.32) << topic;
+    }
+  }
+}
+
+// ------------------------------------------------------------ qcar run --hosts netns
+
+// The default scenario, every process on its own host: the summary, the
+// processes seen inside their namespaces while it runs, the run equal to
+// the in-process one.
+TEST(HostsRun, DefaultScenarioEveryProcessOnItsOwnHost) {
+  TempDir dir;
+  const auto why = qh::unavailable_reason();
+  ASSERT_TRUE(why.empty()) << "test hosts cannot be made on this machine: " << why;
+  std::map<std::string, bool> seen;
+  std::string out;
+  const int code = run_qcar({"run", "--hosts", "netns", "--out", dir / "out"}, dir / "run.log", out, 110s,
+                            [&](qi::Process& p) {
+                              const std::string prefix = fmt::format("qcar{}n0-", p.pid());
+                              const auto end = std::chrono::steady_clock::now() + 60s;
+                              while (p.running() && std::chrono::steady_clock::now() < end &&
+                                     seen.size() < 3) {
+                                for (const std::string h : {"road", "plant", "controller-1"}) {
+                                  int c = 0;
+                                  const auto pids = qh::run_command({"ip", "netns", "pids", prefix + h}, false, &c);
+                                  if (c == 0 && !pids.empty()) seen[h] = true;
+                                }
+                                std::this_thread::sleep_for(50ms);
+                              }
+                            });
+  ASSERT_EQ(code, 0) << out;
+  for (const std::string h : {"road", "plant", "controller-1"}) EXPECT_TRUE(seen[h]) << "no process seen in host " << h;
+  EXPECT_NE(out.find("hosts netns"), std::string::npos) << out;
+  EXPECT_NE(out.find("body acceleration"), std::string::npos) << out;
+  EXPECT_NE(out.find("lockstep over udp"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(slurp(dir / "out/summary.json"));
+  EXPECT_EQ(j.at("hosts").at("discovery"), "multicast");
+  const double duration = j.at("scenario").at("duration_s").get<double>();
+  compare_bitwise(reference(duration), qcar::recorder::read_measured_csv(dir / "out/signals.csv"), "qcar run");
+}
+
+namespace {
+void discovery_run(TempDir& dir, const std::string& mode) {
+  const auto why = qh::unavailable_reason();
+  ASSERT_TRUE(why.empty()) << "test hosts cannot be made on this machine: " << why;
+  const std::string sc = dir / "sc.toml";
+  std::ofstream(sc) << "[run]\nhosts = \"netns\"\ndiscovery = \"" << mode << "\"\nduration = 1.0\ntimeout = 40\n";
+  std::string out;
+  const int code = run_qcar({"run", sc, "--out", dir / "out", "--json"}, dir / "run.log", out, 60s);
+  ASSERT_EQ(code, 0) << out;
+  const auto profiles = slurp(dir / "out/profiles.xml");
+  const auto j = nlohmann::json::parse(out.substr(out.find("{\n")));
+  EXPECT_EQ(j.at("hosts").at("discovery"), mode);
+  if (mode == "peers") {
+    EXPECT_NE(profiles.find("<initialPeersList>"), std::string::npos);
+    for (const auto& [name, h] : j.at("hosts").at("hosts").items())
+      EXPECT_NE(profiles.find("<address>" + h.at("ip").get<std::string>() + "</address>"), std::string::npos) << name;
+  } else {
+    EXPECT_NE(profiles.find("<discoveryProtocol>CLIENT</discoveryProtocol>"), std::string::npos);
+    EXPECT_TRUE(j.at("hosts").at("hosts").contains("discovery"));
+  }
+  compare_bitwise(reference(1.0), qcar::recorder::read_measured_csv(dir / "out/signals.csv"), "qcar run " + mode);
+}
+}  // namespace
+
+// Multicast dropped in every host; discovery by the initial-peers list.
+TEST(HostsRun, DiscoveryByInitialPeersWithMulticastBlocked) {
+  TempDir dir;
+  discovery_run(dir, "peers");
+}
+
+// Multicast dropped in every host; discovery by fast-discovery-server.
+TEST(HostsRun, DiscoveryByServerWithMulticastBlocked) {
+  TempDir dir;
+  discovery_run(dir, "server");
+}
+
+// The control for both: with multicast blocked and multicast discovery, the
+// processes never find each other (the block is real for Fast DDS).
+TEST(HostsRun, MulticastBlockedWithoutPeersOrServerFindsNobody) {
+  TempDir dir;
+  Net n(dir, {"road", "controller", "plant"});
+  auto block = n.net->block_multicast();
+  qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"});
+  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + std::vector<std::string>{"--law", "pa"});
+  qi::Process plant = n.spawn("plant", "qcar-plant",
+                              n.common() + std::vector<std::string>{"--duration", "0.2", "--out", dir / "sig.csv"});
+  EXPECT_FALSE(plant.wait(5s).has_value()) << "the plant finished without discovery: " << slurp(dir / "plant.log");
+  EXPECT_FALSE(fs::exists(dir / "sig.csv"));
+}
+
+// qcar run SIGKILLed mid-run: its janitor removes every host.
+TEST(HostsRun, KilledQcarRunLeavesNoHosts) {
+  TempDir dir;
+  const auto why = qh::unavailable_reason();
+  ASSERT_TRUE(why.empty()) << "test hosts cannot be made on this machine: " << why;
+  qi::Process p(bin("qcar"), {"run", "--hosts", "netns", "--out", dir / "out"}, dir / "run.log");
+  const std::string prefix = fmt::format("qcar{}n0-", p.pid());
+  auto has_hosts = [&] { return qh::run_command({"ip", "netns", "list"}, false).find(prefix) != std::string::npos; };
+  const auto end = std::chrono::steady_clock::now() + 20s;
+  while (!has_hosts() && p.running() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(has_hosts()) << slurp(dir / "run.log");
+  std::this_thread::sleep_for(500ms);
+  p.signal(SIGKILL);
+  p.wait(5s);
+  const auto gone = std::chrono::steady_clock::now() + 5s;
+  while (has_hosts() && std::chrono::steady_clock::now() < gone) std::this_thread::sleep_for(20ms);
+  EXPECT_FALSE(has_hosts()) << "hosts left behind by a killed qcar run";
+}
