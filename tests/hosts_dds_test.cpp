@@ -16,6 +16,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -206,11 +207,44 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
   r.periods = sum.value("periods", std::uint64_t{0});
   const auto ref = reference(duration);
   compare_bitwise(ref, qcar::recorder::read_measured_csv(dir / "sig.csv"), "plant signals.csv");
-  // The recorder on its own host: every period, bit for bit (its export of qcar/measurement).
+  // The recorder on its own host: every period, bit for bit. Its file is
+  // decoded by `qcar record cat` (JSON lines; doubles printed round-trip
+  // exact); a measurement the plant wrote again while it waited appears
+  // twice, equal, and counts once.
   std::string out;
-  EXPECT_EQ(run_qcar({"record", "export", dir / "run.mcap", "--out", dir / "rec.csv"}, dir / "export.log", out, 60s), 0)
-      << out;
-  compare_bitwise(ref, qcar::recorder::read_measured_csv(dir / "rec.csv"), "recorder's file");
+  EXPECT_EQ(run_qcar({"record", "cat", dir / "run.mcap", "--topics", "qcar/measurement"}, dir / "cat.log", out, 60s), 0)
+      << out.substr(0, 2000);
+  std::map<std::int64_t, nlohmann::json> by_seq;
+  std::size_t repeats_differing = 0;
+  std::istringstream in(out);
+  for (std::string l; std::getline(in, l);) {
+    if (l.empty() || l[0] != '{') continue;
+    const auto j = nlohmann::json::parse(l).at("data");
+    const auto seq = j.at("seq").get<std::int64_t>();
+    if (auto it = by_seq.find(seq); it != by_seq.end()) {
+      if (it->second != j) ++repeats_differing;
+    } else {
+      by_seq[seq] = j;
+    }
+  }
+  EXPECT_EQ(repeats_differing, 0u);
+  EXPECT_EQ(by_seq.size(), ref.samples.size()) << "periods recorded vs periods run";
+  std::size_t differ = 0, missing = 0;
+  for (std::size_t k = 0; k < ref.samples.size(); ++k) {
+    const auto it = by_seq.find(static_cast<std::int64_t>(k));
+    if (it == by_seq.end()) {
+      ++missing;
+      continue;
+    }
+    const auto& m = it->second;
+    const auto& s = ref.samples[k].sensors;
+    if (m.at("t").get<double>() != s.t || m.at("xr").get<double>() != s.xr || m.at("xb").get<double>() != s.xb ||
+        m.at("xw").get<double>() != s.xw || m.at("ab").get<double>() != s.ab || m.at("vb").get<double>() != s.vb ||
+        m.at("vw").get<double>() != s.vw || m.at("fhyd").get<double>() != s.fhyd)
+      ++differ;
+  }
+  EXPECT_EQ(missing, 0u) << "periods missing from the recording";
+  EXPECT_EQ(differ, 0u) << "recorded measurements that differ from the in-process run";
   return r;
 }
 
@@ -219,7 +253,7 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
 // Baseline for the figures: the same run with no fault.
 TEST(HostsLockstep, NoFaultEqualsSimulate) {
   TempDir dir;
-  const auto r = lockstep_run(dir, 1.0, [](qh::Network&, Net&) {});
+  const auto r = lockstep_run(dir, 1.2, [](qh::Network&, Net&) {});
   std::cout << fmt::format("[ figure ] lockstep across hosts, no fault: {:.0f} steps/s ({} periods)\n", r.steps_per_s,
                            r.periods);
   RecordProperty("steps_per_s", fmt::format("{:.0f}", r.steps_per_s));
@@ -229,7 +263,7 @@ TEST(HostsLockstep, NoFaultEqualsSimulate) {
 TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
   TempDir dir;
   std::vector<qh::Fault> f;
-  const auto r = lockstep_run(dir, 1.0, [&](qh::Network& net, Net&) {
+  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net&) {
     f.push_back(net.loss("plant", "controller", 0.20));
     f.push_back(net.loss("plant", "road", 0.20));
     f.push_back(net.link_loss("recorder", 0.20));
@@ -244,7 +278,7 @@ TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
 TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
   TempDir dir;
   std::vector<qh::Fault> f;
-  const auto r = lockstep_run(dir, 1.0, [&](qh::Network& net, Net&) {
+  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net&) {
     f.push_back(net.loss("plant", "controller", 0.05));
     f.push_back(net.burst_loss("plant", "road", 60ms, 240ms));
   });
@@ -320,7 +354,9 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
       longest = run;
       end_of_longest = k;
     }
-    if (fb[k] != 0) ASSERT_EQ(ua[k], 0.0) << "fallback period " << k << " with ua != 0";
+    if (fb[k] != 0) {
+      ASSERT_EQ(ua[k], 0.0) << "fallback period " << k << " with ua != 0";
+    }
   }
   EXPECT_GE(longest, 700u) << "no fallback of ~0.9 s during the 1 s partition";
   EXPECT_LE(longest, 1200u) << "fallback lasted beyond the partition";

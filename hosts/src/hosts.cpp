@@ -343,13 +343,16 @@ void Network::in_host(const std::string& host_name, const std::function<void()>&
 
 Fault Network::iptables_fault(const std::string& what,
                               std::vector<std::pair<std::string, std::vector<std::string>>> rules) {
-  // rules: (host, rule spec after the chain operation); added with -I, removed with -D.
-  std::vector<std::pair<std::string, std::vector<std::string>>> added;
-  auto remove = [this](const std::vector<std::pair<std::string, std::vector<std::string>>>& rs) {
-    for (const auto& [h, spec] : rs) {
-      std::vector<std::string> v = {"iptables", "-w", "-D"};
+  // rules: (host, rule spec after the chain operation); added with -I, removed
+  // with -D. The undo names the namespaces itself (no pointer to this
+  // Network): a Fault that outlives its network undoes nothing, harmlessly.
+  using Rules = std::vector<std::pair<std::string, std::vector<std::string>>>;
+  Rules added;
+  auto remove = [](const Rules& rs) {
+    for (const auto& [ns, spec] : rs) {
+      std::vector<std::string> v = {"ip", "netns", "exec", ns, "iptables", "-w", "-D"};
       v.insert(v.end(), spec.begin(), spec.end());
-      exec(h, v, false);
+      run_command(v, false);
     }
   };
   try {
@@ -357,7 +360,7 @@ Fault Network::iptables_fault(const std::string& what,
       std::vector<std::string> v = {"iptables", "-w", "-I"};
       v.insert(v.end(), spec.begin(), spec.end());
       exec(h, v);
-      added.emplace_back(h, spec);
+      added.emplace_back(host(h).netns, spec);
     }
   } catch (...) {
     remove(added);
