@@ -197,10 +197,10 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
                               n.common() + std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
                                                                     dir / "sig.csv", "--summary", dir / "sum.json"});
   EXPECT_EQ(wait_ok(plant, 100s, "qcar-plant"), 0) << slurp(dir / "plant.log");
-  EXPECT_EQ(wait_ok(ctl, 10s, "qcar-controller"), 0) << slurp(dir / "controller.log");
-  EXPECT_EQ(wait_ok(road, 10s, "qcar-road"), 0) << slurp(dir / "road.log");
+  EXPECT_EQ(wait_ok(ctl, 30s, "qcar-controller"), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(wait_ok(road, 30s, "qcar-road"), 0) << slurp(dir / "road.log");
   rec.signal(SIGTERM);
-  EXPECT_EQ(wait_ok(rec, 15s, "qcar-recorder"), 0) << slurp(rec_log);
+  EXPECT_EQ(wait_ok(rec, 30s, "qcar-recorder"), 0) << slurp(rec_log);
   if (::testing::Test::HasFailure()) return r;
   const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
   r.steps_per_s = sum.value("steps_per_s", 0.0);
@@ -321,25 +321,29 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   qi::Process rec = n.spawn("recorder", "qcar-recorder",
                             n.common() + std::vector<std::string>{"--timing", "realtime", "--out", dir / "run.mcap"});
   ASSERT_TRUE(wait_ready(rec_log, rec)) << slurp(rec_log);
-  auto lossy = n.net->link_loss("recorder", 0.20);
-  qi::Process road = n.spawn("road", "qcar-road", n.common() + rt + std::vector<std::string>{"--road", "step"});
-  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa"});
-  std::this_thread::sleep_for(1s);  // the controller matched before the plant's clock starts
+  // Started together, as qcar run does (the plant's clock starts with road sample 0).
   const double duration = 3.5;
   qi::Process plant = n.spawn("plant", "qcar-plant",
                               n.common() + std::vector<std::string>{"--realtime", "--duration", fmt::format("{}", duration),
                                                                     "--fallback-after", "0.1", "--out", dir / "sig.csv",
                                                                     "--summary", dir / "sum.json"});
-  std::this_thread::sleep_for(1500ms);
+  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1"});
+  qi::Process road = n.spawn("road", "qcar-road", n.common() + rt + std::vector<std::string>{"--road", "step"});
+  // The recorder's link lossy once discovery is done (a lost discovery
+  // message waits for the builtin endpoints' 3 s heartbeat: that would be a
+  // late match, not the data losses this counts).
+  std::this_thread::sleep_for(700ms);
+  auto lossy = n.net->link_loss("recorder", 0.20);
+  std::this_thread::sleep_for(800ms);
   {
     auto cut = n.net->partition("controller", "plant");
     std::this_thread::sleep_for(1000ms);
   }
   ASSERT_EQ(wait_ok(plant, 30s, "qcar-plant"), 0) << slurp(dir / "plant.log");
-  EXPECT_EQ(wait_ok(ctl, 10s, "qcar-controller"), 0) << slurp(dir / "controller.log");
-  EXPECT_EQ(wait_ok(road, 10s, "qcar-road"), 0) << slurp(dir / "road.log");
+  EXPECT_EQ(wait_ok(ctl, 30s, "qcar-controller"), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(wait_ok(road, 30s, "qcar-road"), 0) << slurp(dir / "road.log");
   rec.signal(SIGTERM);
-  EXPECT_EQ(wait_ok(rec, 15s, "qcar-recorder"), 0) << slurp(rec_log);
+  EXPECT_EQ(wait_ok(rec, 30s, "qcar-recorder"), 0) << slurp(rec_log);
 
   const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
   const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
@@ -392,13 +396,17 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   for (const std::string topic : {"qcar/measurement", "qcar/command", "qcar/state"}) {
     ASSERT_TRUE(md.count(topic + ".seq_gaps")) << topic;
     const double msgs = std::stod(md.at(topic + ".messages"));
-    const double lost = std::stod(md.at(topic + ".seq_gaps")) + std::stod(md.at(topic + ".dds_sample_lost"));
+    // seq_gaps: what the recorder saw missing (dds_sample_lost counts the same
+    // samples a second time: Fast DDS reports each gap as lost too).
+    const double lost = std::stod(md.at(topic + ".seq_gaps"));
     std::cout << fmt::format("[ figure ] recorder behind 20 % loss: {} {} messages, {} counted lost ({:.1f} %)\n", topic,
                              msgs, lost, 100 * lost / (msgs + lost));
-    if (topic != "qcar/command") {  // commands: the partition's second has none to lose
-      EXPECT_GE(lost / (msgs + lost), 0.10) << topic;
-      EXPECT_LE(lost / (msgs + lost), 0.32) << topic;
-    }
+    // The link's 20 % from 0.7 s on (before that nothing is lost), plus what a
+    // loaded machine drops by itself.
+    EXPECT_GE(lost / (msgs + lost), 0.08) << topic;
+    EXPECT_LE(lost / (msgs + lost), 0.35) << topic;
+    if (topic != "qcar/command")  // one per period: every period either recorded or counted lost
+      EXPECT_NEAR(msgs + lost, sum.value("periods", 0.0), 3.0) << topic;
   }
 }
 

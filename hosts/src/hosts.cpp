@@ -321,6 +321,16 @@ std::string Network::exec(const std::string& host_name, const std::vector<std::s
   return run_command(v, check);
 }
 
+void Network::enter(const std::string& host_name) const {
+  const std::string path = "/var/run/netns/" + host(host_name).netns;
+  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw HostsError(fmt::format("open({}): {}", path, std::strerror(errno)));
+  const int rc = setns(fd, CLONE_NEWNET);
+  const int e = errno;
+  close(fd);
+  if (rc != 0) throw HostsError(fmt::format("setns({}): {}", path, std::strerror(e)));
+}
+
 void Network::in_host(const std::string& host_name, const std::function<void()>& fn) const {
   const std::string path = "/var/run/netns/" + host(host_name).netns;
   std::exception_ptr err;

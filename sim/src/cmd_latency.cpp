@@ -49,6 +49,7 @@
 #include "qcar/idl/launch.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/dds_cli.h"
+#include "qcar/sim/run_hosts.h"
 
 namespace qcar::sim {
 namespace {
@@ -58,6 +59,7 @@ using Clock = std::chrono::steady_clock;
 
 struct LatencyOptions {
   std::string transport = "shm";
+  std::string hosts = "none";  ///< --hosts none|netns
   std::string reliability = "best-effort";
   double rate = 1000;
   int samples = 5000;
@@ -201,12 +203,14 @@ void with_floor_beside(const UdpEcho& echo, double rate, int payload, double tim
 // ------------------------------------------------------- DDS ping-pong
 
 /// Forks the echo child; it creates its own participant (after the fork).
-pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, const std::string& profiles) {
+pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, const std::string& profiles,
+                     const RunHosts* hosts = nullptr) {
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(fmt::format("qcar latency: fork(): {}", std::strerror(errno)));
   if (pid != 0) return pid;
   int code = 0;
   try {
+    if (hosts) hosts->network().enter("echo");  // --hosts netns: the echo on a host of its own
     idl::g_stop = false;
     idl::install_stop_handlers();
     idl::load_profiles(profiles);
@@ -339,7 +343,7 @@ LoopTiming read_timing(const std::string& path) {
 double spin_of(const LatencyOptions& o) { return std::max(0.0, o.spin); }
 
 LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& profiles, const fs::path& dir,
-                    double control_rate) {
+                    double control_rate, const RunHosts* hosts = nullptr) {
   const bool realtime = o.rate > 0;
   const std::string qos = !realtime ? "lockstep" : o.reliability == "reliable" ? "realtime_reliable" : "realtime";
   const double rate = realtime ? o.rate : control_rate;
@@ -351,15 +355,19 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
     return a;
   };
   const std::string timing = (dir / "timing.csv").string();
-  idl::Process road(idl::find_binary("qcar-road"), with({"--qos", qos}), (dir / "road.log").string());
-  idl::Process ctl(idl::find_binary("qcar-controller"), with({"--qos", qos}), (dir / "controller.log").string());
+  auto spawn = [&](const std::string& role, const std::vector<std::string>& args) {
+    const auto bin = idl::find_binary("qcar-" + role), log = (dir / (role + ".log")).string();
+    return hosts ? hosts->spawn(role, bin, args, log) : idl::Process(bin, args, log);
+  };
+  idl::Process road = spawn("road", with({"--qos", qos}));
+  idl::Process ctl = spawn("controller", with({"--qos", qos}));
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",
                           fmt::format("{}", spin_of(o))});
   if (realtime) plant_args.push_back("--realtime");
   if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
-  idl::Process plant(idl::find_binary("qcar-plant"), plant_args, (dir / "plant.log").string());
+  idl::Process plant = spawn("plant", plant_args);
   const double limit = 60.0 + 5.0 * o.samples / rate;
   std::optional<int> code;
   const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit));
@@ -392,7 +400,7 @@ void run_latency(const LatencyOptions& o) {
   const double period = realtime ? 1.0 / o.rate : 0.0;
   const double budget_ns = realtime ? o.budget * period * 1e9 : 0.0;
   const std::string bench_set = o.reliability == "reliable" ? "bench_reliable" : "bench_best_effort";
-  const std::string profiles = idl::find_profiles_file(o.profiles);
+  std::string profiles = idl::find_profiles_file(o.profiles);
   const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
   const double timeout_s = realtime ? period : 1.0;
   const double spin = spin_of(o);
@@ -400,9 +408,21 @@ void run_latency(const LatencyOptions& o) {
   fs::path dir = fs::temp_directory_path() / fmt::format("qcar-latency-{}", getpid());
   fs::create_directories(dir);
 
+  // --hosts netns (over UDP): the pinger (this process, from here on), the
+  // echo, road, controller and plant each on a host of its own; the UDP floor
+  // stays on the pinger's loopback (the platform without any link).
+  std::unique_ptr<RunHosts> hosts;
+  if (o.hosts == "netns") {
+    if (tr != idl::Transport::Udp) throw UsageError("--hosts netns needs --transport udp (hosts share no memory)");
+    hosts = std::make_unique<RunHosts>(std::vector<std::string>{"pinger", "echo", "road", "controller", "plant"},
+                                       idl::Discovery::Multicast, profiles, dir.string());
+    profiles = hosts->profiles();
+    hosts->network().enter("pinger");
+    fmt::print(stderr, "qcar latency: {}\n", hosts->describe());
+  }
   // Children forked before this process starts any DDS thread.
   const UdpEcho echo = start_udp_echo();
-  const pid_t dds_echo = start_dds_echo(domain, tr, bench_set, profiles);
+  const pid_t dds_echo = start_dds_echo(domain, tr, bench_set, profiles, hosts.get());
   auto reap = [&] {
     kill(echo.pid, SIGTERM);
     kill(dds_echo, SIGTERM);
@@ -430,9 +450,9 @@ void run_latency(const LatencyOptions& o) {
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
       with_floor_beside(echo, o.rate, o.payload, timeout_s, floor,
-                        [&] { loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate); });
+                        [&] { loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate, hosts.get()); });
     } else {
-      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, 1000.0);
+      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, 1000.0, hosts.get());
     }
   } catch (...) {
     reap();
@@ -467,7 +487,7 @@ void run_latency(const LatencyOptions& o) {
                   static_cast<double>(loop.meas_tx[loop.meas_tx.size() - 2] - loop.meas_tx[1]);
 
   nlohmann::json j;
-  j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", o.rate},
+  j["config"] = {{"transport", o.transport}, {"hosts", o.hosts}, {"reliability", o.reliability}, {"rate_hz", o.rate},
                  {"spin_s", spin},
                  {"samples", o.samples}, {"payload_bytes", o.payload},
                  {"loop_payload_bytes", "Measurement 112 / ActuatorCommand 56 (fixed types)"}};
@@ -602,6 +622,8 @@ void add_latency_command(CLI::App& app) {
                   "default 0: block at once)")
       ->check(CLI::Range(0.0, 0.02));
   sub->add_option("--profiles", o->profiles, "QoS profiles XML");
+  sub->add_option("--hosts", o->hosts, "none | netns: pinger, echo, road, controller, plant each on a host of its own (as root, --transport udp)")
+      ->check(CLI::IsMember({"none", "netns"}));
   sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
       ->check(CLI::Range(0, 231));
   sub->callback([o] { run_latency(*o); });

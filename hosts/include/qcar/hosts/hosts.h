@@ -118,6 +118,10 @@ class Network {
   /// waits for it (a socket created there stays in that namespace); fn's
   /// exception is rethrown here.
   void in_host(const std::string& host, const std::function<void()>& fn) const;
+  /// Moves the calling thread into host's network namespace (threads it
+  /// creates later inherit it). For a process that is one of the hosts'
+  /// programs itself (qcar latency's pinger); throws HostsError.
+  void enter(const std::string& host) const;
   /// Runs a command inside the host (ip netns exec); output, throws on failure.
   std::string exec(const std::string& host, const std::vector<std::string>& argv, bool check = true) const;
 
