@@ -183,7 +183,8 @@ struct LockstepResult {
 
 /// A lockstep run of `duration` s with road, controller, plant and recorder
 /// each on a host; `faults` is called once every process runs.
-LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<void(qh::Network&, Net&)>& faults) {
+LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<void(qh::Network&, Net&)>& faults,
+                            const std::function<void(qh::Network&, qi::Process&)>& during = {}) {
   LockstepResult r;
   Net n(dir, {"road", "controller", "plant", "recorder"});
   const auto rec_log = dir / "recorder.log";
@@ -196,7 +197,21 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
   qi::Process plant = n.spawn("plant", "qcar-plant",
                               n.common() + std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
                                                                     dir / "sig.csv", "--summary", dir / "sum.json"});
+  // `during`: faults at wall times while the plant runs, in a thread joined
+  // before the hosts go (an exception there fails the test).
+  std::string during_error;
+  std::thread injector;
+  if (during)
+    injector = std::thread([&] {
+      try {
+        during(*n.net, plant);
+      } catch (const std::exception& e) {
+        during_error = e.what();
+      }
+    });
   EXPECT_EQ(wait_ok(plant, 100s, "qcar-plant"), 0) << slurp(dir / "plant.log");
+  if (injector.joinable()) injector.join();
+  EXPECT_EQ(during_error, "");
   EXPECT_EQ(wait_ok(ctl, 30s, "qcar-controller"), 0) << slurp(dir / "controller.log");
   EXPECT_EQ(wait_ok(road, 30s, "qcar-road"), 0) << slurp(dir / "road.log");
   rec.signal(SIGTERM);
@@ -285,25 +300,30 @@ TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
 }
 
-// The controller's link down for 1 s mid-run and back; then a 0.5 s
-// partition of controller and plant: the loop waits, resumes, and the run
-// still equals the in-process one.
+// The controller's link down for 1 s mid-run and back, then a 0.5 s
+// partition of controller and plant (under 5 % loss plant <-> road, which
+// keeps the run long enough for both to fall inside it): the loop waits,
+// resumes, and the run still equals the in-process one.
 TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
   TempDir dir;
   std::vector<qh::Fault> f;
-  std::thread injector;
-  lockstep_run(dir, 2.0, [&](qh::Network& net, Net&) {
-    injector = std::thread([&net, &f] {
-      std::this_thread::sleep_for(800ms);
-      auto down = net.link_down_for("controller", 1000ms);
-      std::this_thread::sleep_for(1500ms);
-      down.clear();
-      auto cut = net.partition("controller", "plant");
-      std::this_thread::sleep_for(500ms);
-      cut.clear();
-    });
-  });
-  if (injector.joinable()) injector.join();
+  bool running_at_down = false, running_at_cut = false;
+  const auto r = lockstep_run(
+      dir, 2.0, [&](qh::Network& net, Net&) { f.push_back(net.loss("plant", "road", 0.05)); },
+      [&](qh::Network& net, qi::Process& plant) {
+        std::this_thread::sleep_for(1000ms);
+        running_at_down = kill(plant.pid(), 0) == 0;  // no waitpid here: the main thread reaps
+        auto down = net.link_down_for("controller", 1000ms);
+        std::this_thread::sleep_for(1300ms);
+        down.clear();
+        running_at_cut = kill(plant.pid(), 0) == 0;
+        auto cut = net.partition("controller", "plant");
+        std::this_thread::sleep_for(500ms);
+      });
+  EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
+  EXPECT_TRUE(running_at_cut) << "the run ended before the partition";
+  std::cout << fmt::format("[ figure ] lockstep across hosts, link down 1 s + partition 0.5 s: {:.0f} steps/s\n",
+                           r.steps_per_s);
 }
 
 // ------------------------------------------------------------ real time under faults
@@ -328,6 +348,11 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
                                                                     "--fallback-after", "0.1", "--out", dir / "sig.csv",
                                                                     "--summary", dir / "sum.json"});
   qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1"});
+  // The road 1 s after the plant (its readers exist by then):
+  // a real-time road matched first with the recorder's reader alone publishes
+  // its first window before the plant has matched (best effort, volatile);
+  // seen here under load: the plant then waited for sample 0 for 30 s.
+  std::this_thread::sleep_for(1s);
   qi::Process road = n.spawn("road", "qcar-road", n.common() + rt + std::vector<std::string>{"--road", "step"});
   // The recorder's link lossy once discovery is done (a lost discovery
   // message waits for the builtin endpoints' 3 s heartbeat: that would be a
@@ -405,8 +430,9 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
     // loaded machine drops by itself.
     EXPECT_GE(lost / (msgs + lost), 0.08) << topic;
     EXPECT_LE(lost / (msgs + lost), 0.35) << topic;
-    if (topic != "qcar/command")  // one per period: every period either recorded or counted lost
+    if (topic != "qcar/command") {  // one per period: every period either recorded or counted lost
       EXPECT_NEAR(msgs + lost, sum.value("periods", 0.0), 3.0) << topic;
+    }
   }
 }
 
