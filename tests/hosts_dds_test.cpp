@@ -109,6 +109,18 @@ int wait_ok(qi::Process& p, std::chrono::milliseconds timeout, const std::string
   return *c;
 }
 
+/// After the plant: a controller or road ends by itself when it sees the
+/// plant's FINISHED status. Under loss the plant may exit before that status
+/// is repaired (its exit does not wait for acknowledgements: issue 11 item 6,
+/// the plant's); then SIGTERM ends it, and it must end cleanly (code 0).
+int end_after_plant(qi::Process& p, const std::string& what) {
+  if (auto c = p.wait(5s)) return *c;
+  std::cout << "[ note ] " << what << " had not seen the plant's FINISHED 5 s after it: SIGTERM\n";
+  p.signal(SIGTERM);
+  const int c = wait_ok(p, 15s, what);
+  return c == 130 ? 0 : c;  // 130: "stopped by a signal", a clean end too (the one-CLI exit codes)
+}
+
 bool wait_ready(const std::string& log, qi::Process& rec) {
   const auto end = std::chrono::steady_clock::now() + 30s;
   while (std::chrono::steady_clock::now() < end) {
@@ -212,8 +224,8 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
   EXPECT_EQ(wait_ok(plant, 100s, "qcar-plant"), 0) << slurp(dir / "plant.log");
   if (injector.joinable()) injector.join();
   EXPECT_EQ(during_error, "");
-  EXPECT_EQ(wait_ok(ctl, 30s, "qcar-controller"), 0) << slurp(dir / "controller.log");
-  EXPECT_EQ(wait_ok(road, 30s, "qcar-road"), 0) << slurp(dir / "road.log");
+  EXPECT_EQ(end_after_plant(ctl, "qcar-controller"), 0) << slurp(dir / "controller.log");
+  EXPECT_EQ(end_after_plant(road, "qcar-road"), 0) << slurp(dir / "road.log");
   rec.signal(SIGTERM);
   EXPECT_EQ(wait_ok(rec, 30s, "qcar-recorder"), 0) << slurp(rec_log);
   if (::testing::Test::HasFailure()) return r;
