@@ -27,6 +27,7 @@
 
 #include "qcar/config/load.h"
 #include "qcar/hosts/hosts.h"
+#include "qcar/idl/dds.h"
 #include "qcar/idl/discovery.h"
 #include "qcar/idl/launch.h"
 #include "qcar/recorder/mcap.h"
@@ -551,4 +552,39 @@ TEST(HostsRun, KilledQcarRunLeavesNoHosts) {
   const auto gone = std::chrono::steady_clock::now() + 5s;
   while (has_hosts() && std::chrono::steady_clock::now() < gone) std::this_thread::sleep_for(20ms);
   EXPECT_FALSE(has_hosts()) << "hosts left behind by a killed qcar run";
+}
+
+// The per-run profile copy: only qcar.participant.udp's <builtin> changes;
+// a file without that profile is refused, naming the file.
+TEST(HostsDiscovery, ProfileCopyRewritesOnlyTheUdpParticipant) {
+  const auto shipped = slurp(QCAR_PROFILES_FILE);
+  qi::DiscoverySettings ds;
+  ds.mode = qi::Discovery::Peers;
+  ds.peers = {"10.231.0.1", "10.231.0.2"};
+  const auto peers = qi::profiles_with_discovery(shipped, ds, "shipped");
+  const auto udp = peers.find("profile_name=\"qcar.participant.udp\"");
+  ASSERT_NE(udp, std::string::npos);
+  const auto list = peers.find("<initialPeersList>");
+  ASSERT_NE(list, std::string::npos);
+  EXPECT_GT(list, udp);
+  EXPECT_LT(list, peers.find("</participant>", udp)) << "the peers list is not in the udp participant";
+  EXPECT_EQ(peers.find("<initialPeersList>", list + 1), std::string::npos) << "only one participant changed";
+  EXPECT_NE(peers.find("<leaseDuration><sec>0</sec><nanosec>250000000</nanosec></leaseDuration>", udp),
+            std::string::npos)
+      << "the shipped lease is kept";
+  // Everything before the udp participant is as shipped.
+  EXPECT_EQ(peers.substr(0, udp), shipped.substr(0, udp));
+  ds.mode = qi::Discovery::Multicast;
+  EXPECT_EQ(qi::profiles_with_discovery(shipped, ds, "shipped"), shipped);
+  ds.mode = qi::Discovery::Server;
+  ds.server_ip = "10.231.0.9";
+  const auto server = qi::profiles_with_discovery(shipped, ds, "shipped");
+  EXPECT_NE(server.find("<address>10.231.0.9</address><port>11811</port>"), std::string::npos);
+  try {
+    qi::profiles_with_discovery("<dds><profiles/></dds>", ds, "broken.xml");
+    FAIL() << "a file without the udp participant profile was accepted";
+  } catch (const qi::DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.xml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("qcar.participant.udp"), std::string::npos) << e.what();
+  }
 }
