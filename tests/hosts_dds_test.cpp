@@ -352,7 +352,8 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   const auto rt = std::vector<std::string>{"--qos", "realtime"};
   const auto rec_log = dir / "recorder.log";
   qi::Process rec = n.spawn("recorder", "qcar-recorder",
-                            n.common() + std::vector<std::string>{"--timing", "realtime", "--out", dir / "run.mcap"});
+                            n.common() + std::vector<std::string>{"--timing", "realtime", "--out", dir / "run.mcap", "--topics",
+                                                                 "qcar/measurement,qcar/command,qcar/state,qcar/status"});
   ASSERT_TRUE(wait_ready(rec_log, rec)) << slurp(rec_log);
   // Started together, as qcar run does (the plant's clock starts with road sample 0).
   const double duration = 3.5;
@@ -361,11 +362,13 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
                                                                     "--fallback-after", "0.1", "--out", dir / "sig.csv",
                                                                     "--summary", dir / "sum.json"});
   qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1"});
-  // The road 1 s after the plant (its readers exist by then):
-  // a real-time road matched first with the recorder's reader alone publishes
-  // its first window before the plant has matched (best effort, volatile);
-  // seen here under load: the plant then waited for sample 0 for 30 s.
-  std::this_thread::sleep_for(1s);
+  // The recorder does not read qcar/road here: a real-time road starts
+  // publishing once ONE reader has matched (road_node.cpp: wait_matched(1));
+  // when that is the recorder's, its first window (reliable, volatile) is gone
+  // before the plant matches, and the plant's progress, which keeps saying
+  // period 0, stops the road from sending it again: seen here under load, the
+  // plant waited for road sample 0 for 30 s (reported to the lead).
+  std::this_thread::sleep_for(500ms);
   qi::Process road = n.spawn("road", "qcar-road", n.common() + rt + std::vector<std::string>{"--road", "step"});
   // The recorder's link lossy once discovery is done (a lost discovery
   // message waits for the builtin endpoints' 3 s heartbeat: that would be a
