@@ -25,12 +25,12 @@ services:
   road:
     <<: *qcar
     networks: {qcar: {ipv4_address: 10.231.0.1}}
-    command: ["qcar-road", "--road", "step", "--domain", "42", "--transport", "udp", "--qos", "lockstep"]
+    command: ["qcar-road", "--road", "step", "--domain", "42", "--transport", "udp", "--timing", "lockstep"]
   controller:
     <<: *qcar
     networks: {qcar: {ipv4_address: 10.231.0.2}}
     command: ["qcar-controller", "--law", "pa", "--strength", "10", "--domain", "42", "--transport", "udp",
-              "--qos", "lockstep"]
+              "--timing", "lockstep"]
   recorder:
     <<: *qcar
     networks: {qcar: {ipv4_address: 10.231.0.3}}
@@ -58,7 +58,7 @@ services:
     volumes:
       - ../idl/qcar_profiles.xml:/etc/qcar/qcar_profiles.xml:ro
       - ./out:/out
-    command: ["qcar-plant", "--mode", "active", "--domain", "42", "--transport", "udp", "--lockstep",
+    command: ["qcar-plant", "--mode", "active", "--domain", "42", "--transport", "udp", "--timing", "lockstep",
               "--duration", "15", "--out", "/out/signals.csv", "--summary", "/out/plant-summary.json"]
 
 # Fixed addresses (the same /24 as `qcar run --hosts netns`, docs/hosts.md), so

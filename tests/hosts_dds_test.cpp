@@ -122,6 +122,9 @@ int end_after_plant(qi::Process& p, const std::string& what) {
   return c == 130 ? 0 : c;  // 130: "stopped by a signal", a clean end too (the one-CLI exit codes)
 }
 
+/// 130 is a clean end after SIGTERM (the one-CLI exit codes).
+int clean(int code) { return code == 130 ? 0 : code; }
+
 bool wait_ready(const std::string& log, qi::Process& rec) {
   const auto end = std::chrono::steady_clock::now() + 30s;
   while (std::chrono::steady_clock::now() < end) {
@@ -227,8 +230,8 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
   EXPECT_EQ(during_error, "");
   EXPECT_EQ(end_after_plant(ctl, "qcar-controller"), 0) << slurp(dir / "controller.log");
   EXPECT_EQ(end_after_plant(road, "qcar-road"), 0) << slurp(dir / "road.log");
-  rec.signal(SIGTERM);
-  EXPECT_EQ(wait_ok(rec, 30s, "qcar-recorder"), 0) << slurp(rec_log);
+  rec.signal(SIGTERM);  // its normal stop: 130 ("stopped by a signal", the file closed) or 0
+  EXPECT_EQ(clean(wait_ok(rec, 30s, "qcar-recorder")), 0) << slurp(rec_log);
   if (::testing::Test::HasFailure()) return r;
   const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
   r.steps_per_s = sum.value("steps_per_s", 0.0);
@@ -313,29 +316,38 @@ TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
 }
 
-// The controller's link down for 1 s mid-run and back, then a 0.5 s
-// partition of controller and plant (under 5 % loss plant <-> road, which
-// keeps the run long enough for both to fall inside it): the loop waits,
-// resumes, and the run still equals the in-process one.
+// The recorder's link down for 1 s mid-run and back (the loop goes on; the
+// recorder's reliable readers get every sample repaired when it returns),
+// then a 150 ms partition of controller and plant (the loop waits and
+// resumes). A longer partition, or the controller's link down, is a dead
+// controller for a lockstep plant once its 250 ms lease expires (issue 11
+// item 5: the plant stops and names it), so it is not a fault to survive
+// here; real time survives a 1 s one (HostsRealtime). 5 % loss plant <-> road
+// and plant <-> controller keeps the run long enough for both faults to fall inside it. The run
+// equals the in-process one, and the recording holds every period.
 TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
   TempDir dir;
   std::vector<qh::Fault> f;
   bool running_at_down = false, running_at_cut = false;
   const auto r = lockstep_run(
-      dir, 2.0, [&](qh::Network& net, Net&) { f.push_back(net.loss("plant", "road", 0.05)); },
+      dir, 2.0,
+      [&](qh::Network& net, Net&) {
+        f.push_back(net.loss("plant", "road", 0.05));
+        f.push_back(net.loss("plant", "controller", 0.05));
+      },
       [&](qh::Network& net, qi::Process& plant) {
         std::this_thread::sleep_for(1000ms);
         running_at_down = kill(plant.pid(), 0) == 0;  // no waitpid here: the main thread reaps
-        auto down = net.link_down_for("controller", 1000ms);
+        auto down = net.link_down_for("recorder", 1000ms);
         std::this_thread::sleep_for(1300ms);
         down.clear();
         running_at_cut = kill(plant.pid(), 0) == 0;
         auto cut = net.partition("controller", "plant");
-        std::this_thread::sleep_for(500ms);
+        std::this_thread::sleep_for(150ms);
       });
   EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
   EXPECT_TRUE(running_at_cut) << "the run ended before the partition";
-  std::cout << fmt::format("[ figure ] lockstep across hosts, link down 1 s + partition 0.5 s: {:.0f} steps/s\n",
+  std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % loss, recorder link down 1 s, partition 150 ms: {:.0f} steps/s\n",
                            r.steps_per_s);
 }
 
@@ -349,7 +361,7 @@ TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
 TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   TempDir dir;
   Net n(dir, {"road", "controller", "plant", "recorder"});
-  const auto rt = std::vector<std::string>{"--qos", "realtime"};
+  const auto rt = std::vector<std::string>{"--timing", "realtime"};
   const auto rec_log = dir / "recorder.log";
   qi::Process rec = n.spawn("recorder", "qcar-recorder",
                             n.common() + std::vector<std::string>{"--timing", "realtime", "--out", dir / "run.mcap", "--topics",
@@ -358,7 +370,7 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   // Started together, as qcar run does (the plant's clock starts with road sample 0).
   const double duration = 3.5;
   qi::Process plant = n.spawn("plant", "qcar-plant",
-                              n.common() + std::vector<std::string>{"--realtime", "--duration", fmt::format("{}", duration),
+                              n.common() + std::vector<std::string>{"--timing", "realtime", "--duration", fmt::format("{}", duration),
                                                                     "--fallback-after", "0.1", "--out", dir / "sig.csv",
                                                                     "--summary", dir / "sum.json"});
   qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1"});
@@ -383,8 +395,8 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
   ASSERT_EQ(wait_ok(plant, 30s, "qcar-plant"), 0) << slurp(dir / "plant.log");
   EXPECT_EQ(wait_ok(ctl, 30s, "qcar-controller"), 0) << slurp(dir / "controller.log");
   EXPECT_EQ(wait_ok(road, 30s, "qcar-road"), 0) << slurp(dir / "road.log");
-  rec.signal(SIGTERM);
-  EXPECT_EQ(wait_ok(rec, 30s, "qcar-recorder"), 0) << slurp(rec_log);
+  rec.signal(SIGTERM);  // its normal stop: 130 ("stopped by a signal", the file closed) or 0
+  EXPECT_EQ(clean(wait_ok(rec, 30s, "qcar-recorder")), 0) << slurp(rec_log);
 
   const auto sum = nlohmann::json::parse(slurp(dir / "sum.json"));
   const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");

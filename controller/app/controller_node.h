@@ -4,11 +4,12 @@
 // qcar/command echoing its seq and t, publishes qcar/status.
 //
 // The law is the same object `qcar simulate` calls; the node only converts
-// the message to plant::Sensors and calls sim::to_measurement, the shared
-// per-period function. It does not know whether the plant runs in lockstep
-// or in real time; the QoS set given (--qos) only has to match the plant's.
-// Several controllers may run at once: the command topic has EXCLUSIVE
-// ownership and the plant follows the strongest live one (--strength).
+// the message to the loop's sample type (controller::Measurement, which is
+// plant::Sensors) and back. It does not know whether the plant runs in lockstep
+// or in real time; the timing mode given (--timing) only has to match the plant's.
+// Several controllers may run at once: the command topic is SHARED, every
+// answer carries the controller's strength (--strength), and the plant
+// applies the strongest answer to each period that arrived in time.
 #include <cstdint>
 #include <memory>
 #include <string>

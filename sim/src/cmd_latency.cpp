@@ -359,14 +359,11 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
     const auto bin = idl::find_binary("qcar-" + role), log = (dir / (role + ".log")).string();
     return hosts ? hosts->spawn(role, bin, args, log) : idl::Process(bin, args, log);
   };
-  idl::Process road = spawn("road", with({"--qos", qos}));
-  idl::Process ctl = spawn("controller", with({"--qos", qos}));
+  idl::Process road = spawn("road", with({"--timing", qos}));
+  idl::Process ctl = spawn("controller", with({"--timing", qos}));
   // Let discovery settle so the first periods measure the loop, not the matching.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing", timing, "--spin",
-                          fmt::format("{}", spin_of(o))});
-  if (realtime) plant_args.push_back("--realtime");
-  if (realtime && o.reliability == "reliable") plant_args.push_back("--reliable");
+  auto plant_args = with({"--duration", fmt::format("{}", o.samples / rate), "--timing-csv", timing, "--timing", qos});
   idl::Process plant = spawn("plant", plant_args);
   const double limit = 60.0 + 5.0 * o.samples / rate;
   std::optional<int> code;
