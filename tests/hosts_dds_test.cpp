@@ -92,6 +92,18 @@ struct Net {
     // of the machine; still a private one, as every DDS test uses.
     domain = 1 + getpid() % 200;
   }
+  /// The UDP ports of DDS user traffic on every host (unicast, participant
+  /// ids 0..3: 7400 + 250 d + 11 + 2 i). Loss on these spares discovery and
+  /// liveliness (metatraffic ports): a lockstep plant takes a controller or a
+  /// road it has not matched within 1 s for dead (issue 11 item 5), and Fast
+  /// DDS repairs a lost discovery message only at its builtin heartbeat (3 s),
+  /// so loss during discovery would be a dead peer, not a lossy link. The
+  /// data, its heartbeats and its acknowledgements all go to these ports.
+  std::vector<int> data_ports() const {
+    std::vector<int> v;
+    for (int i = 0; i < 4; ++i) v.push_back(7400 + 250 * domain + 11 + 2 * i);
+    return v;
+  }
   std::vector<std::string> common() const {
     return {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", "udp"};
   }
@@ -290,14 +302,15 @@ TEST(HostsLockstep, NoFaultEqualsSimulate) {
   RecordProperty("steps_per_s", fmt::format("{:.0f}", r.steps_per_s));
 }
 
-// 20 % random loss on every path of the loop and on the recorder's link.
+// 20 % random loss on every path of the loop and on the recorder's link (of
+// the data: Net::data_ports()).
 TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
   TempDir dir;
   std::vector<qh::Fault> f;
-  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net&) {
-    f.push_back(net.loss("plant", "controller", 0.20));
-    f.push_back(net.loss("plant", "road", 0.20));
-    f.push_back(net.link_loss("recorder", 0.20));
+  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net& n) {
+    f.push_back(net.loss("plant", "controller", 0.20, n.data_ports()));
+    f.push_back(net.loss("plant", "road", 0.20, n.data_ports()));
+    f.push_back(net.link_loss("recorder", 0.20, n.data_ports()));
   });
   std::cout << fmt::format("[ figure ] lockstep across hosts, 20 % loss: {:.0f} steps/s ({} periods)\n",
                            r.steps_per_s, r.periods);
@@ -309,9 +322,9 @@ TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
 TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
   TempDir dir;
   std::vector<qh::Fault> f;
-  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net&) {
-    f.push_back(net.loss("plant", "controller", 0.05));
-    f.push_back(net.burst_loss("plant", "road", 60ms, 240ms));
+  const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net& n) {
+    f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
+    f.push_back(net.burst_loss("plant", "road", 60ms, 240ms, n.data_ports()));
   });
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
 }
@@ -331,9 +344,9 @@ TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
   bool running_at_down = false, running_at_cut = false;
   const auto r = lockstep_run(
       dir, 2.0,
-      [&](qh::Network& net, Net&) {
-        f.push_back(net.loss("plant", "road", 0.05));
-        f.push_back(net.loss("plant", "controller", 0.05));
+      [&](qh::Network& net, Net& n) {
+        f.push_back(net.loss("plant", "road", 0.05, n.data_ports()));
+        f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
       },
       [&](qh::Network& net, qi::Process& plant) {
         std::this_thread::sleep_for(1000ms);

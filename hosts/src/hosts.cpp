@@ -383,9 +383,20 @@ Fault Network::iptables_fault(const std::string& what,
 }
 
 namespace {
-std::vector<std::pair<std::string, std::vector<std::string>>> between_rules(const Host& a, const Host& b, double p) {
-  std::vector<std::string> stat;
-  if (p < 1.0) stat = {"-m", "statistic", "--mode", "random", "--probability", fmt_p(p)};
+std::vector<std::string> port_match(const std::vector<int>& ports) {
+  if (ports.empty()) return {};
+  if (ports.size() > 15) throw HostsError("at most 15 UDP ports in one fault (iptables multiport)");
+  std::string list;
+  for (int port : ports) {
+    if (!list.empty()) list += ',';
+    list += std::to_string(port);
+  }
+  return {"-p", "udp", "-m", "multiport", "--dports", list};
+}
+std::vector<std::pair<std::string, std::vector<std::string>>> between_rules(const Host& a, const Host& b, double p,
+                                                                             const std::vector<int>& ports = {}) {
+  std::vector<std::string> stat = port_match(ports);
+  if (p < 1.0) stat.insert(stat.end(), {"-m", "statistic", "--mode", "random", "--probability", fmt_p(p)});
   auto rule = [&](const Host& at, const Host& from) {
     std::vector<std::string> v = {"INPUT", "-s", from.ip};
     v.insert(v.end(), stat.begin(), stat.end());
@@ -401,10 +412,11 @@ void check_p(double p, const std::string& what) {
 }
 }  // namespace
 
-Fault Network::loss(const std::string& a, const std::string& b, double p) {
+Fault Network::loss(const std::string& a, const std::string& b, double p, const std::vector<int>& udp_ports) {
   check_p(p, "loss");
   if (a == b) throw HostsError("loss: the two hosts are the same ('" + a + "')");
-  return iptables_fault(fmt::format("loss {:.1f} % between {} and {}", p * 100, a, b), between_rules(host(a), host(b), p));
+  return iptables_fault(fmt::format("loss {:.1f} % between {} and {}", p * 100, a, b),
+                        between_rules(host(a), host(b), p, udp_ports));
 }
 
 Fault Network::partition(const std::string& a, const std::string& b) {
@@ -412,10 +424,11 @@ Fault Network::partition(const std::string& a, const std::string& b) {
   return iptables_fault(fmt::format("partition of {} and {}", a, b), between_rules(host(a), host(b), 1.0));
 }
 
-Fault Network::link_loss(const std::string& a, double p) {
+Fault Network::link_loss(const std::string& a, double p, const std::vector<int>& udp_ports) {
   check_p(p, "link_loss");
   const auto& h = host(a);
-  const std::vector<std::string> stat = {"-m", "statistic", "--mode", "random", "--probability", fmt_p(p), "-j", "DROP"};
+  std::vector<std::string> stat = port_match(udp_ports);
+  stat.insert(stat.end(), {"-m", "statistic", "--mode", "random", "--probability", fmt_p(p), "-j", "DROP"});
   std::vector<std::string> in = {"INPUT", "-i", "eth0"}, out = {"OUTPUT", "-o", "eth0"};
   in.insert(in.end(), stat.begin(), stat.end());
   out.insert(out.end(), stat.begin(), stat.end());
@@ -432,7 +445,7 @@ Fault Network::block_multicast() {
 }
 
 Fault Network::burst_loss(const std::string& a, const std::string& b, std::chrono::milliseconds on,
-                          std::chrono::milliseconds off) {
+                          std::chrono::milliseconds off, const std::vector<int>& udp_ports) {
   if (a == b) throw HostsError("burst_loss: the two hosts are the same ('" + a + "')");
   if (on.count() <= 0 || off.count() <= 0) throw HostsError("burst_loss: on and off must be > 0 ms");
   // One iptables-restore in b's namespace per toggle (b drops what comes
@@ -441,11 +454,13 @@ Fault Network::burst_loss(const std::string& a, const std::string& b, std::chron
   const Host& hb = host(b);
   const std::string ns = hb.netns, peer = host(a).ip;
   const std::string file = fmt::format("/tmp/{}burst-{}-{}", prefix_, a, b);
+  std::string match;
+  for (const auto& w : port_match(udp_ports)) match += " " + w;
   auto write_rules = [&](const std::string& path, const char* op) {
     FILE* f = std::fopen(path.c_str(), "w");
     if (!f) throw HostsError(fmt::format("burst_loss: cannot write {}: {}", path, std::strerror(errno)));
-    std::fprintf(f, "*filter\n%s INPUT -s %s -j DROP\n%s OUTPUT -d %s -j DROP\nCOMMIT\n", op, peer.c_str(), op,
-                 peer.c_str());
+    std::fprintf(f, "*filter\n%s INPUT -s %s%s -j DROP\n%s OUTPUT -d %s%s -j DROP\nCOMMIT\n", op, peer.c_str(),
+                 match.c_str(), op, peer.c_str(), match.c_str());
     std::fclose(f);
   };
   write_rules(file + ".on", "-I");

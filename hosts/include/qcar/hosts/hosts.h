@@ -127,13 +127,15 @@ class Network {
 
   // --- faults ---
   /// Random loss with probability p in each direction between a and b.
-  Fault loss(const std::string& a, const std::string& b, double p);
+  /// `udp_ports` not empty: only UDP datagrams to those ports (e.g. DDS user
+  /// traffic, sparing discovery).
+  Fault loss(const std::string& a, const std::string& b, double p, const std::vector<int>& udp_ports = {});
   /// Random loss with probability p of every packet in and out of host a.
-  Fault link_loss(const std::string& a, double p);
+  Fault link_loss(const std::string& a, double p, const std::vector<int>& udp_ports = {});
   /// Burst loss between a and b: everything dropped for `on`, passed for
   /// `off`, again and again (starting with a drop), until cleared.
   Fault burst_loss(const std::string& a, const std::string& b, std::chrono::milliseconds on,
-                   std::chrono::milliseconds off);
+                   std::chrono::milliseconds off, const std::vector<int>& udp_ports = {});
   /// Nothing passes between a and b (both directions) until cleared.
   Fault partition(const std::string& a, const std::string& b);
   /// Host a's link down now, up again after `down` (or when cleared).
