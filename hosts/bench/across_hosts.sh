@@ -9,7 +9,15 @@ set -euo pipefail
 build="${1:-build}"
 n="${2:-5}"
 qcar="$build/bin/qcar"
-steps() { "$qcar" run "$@" --json 2>/dev/null | python3 -c 'import json,sys; print(json.load(sys.stdin)["plant"]["steps_per_s"])'; }
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+steps() {
+  local out
+  if ! out=$("$qcar" run "$@" --json 2>"$log"); then
+    echo "across_hosts.sh: qcar run $* failed:" >&2; tail -n 20 "$log" >&2; exit 1
+  fi
+  python3 -c 'import json,sys; print(json.load(sys.stdin)["plant"]["steps_per_s"])' <<<"$out"
+}
 shm=(); hosts=()
 for i in $(seq "$n"); do
   shm+=("$(steps)")
