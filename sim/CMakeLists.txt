@@ -24,6 +24,7 @@ add_executable(qcar
   src/cmd_latency.cpp
   src/scenario.cpp
   src/cmd_compare_laws.cpp)
+  src/run_hosts.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 # DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
 target_link_libraries(qcar PRIVATE qcar::idl qcar::node toml11::toml11)
@@ -31,6 +32,8 @@ target_link_libraries(qcar PRIVATE qcar::idl qcar::node toml11::toml11)
 target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
 # qcar keys ..., and --secure for qcar run / qcar latency
 target_link_libraries(qcar PRIVATE qcar::security)
+# qcar hosts ... and qcar run --hosts netns (network namespaces, issue 11)
+target_link_libraries(qcar PRIVATE qcar::hosts qcar::hosts_cli)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 
 if(BUILD_TESTING)

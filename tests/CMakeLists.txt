@@ -68,3 +68,18 @@ target_compile_definitions(install_test PRIVATE
   QCAR_CMAKE_COMMAND="${CMAKE_COMMAND}" QCAR_BUILD_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(install_test qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay qcar_law_hook)
 gtest_discover_tests(install_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS install)
+# Across hosts (issue 11): every process in a network namespace of its own,
+# faults by iptables in the namespaces. As root; label netns.
+add_executable(hosts_dds_test hosts_dds_test.cpp)
+target_link_libraries(hosts_dds_test PRIVATE
+  qcar::hosts qcar::idl qcar::sim qcar::recorder qcar::config fmt::fmt nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(hosts_dds_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(hosts_dds_test qcar-plant qcar-road qcar-controller qcar-recorder)
+if(TARGET qcar)
+  add_dependencies(hosts_dds_test qcar)
+endif()
+# Each host is its own network stack, so these may run beside each other
+# (ctest -j2); real time at 1 kHz still wants the cores: RUN_SERIAL for those.
+gtest_discover_tests(hosts_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS netns)

@@ -3,7 +3,8 @@
 //
 //   [run]    name, mode = "active"|"passive", timing = "lockstep"|"realtime"|"realtime_reliable",
 //            duration [s] (default: the road's), rate [Hz], transport = "shm"|"udp"|"datasharing",
-//            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s]
+//            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s],
+//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server"
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
 //   [[controller]]  law = "pa"|"passive"|"lqr"|"skyhook"|"groundhook"|"plugin:PATH.so", law_config, strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
 //   [plant]  backend = "sim" | "bridge"
@@ -71,6 +72,8 @@ struct Scenario {
   std::string preset = "table";
   double timeout = 0;   ///< [s]; <= 0: derived from the duration
   std::string security;  ///< DDS Security keystore DIR; "" = unsecured (docs/security.md)
+  std::string hosts = "none";           ///< "none" | "netns": every process on a host of its own (run_hosts.h)
+  std::string discovery = "multicast";  ///< "multicast" | "peers" | "server" (with hosts = "netns")
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;
