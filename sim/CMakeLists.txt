@@ -23,7 +23,7 @@ add_executable(qcar
   src/cmd_run.cpp
   src/cmd_latency.cpp
   src/scenario.cpp
-  src/cmd_compare_laws.cpp)
+  src/cmd_compare_laws.cpp
   src/run_hosts.cpp)
 target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
 # DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.

@@ -667,9 +667,9 @@ void run_security_cost(const LatencyOptions& o) {
   j["secured_over_unsecured"] = {{"lockstep_steps_per_s", u.steps_per_s > 0 ? s.steps_per_s / u.steps_per_s : 0.0},
                                  {"realtime_rtt_p50", u.rtt.p50 > 0 ? s.rtt.p50 / u.rtt.p50 : 0.0},
                                  {"realtime_rtt_p99", u.rtt.p99 > 0 ? s.rtt.p99 / u.rtt.p99 : 0.0}};
-  if (o.json) {
-    std::cout << j.dump(2) << "\n";
-    return;
+  if (o.json.on) {
+    o.json.write(j.dump(2));
+    if (o.json.file.empty()) return;
   }
   fmt::print("qcar latency --secure {}: {} {}, {} samples per loop\n", o.secure, o.transport, o.reliability, o.samples);
   fmt::print("  {:<34} {:>12} {:>12} {:>8}\n", "", "unsecured", "secured", "ratio");

@@ -70,7 +70,6 @@ struct RunOptions {
   bool quiet = false;    ///< no progress line
   std::string secure;  ///< --secure DIR (keystore)
   std::string hosts, discovery;  ///< --hosts none|netns, --discovery multicast|peers|server
-  bool json = false;
 };
 
 /// What the recorder wrote, read back from the closed file's summary and its
@@ -677,7 +676,6 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::IsMember({"none", "netns"}));
   sub->add_option("--discovery", opt->discovery, "multicast | peers | server (with --hosts netns; overrides run.discovery)")
       ->check(CLI::IsMember({"multicast", "peers", "server"}));
-  sub->add_flag("--json", opt->json, "Print the summary as JSON");
   sub->add_option("--secure", opt->secure, "DDS Security keystore DIR: each process its identity (docs/security.md)");
   sub->callback([opt] { run_scenario(*opt); });
 }
