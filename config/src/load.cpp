@@ -314,9 +314,14 @@ Params from_toml(const toml::value& root, const std::string& origin) {
   {
     auto s = optional_section(root, "effects", origin);
     p.effects.damper_compression_coefficient = s.non_negative_or("damper_compression_coefficient", 0.0);
+    p.effects.damper_rebound_coefficient = s.non_negative_or("damper_rebound_coefficient", 0.0);
     p.effects.spring_cubic = s.number_or("spring_cubic", 0.0);
     p.effects.tyre_liftoff = s.boolean_or("tyre_liftoff", false);
+    p.effects.tyre_unilateral = s.boolean_or("tyre_unilateral", false);
     p.effects.sensor_delay = s.non_negative_or("sensor_delay", 0.0);
+    p.effects.sensor_delay_xb = s.non_negative_or("sensor_delay_xb", 0.0);
+    p.effects.sensor_delay_xw = s.non_negative_or("sensor_delay_xw", 0.0);
+    p.effects.spool_overlap = s.non_negative_or("spool_overlap", 0.0);
     auto g = s.numbers_or("sensor_gain", {1.0, 1.0, 1.0});
     if (g.size() != 3) s.fail("sensor_gain", "expected 3 numbers [xr, xb, xw]");
     for (size_t i = 0; i < 3; ++i) {

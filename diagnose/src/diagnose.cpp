@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <numeric>
+#include <limits>
 #include <random>
 
 #include <fmt/format.h>
@@ -53,6 +55,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// Noise estimates below this fraction of the signal's RMS are rounding.
+constexpr double kNoiseFreeRelative = 1e-8;
+/// The numerical floor of noise-free data: this many times the integrator's tolerance.
+constexpr double kNumericalFactor = 10.0;
+/// Largest order of the AR noise model.
+constexpr int kNoiseArOrder = 40;
+
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -94,7 +103,10 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
     s.rms_heldout = rms(r_all, h0, n);
     s.ratio = s.rms_heldout / s.noise_floor;
     const std::vector<double> r_h(r_all.begin() + static_cast<long>(h0), r_all.end());
-    s.whiteness = ljung_box(r_h, std::min<int>(cx.opt.lags, static_cast<int>(r_h.size()) / 4));
+    // Whiteness of the held-out residual prewhitened by the noise model: a
+    // small p means "not the noise the data carry", not merely "coloured".
+    const auto e_h = normalised_residual(tr, cx.data, c, h0, n);
+    s.whiteness = ljung_box(e_h, std::min<int>(cx.opt.lags, static_cast<int>(e_h.size()) / 4));
     auto xc = cross_correlation(r_h, increments(cx.input.xr, h0, n), cx.opt.lags);
     if (cx.input.mode == plant::Mode::Active) {
       const auto xu = cross_correlation(r_h, increments(cx.input.ua, h0, n), cx.opt.lags);
@@ -111,9 +123,11 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
   return out;
 }
 
-bool at_floor(const std::vector<ChannelSummary>& s, const Options& o) {
+// At the floor on every channel (and white, unless the data are noise-free:
+// numerical error is not white, and its size is all that can be judged).
+bool at_floor(const std::vector<ChannelSummary>& s, const Options& o, bool noise_free = false) {
   for (const auto& c : s)
-    if (c.ratio > o.floor_ratio || c.whiteness.structured_fraction > o.max_structured) return false;
+    if (c.ratio > o.floor_ratio || (!noise_free && c.whiteness.structured_fraction > o.max_structured)) return false;
   return true;
 }
 
@@ -240,7 +254,36 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
   s += fmt::format("; likelihood ratio {:.4g} vs critical {:.3g} (chi2, {} dof), BIC change {:.4g}", c.lr, c.critical,
                    c.dof, c.delta_bic);
   if (!where.empty()) s = "baseline residual: " + where + "; " + s;
+  if (!c.rejected.empty()) s = c.rejected + "; " + s;
   return s;
+}
+
+// Why fitted values are not a finding (empty when they are): a value outside
+// its plausible range or at a bound (class 6), or every value
+// indistinguishable from the baseline's - within two standard errors, or
+// within 1e-6 of it (noise-free data, issue 16 item 3).
+std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, const std::vector<double>& z) {
+  std::vector<std::string> bad;
+  for (std::size_t j = 0; j < params.size() && j < z.size(); ++j) {
+    params[j].plausible = cand.params[j].plausible(z[j]);
+    if (!params[j].plausible) {
+      const auto& sp = cand.params[j];
+      const double lo = std::max(sp.plausible_lo, sp.value(sp.z_lo)), hi = std::min(sp.plausible_hi, sp.value(sp.z_hi));
+      bad.push_back(fmt::format("{} {} is outside its plausible range [{}, {}]", params[j].name,
+                                fmt_value(params[j].value, params[j].unit), fmt_value(lo, params[j].unit),
+                                fmt_value(hi, params[j].unit)));
+    }
+  }
+  if (!bad.empty())
+    return fmt::format("not a finding: {} (the form absorbs something else)", fmt::join(bad, "; "));
+  if (params.empty()) return {};
+  for (const auto& p : params) {
+    const double d = std::abs(p.value - p.baseline);
+    const double tiny = 1e-6 * std::max(std::abs(p.baseline), std::abs(p.value));
+    if (!(d <= tiny || (std::isfinite(p.std_error) && d <= 2 * p.std_error))) return {};
+  }
+  return "not a finding: every fitted value is indistinguishable from the baseline's (within two standard "
+         "errors)";
 }
 
 // Fits `ext` (the last effect new) against the model so far and judges it.
@@ -317,6 +360,8 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.delta_bic = r.bic - bic_prev;
   r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0 &&
                   r.heldout_cost < S_prev;
+  r.rejected = rejection(*last, r.params, std::vector<double>(fr.z.begin() + static_cast<long>(off), fr.z.end()));
+  if (!r.rejected.empty()) r.significant = false;
   r.seconds = seconds_since(t0);
   return r;
 }
@@ -366,24 +411,47 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
                        plant::to_string(mode), res.channels.size()));
   Trace base_tr = replay(baseline, cx.input, std::nullopt, true);
   ++cx.sims;
+  // Noise floor per channel, from the data (stats.h).
+  std::vector<double> scale(res.channels.size(), 0.0);  // signal RMS about its mean
+  bool noise_free = true;
   for (std::size_t c = 0; c < res.channels.size(); ++c) {
     const auto& meas = *cx.data.measured[c];
     const auto r = residual(meas, base_tr.at(res.channels[c]), 0, n);
-    double s = noise_floor(meas, &r);
-    if (!(s > 0)) {
-      // A noise-free channel: floor at the print resolution of its values.
-      double scale = 0;
-      for (double v : meas) scale = std::max(scale, std::abs(v));
-      s = std::max(scale, 1e-300) * 1e-9;
-    }
+    const double s = noise_floor(meas, &r);
+    const double mean = std::accumulate(meas.begin(), meas.end(), 0.0) / static_cast<double>(n);
+    double acc = 0;
+    for (double v : meas) acc += (v - mean) * (v - mean);
+    scale[c] = std::sqrt(acc / static_cast<double>(n));
+    // No transducer resolves 1e-8 of its signal: such an estimate is the
+    // rounding of a simulation's own output, not measurement noise.
+    if (!(s <= kNoiseFreeRelative * scale[c])) noise_free = false;
     cx.data.sigma.push_back(s);
   }
-  // The measured road displacement drives the model with its own sensor
-  // noise, which the model passes on to every channel (stiffly to the
-  // actuator force). That part of the residual is the floor too: estimate it
-  // by re-simulating with fresh noise of xr's noise level added to xr (fixed
-  // seed) and add its variance, channel by channel.
-  {
+  res.noise_free = noise_free;
+  if (noise_free) {
+    // Noise-free data (issue 16, item 3): the floor is the numerical
+    // precision of the re-simulation, 10 x its relative tolerance of the
+    // signal (or the position tolerance); fits integrate at the set's own
+    // tolerance, not the coarser fitting one.
+    const double rtol = baseline.simulation.rtol;
+    for (std::size_t c = 0; c < res.channels.size(); ++c) {
+      const bool displacement = res.channels[c] == Channel::Xb || res.channels[c] == Channel::Xw;
+      const double num = std::max(kNumericalFactor * rtol * scale[c],
+                                  displacement ? kNumericalFactor * baseline.simulation.atol_position : 0.0);
+      cx.data.sigma[c] = std::max({cx.data.sigma[c], num, 1e-300});
+    }
+    cx.opt.fit.rtol = 0;
+    progress("these data carry no measurement noise: the floor is the re-simulation's numerical precision");
+  } else {
+    // The measured road displacement drives the model with its own sensor
+    // noise, which the model passes on to every channel (stiffly to the
+    // actuator force). That part of the residual is noise too, and it is
+    // coloured by the model's dynamics. Sample the residual the right model
+    // would leave: white measurement noise at each channel's floor plus
+    // the response to fresh road-sensor noise of xr's level (fixed seed).
+    // Its variance adds to the floor; an AR model fitted to it is the noise
+    // model that prewhitens every residual (stats.h, ArModel), so that the
+    // likelihood ratio is chi-square and the whiteness test tests "noise".
     const double s_xr = noise_floor(cx.input.xr);
     ReplayInput noisy = cx.input;
     std::mt19937_64 gen(20240611);
@@ -392,13 +460,33 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     noisy.dxr = hermite_slopes(noisy.t, noisy.xr);
     const Trace tn = replay(baseline, noisy);
     ++cx.sims;
+    std::normal_distribution<double> unit(0.0, 1.0);
     for (std::size_t c = 0; c < res.channels.size(); ++c) {
       const auto& a = tn.at(res.channels[c]);
       const auto& b = base_tr.at(res.channels[c]);
       double acc = 0;
-      for (std::size_t i = 0; i < n; ++i) acc += (a[i] - b[i]) * (a[i] - b[i]);
+      std::vector<double> prop(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        prop[i] = a[i] - b[i];
+        acc += prop[i] * prop[i];
+      }
+      // The difference estimate of the floor already saw the fast part of
+      // the passed-on noise: the white part is what remains of it.
+      const double s_diff = cx.data.sigma[c];
+      const double d_prop = difference_noise_std(prop);
+      const double s_white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
+      std::vector<double> sample(n);
+      for (std::size_t i = 0; i < n; ++i) sample[i] = s_white * unit(gen) + prop[i];
       const double p = std::sqrt(acc / static_cast<double>(n));
-      cx.data.sigma[c] = std::hypot(cx.data.sigma[c], p);
+      cx.data.sigma[c] = std::hypot(s_white, p);
+      if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
+        progress(fmt::format("noise {}: road sensor {:.3g}, difference estimate {:.3g}, of it passed on {:.3g}, "
+                             "white {:.3g}, passed on {:.3g}", to_string(res.channels[c]), s_xr, s_diff, d_prop,
+                             s_white, p));
+      ArModel am = fit_ar(sample, kNoiseArOrder);
+      if (am.a.empty()) am.innovation_var = cx.data.sigma[c] * cx.data.sigma[c];
+      else am.innovation_var *= cx.data.sigma[c] * cx.data.sigma[c] / am.variance;
+      cx.data.noise.push_back(std::move(am));
     }
   }
   // Budgets: a trial point may take 5 times the baseline's integrator
@@ -435,11 +523,21 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       for (double u : cx.input.ua) sc.max_ua = std::max(sc.max_ua, std::abs(u));
       const auto& f = m.has("fhyd") ? m.col("fhyd") : base_tr.at(Channel::Fhyd);
       for (double v : f) sc.max_fhyd = std::max(sc.max_fhyd, std::abs(v));
+      const auto& xs = m.has("xs") ? m.col("xs") : base_tr.at(Channel::Xs);
+      for (double v : xs) sc.max_xs = std::max(sc.max_xs, std::abs(v));
     }
   }
   auto cat = catalogue(baseline, mode, sc);
   if (!opt.only.empty())
     std::erase_if(cat, [&](const Candidate& c) { return std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end(); });
+  // Noise-free data that the baseline reproduces to numerical precision:
+  // there is nothing a candidate could explain (any "improvement" would be
+  // a fit to the integrator's rounding).
+  const bool numerically_exact = res.noise_free && at_floor(res.baseline, opt, true);
+  if (numerically_exact) {
+    progress("the baseline reproduces these noise-free data to numerical precision: no candidate is fitted");
+    cat.clear();
+  }
 
   // Round 1: every candidate alone.
   std::vector<CandidateReport> round1;
@@ -521,7 +619,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   auto done = [&] {
     const Trace tr = replay(chosen.apply(baseline, z_chosen), cx.input, std::nullopt, false, cx.full_max_steps);
     ++cx.sims;
-    return at_floor(summarise(cx, tr), opt);
+    return at_floor(summarise(cx, tr), opt, res.noise_free);
   };
   if (!order.empty() && round1[order[0]].significant) {
     const std::size_t b = order[0];
@@ -579,6 +677,90 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     }
   }
 
+  // Backward elimination (issue 13, class 6): after a first cause of the
+  // wrong form, later ones may only absorb its misfit. Every cause must stay
+  // significant in the final joint model: refit the model without each one
+  // (the others free to take its share), and drop the least significant
+  // while it is not (or while a joint refit put a value out of its
+  // plausible range), then test again.
+  while (chosen.effects.size() >= 2) {
+    std::vector<std::size_t> off(chosen.effects.size() + 1, 0);
+    for (std::size_t j = 0; j < chosen.effects.size(); ++j) off[j + 1] = off[j] + chosen.effects[j]->params.size();
+    std::size_t drop = chosen.effects.size();
+    double drop_score = std::numeric_limits<double>::infinity();
+    FitResult drop_fit;
+    double drop_S = 0;
+    std::vector<double> drop_rms;
+    for (std::size_t j = 0; j < chosen.effects.size(); ++j) {
+      const Candidate& cj = *chosen.effects[j];
+      bool plausible = true;
+      for (std::size_t q = 0; q < cj.params.size(); ++q) plausible = plausible && cj.params[q].plausible(z_chosen[off[j] + q]);
+      Extension without;
+      std::vector<double> z0;
+      for (std::size_t q = 0; q < chosen.effects.size(); ++q)
+        if (q != j) {
+          without.effects.push_back(chosen.effects[q]);
+          z0.insert(z0.end(), z_chosen.begin() + static_cast<long>(off[q]), z_chosen.begin() + static_cast<long>(off[q + 1]));
+        }
+      const FitResult fr = fit_extension(baseline, without, cx.data, {z0}, cx.opt.fit);
+      cx.sims += fr.simulations;
+      if (!fr.ok) continue;
+      double S_w = 0;
+      std::vector<double> rms_w;
+      try {
+        const Trace tw = replay(without.apply(baseline, fr.z), cx.input, std::nullopt, false, cx.full_max_steps);
+        ++cx.sims;
+        const auto ssr = weighted_ssr(tw, cx.data, cx.seg.heldout_begin, n);
+        S_w = total(ssr);
+        const double nh = static_cast<double>(n - cx.seg.heldout_begin);
+        for (std::size_t c = 0; c < ssr.size(); ++c) {
+          const auto r = residual(*cx.data.measured[c], tw.at(res.channels[c]), cx.seg.heldout_begin, n);
+          rms_w.push_back(rms(r));
+        }
+        (void)nh;
+      } catch (const std::exception&) {
+        continue;
+      }
+      const double lr = S_w - S_cur;
+      const double crit = chi2_isf(opt.alpha, cj.dof());
+      const bool significant = lr > crit && lr >= opt.min_gain * S_w;
+      progress(fmt::format("backward elimination: without {}: LR {:.4g} vs critical {:.3g}{}{}", cj.name, lr, crit,
+                           significant ? " (stays)" : " (not significant)", plausible ? "" : ", implausible values"));
+      const double score = !plausible ? -std::numeric_limits<double>::infinity() : (significant ? std::numeric_limits<double>::infinity() : lr / crit);
+      if (score < drop_score) {
+        drop_score = score;
+        drop = j;
+        drop_fit = fr;
+        drop_S = S_w;
+        drop_rms = rms_w;
+      }
+    }
+    if (drop == chosen.effects.size() || drop_score == std::numeric_limits<double>::infinity()) break;
+    const std::string name = chosen.effects[drop]->name;
+    chosen.effects.erase(chosen.effects.begin() + static_cast<long>(drop));
+    res.causes.erase(res.causes.begin() + static_cast<long>(drop));
+    res.eliminated.push_back(name);
+    z_chosen = drop_fit.z;
+    S_cur = drop_S;
+    rms_cur = drop_rms;
+    take_refit(drop_fit.std_errors);
+    for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
+    progress(fmt::format("backward elimination removed {}: not significant in the joint model", name));
+  }
+  // A single remaining cause whose joint refit left its plausible range is no finding either.
+  if (chosen.effects.size() == 1) {
+    const Candidate& c0 = *chosen.effects[0];
+    bool plausible = true;
+    for (std::size_t q = 0; q < c0.params.size(); ++q) plausible = plausible && c0.params[q].plausible(z_chosen[q]);
+    if (!plausible) {
+      res.eliminated.push_back(c0.name);
+      res.causes.clear();
+      chosen.effects.clear();
+      z_chosen.clear();
+      progress(fmt::format("{}: the fitted values are implausible; not a finding", c0.name));
+    }
+  }
+
   // Extended model and verdict.
   res.extended_params = chosen.effects.empty() ? baseline : chosen.apply(baseline, z_chosen);
   res.extended_effects = chosen.names();
@@ -596,12 +778,16 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   auto describe = [&](const std::vector<ChannelSummary>& s) {
     std::vector<std::string> parts;
     for (const auto& c : s)
-      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g}",
+      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g} (prewhitened)",
                                   to_string(c.channel), c.ratio, c.whiteness.structured_fraction, c.whiteness.p_value));
     return fmt::format("{}", fmt::join(parts, "; "));
   };
   if (res.causes.empty()) {
-    if (at_floor(res.baseline, opt)) {
+    if (numerically_exact) {
+      res.verdict = Verdict::NothingMissing;
+      res.summary = "nothing is missing: these data carry no measurement noise: residuals are at numerical "
+                    "precision (" + describe(res.baseline) + ")";
+    } else if (at_floor(res.baseline, opt, res.noise_free)) {
       res.verdict = Verdict::NothingMissing;
       res.summary = "nothing is missing: the baseline residual is white and at the noise floor (" +
                     describe(res.baseline) + "), and no candidate effect improves the held-out fit significantly";
@@ -613,7 +799,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       res.remaining = describe(res.baseline);
     }
   } else {
-    const bool ok = at_floor(res.extended, opt);
+    const bool ok = at_floor(res.extended, opt, res.noise_free);
     res.verdict = ok ? Verdict::Explained : Verdict::Unexplained;
     res.summary = fmt::format("{}: {} (held-out normalised RMS gain {:.1f} %); extended model: {}",
                               ok ? "explained" : "unexplained",

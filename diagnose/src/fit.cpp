@@ -69,18 +69,41 @@ void parallel_for(std::size_t n, int threads, const std::function<void(std::size
     if (e) std::rethrow_exception(e);
 }
 
+namespace {
+// Whitened, normalised residual of measured m vs simulated s on [begin, end)
+// into out; the filter reaches back before `begin` where there are rows.
+void whitened_into(const std::vector<double>& m, const std::vector<double>& s, const FitData& d, std::size_t c,
+                   std::size_t begin, std::size_t end, double* out) {
+  const bool ar = c < d.noise.size() && !d.noise[c].a.empty();
+  if (!ar) {
+    const double inv = 1.0 / d.sigma[c];
+    for (std::size_t i = begin; i < end; ++i) *out++ = (m[i] - s[i]) * inv;
+    return;
+  }
+  const ArModel& am = d.noise[c];
+  const std::size_t p = am.a.size();
+  const double inv = 1.0 / std::sqrt(am.innovation_var);
+  for (std::size_t i = begin; i < end; ++i) {
+    double v = m[i] - s[i];
+    for (std::size_t j = 1; j <= p && j <= i; ++j) v -= am.a[j - 1] * (m[i - j] - s[i - j]);
+    *out++ = v * inv;
+  }
+}
+}  // namespace
+
+std::vector<double> normalised_residual(const Trace& tr, const FitData& d, std::size_t c, std::size_t begin,
+                                        std::size_t end) {
+  end = std::min(end, tr.rows);
+  std::vector<double> r(end > begin ? end - begin : 0);
+  if (!r.empty()) whitened_into(*d.measured[c], tr.at(d.channels[c]), d, c, begin, end, r.data());
+  return r;
+}
+
 std::vector<double> weighted_ssr(const Trace& tr, const FitData& d, std::size_t begin, std::size_t end) {
   std::vector<double> s(d.channels.size(), 0.0);
-  end = std::min(end, tr.rows);
   for (std::size_t c = 0; c < d.channels.size(); ++c) {
-    const auto& sim = tr.at(d.channels[c]);
-    const auto& m = *d.measured[c];
-    const double inv = 1.0 / d.sigma[c];
     double acc = 0;
-    for (std::size_t i = begin; i < end; ++i) {
-      const double r = (m[i] - sim[i]) * inv;
-      acc += r * r;
-    }
+    for (double r : normalised_residual(tr, d, c, begin, end)) acc += r * r;
     s[c] = acc;
   }
   return s;
@@ -117,10 +140,8 @@ class SimulationCost : public ceres::CostFunction {
     }
     std::size_t k = 0;
     for (std::size_t c = 0; c < data_.channels.size(); ++c) {
-      const auto& sim = tr.at(data_.channels[c]);
-      const auto& m = *data_.measured[c];
-      const double inv = 1.0 / data_.sigma[c];
-      for (std::size_t i = 0; i < data_.train_rows; ++i) out[k++] = (m[i] - sim[i]) * inv;
+      whitened_into(*data_.measured[c], tr.at(data_.channels[c]), data_, c, 0, data_.train_rows, out + k);
+      k += data_.train_rows;
     }
     for (std::size_t i = 0; i < k; ++i)
       if (!std::isfinite(out[i])) return false;

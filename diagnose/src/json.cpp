@@ -18,8 +18,9 @@ json candidate_json(const CandidateReport& c, const std::vector<Channel>& ch) {
   j["name"] = c.name;
   j["description"] = c.description;
   json params = json::object(), units = json::object(), baseline = json::object();
-  json std_error = json::object(), identified = json::object();
+  json std_error = json::object(), identified = json::object(), plausible = json::object();
   for (const auto& p : c.params) {
+    plausible[p.name] = p.plausible;
     params[p.name] = num(p.value);
     units[p.name] = p.unit;
     baseline[p.name] = num(p.baseline);
@@ -31,7 +32,9 @@ json candidate_json(const CandidateReport& c, const std::vector<Channel>& ch) {
   j["param_baseline"] = baseline;
   j["param_std_error"] = std_error;
   j["param_identified"] = identified;
-  j["statistic"] = {{"name", "held-out likelihood ratio (noise-normalised SSR drop) and BIC"},
+  j["param_plausible"] = plausible;
+  if (!c.rejected.empty()) j["rejected"] = c.rejected;
+  j["statistic"] = {{"name", "held-out likelihood ratio (SSR drop of the residual prewhitened by the noise model) and BIC"},
                     {"heldout_gain_pct", num(c.gain_pct)},
                     {"likelihood_ratio", num(c.lr)},
                     {"critical", num(c.critical)},
@@ -68,6 +71,8 @@ std::string to_json(const Result& r) {
   json j;
   j["verdict"] = to_string(r.verdict);
   j["summary"] = r.summary;
+  j["noise_free"] = r.noise_free;
+  j["eliminated"] = r.eliminated;
   j["input"] = r.input;
   j["mode"] = plant::to_string(r.mode);
   j["baseline_source"] = r.baseline_params.source;
@@ -87,7 +92,8 @@ std::string to_json(const Result& r) {
     win[to_string(c.channel)] = w;
   }
   b["whiteness_p"] = wp;
-  b["whiteness_test"] = "Ljung-Box on the held-out residual";
+  b["whiteness_test"] = r.noise_free ? "none (noise-free data: numerical error is not white)"
+                                 : "Ljung-Box on the held-out residual prewhitened by the noise model";
   b["structured_fraction"] = sf;
   b["input_cross_correlation"] = xc;
   b["time_windows_rms_over_noise"] = win;

@@ -93,6 +93,75 @@ std::vector<double> autocorrelation(const std::vector<double>& x, int max_lag) {
   return rho;
 }
 
+double ArModel::long_run_factor() const {
+  double sa = 0;
+  for (double v : a) sa += v;
+  if (!(variance > 0) || std::abs(1 - sa) < 1e-12) return 1.0;
+  return innovation_var / ((1 - sa) * (1 - sa) * variance);
+}
+
+ArModel fit_ar(const std::vector<double>& x, int max_order) {
+  ArModel m;
+  const std::size_t n = x.size();
+  if (n < 4) return m;
+  const double mean = std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(n);
+  const int p_max = std::max(0, std::min<int>(max_order, static_cast<int>(n / 10)));
+  std::vector<double> r(static_cast<std::size_t>(p_max) + 1, 0.0);
+  for (int k = 0; k <= p_max; ++k) {
+    double s = 0;
+    for (std::size_t i = static_cast<std::size_t>(k); i < n; ++i)
+      s += (x[i] - mean) * (x[i - static_cast<std::size_t>(k)] - mean);
+    r[static_cast<std::size_t>(k)] = s / static_cast<double>(n);
+  }
+  m.variance = r[0];
+  m.innovation_var = r[0];
+  if (!(r[0] > 0)) {
+    m.variance = m.innovation_var = 1;
+    return m;
+  }
+  // Levinson-Durbin; keep the order at which the innovation variance stops
+  // falling by 1 % per order.
+  std::vector<double> a, best_a;
+  double v = r[0], best_v = r[0];
+  const double nn = static_cast<double>(n);
+  double best_aic = nn * std::log(r[0]);
+  for (int k = 1; k <= p_max; ++k) {
+    double acc = r[static_cast<std::size_t>(k)];
+    for (int j = 1; j < k; ++j) acc -= a[static_cast<std::size_t>(j - 1)] * r[static_cast<std::size_t>(k - j)];
+    const double kappa = acc / v;
+    std::vector<double> na(static_cast<std::size_t>(k));
+    for (int j = 1; j < k; ++j)
+      na[static_cast<std::size_t>(j - 1)] = a[static_cast<std::size_t>(j - 1)] - kappa * a[static_cast<std::size_t>(k - j - 1)];
+    na[static_cast<std::size_t>(k - 1)] = kappa;
+    a = std::move(na);
+    v *= (1 - kappa * kappa);
+    if (!(v > 0)) break;
+    const double aic = nn * std::log(v) + 2.0 * k;  // Akaike's criterion picks the order
+    if (aic < best_aic) {
+      best_aic = aic;
+      best_v = v;
+      best_a = a;
+    }
+  }
+  m.a = best_a;
+  m.innovation_var = best_v;
+  return m;
+}
+
+std::vector<double> whiten(const ArModel& m, const std::vector<double>& x, std::size_t begin, std::size_t end) {
+  end = std::min(end, x.size());
+  std::vector<double> e;
+  if (begin >= end) return e;
+  e.reserve(end - begin);
+  const double inv = 1.0 / std::sqrt(m.innovation_var);
+  for (std::size_t i = begin; i < end; ++i) {
+    double v = x[i];
+    for (std::size_t j = 1; j <= m.a.size() && j <= i; ++j) v -= m.a[j - 1] * x[i - j];
+    e.push_back(v * inv);
+  }
+  return e;
+}
+
 WhitenessTest ljung_box(const std::vector<double>& x, int lags) {
   if (lags < 1) throw std::invalid_argument("ljung_box(): lags must be >= 1");
   const double n = static_cast<double>(x.size());

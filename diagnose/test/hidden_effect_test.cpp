@@ -194,7 +194,9 @@ TEST(HiddenEffectPassive, SensorDelay) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"sensor_delay"}, "iso:D:100:10", 10}, &truth);
   const auto& c = expect_cause(r, "sensor_delay");
-  expect_within(param(c, "sensor_delay"), truth.effects.sensor_delay, 0.2, "delay");
+  // One delay hidden in both transducers: each channel's delay finds it.
+  expect_within(param(c, "sensor_delay_xb"), truth.effects.sensor_delay, 0.2, "xb delay");
+  expect_within(param(c, "sensor_delay_xw"), truth.effects.sensor_delay, 0.2, "xw delay");
 }
 
 TEST(HiddenEffectPassive, SensorGain) {

@@ -266,7 +266,8 @@ struct Rig::Impl {
   void record(double vr) {
     history.push_back({state.t, state.xr, vr, state.xb, state.vb, state.xw, state.vw});
     // Keep what the delayed sensors can still ask for.
-    const double keep_from = state.t - params.effects.sensor_delay;
+    const auto& e = params.effects;
+    const double keep_from = state.t - e.sensor_delay - std::max(e.sensor_delay_xb, e.sensor_delay_xw);
     while (history.size() >= 2 && history[1].t <= keep_from) history.pop_front();
   }
 
@@ -362,7 +363,8 @@ struct Rig::Impl {
     const State& s = state;
     m.t = s.t;
     double xr = s.xr, xb = s.xb, xw = s.xw;
-    const double d = params.effects.sensor_delay;
+    const auto& e = params.effects;
+    const double d = e.sensor_delay;
     if (d > 0) {
       // sensor_delay effect: displacements as they were at t - d.
       const double td = s.t - d;
@@ -380,6 +382,19 @@ struct Rig::Impl {
         xw = hermite(td, h0.t, h1.t, h0.xw, h0.vw, h1.xw, h1.vw);
       }
     }
+    // sensor_delay_xb / _xw effects: one transducer later still.
+    auto delayed = [&](double extra, bool body) {
+      const double td = s.t - d - extra;
+      if (td <= history.front().t) return body ? history.front().xb : history.front().xw;
+      auto it = std::lower_bound(history.begin(), history.end(), td,
+                                 [](const Sample& a, double tt) { return a.t < tt; });
+      const Sample& h1 = *it;
+      const Sample& h0 = *(it - 1);
+      return body ? hermite(td, h0.t, h1.t, h0.xb, h0.vb, h1.xb, h1.vb)
+                  : hermite(td, h0.t, h1.t, h0.xw, h0.vw, h1.xw, h1.vw);
+    };
+    if (e.sensor_delay_xb > 0) xb = delayed(e.sensor_delay_xb, true);
+    if (e.sensor_delay_xw > 0) xw = delayed(e.sensor_delay_xw, false);
     const auto& g = params.effects.sensor_gain;  // sensor_gain effect
     m.xr = g[0] * xr;
     m.xb = g[1] * xb;

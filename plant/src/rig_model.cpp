@@ -39,6 +39,8 @@ RigModel::RigModel(const config::Params& p, Mode mode) : p_(p), mode_(mode) {
   ks3_ = c * e.spring_cubic;
   bd_ = c * ps.damper_coefficient;
   bd_comp_ = c * e.damper_compression_coefficient;  // 0 = same as bd
+  bd_reb_ = c * e.damper_rebound_coefficient;       // 0 = same as bd
+  x0_ = e.spool_overlap;
   kt_ = ps.tyre_stiffness;
   bt_ = ps.tyre_damping;
   F_lift_ = (ps.body_mass + Mw_) * p.model.gravity;  // static tyre load
@@ -71,7 +73,8 @@ bool RigModel::has_friction() const { return friction::active(p_.friction); }
 bool RigModel::is_linear() const {
   const auto& e = p_.effects;
   return mode_ == Mode::Passive && !has_friction() && ks3_ == 0.0 &&
-         (bd_comp_ == 0.0 || bd_comp_ == bd_) && !e.tyre_liftoff;
+         (bd_comp_ == 0.0 || bd_comp_ == bd_) && (bd_reb_ == 0.0 || bd_reb_ == bd_) && !e.tyre_liftoff &&
+         !e.tyre_unilateral;
 }
 
 double Spool::value(double t) const { return xs_inf + (xs0 - xs_inf) * std::exp(-(t - t0) / tau); }
@@ -154,7 +157,8 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
     const T d = Xw - Xb;
     const T dv = vw - vb;
     // damper_compression_coefficient effect: bd on the compression stroke.
-    const double bd = (bd_comp_ > 0.0 && value(dv) > 0.0) ? bd_comp_ : bd_;
+    double bd = (bd_comp_ > 0.0 && value(dv) > 0.0) ? bd_comp_ : bd_;
+    if (bd_reb_ > 0.0 && value(dv) < 0.0) bd = bd_reb_;  // damper_rebound_coefficient effect
     f_unit = ks_ * d + ks3_ * d * d * d;  // spring (+ spring_cubic effect)
     fsusp = f_unit + bd * dv;             // eq. 7: ks (Xw - Xb) + bd (Xw' - Xb')
     tan_angle = T(tan_theta_);
@@ -171,6 +175,11 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
     } else {
       xs = y[0];
       ydot[0] = (ka_ * u - xs) / tau_;  // eq. 15
+    }
+    // spool_overlap effect: the orifices open only beyond x0.
+    if (x0_ > 0.0) {
+      const double a = std::abs(value(xs));
+      xs = a > x0_ ? xs - (value(xs) > 0 ? x0_ : -x0_) : T(0.0);
     }
     // eqs. 16-17, switched on the spool direction; tank pressure 0.
     T Q1, Q2;
@@ -211,7 +220,10 @@ void RigModel::eval(double t, const T* y, const RigInputs& in, const Phase& ph, 
   T ft = kt_ * (xr - Xw);
   if (p_.effects.tyre_liftoff && value(ft) < -F_lift_) ft = T(-F_lift_);
   // eqs. 8 / 25 in momentum form: pw' = -Fsusp + kt (Xr - Xw) - bt Xw'.
-  const T pw_dot = -fsusp + ft - bt_ * vw;
+  T pw_dot = -fsusp + ft - bt_ * vw;
+  // tyre_unilateral effect: the contact force F_lift + kt (Xr - Xw) + bt (Xr' - Xw')
+  // never pulls; off the road the tyre exerts nothing (Mw Xw'' = -Fsusp - F_lift).
+  if (p_.effects.tyre_unilateral && value(ft) + bt_ * (vr - value(vw)) < -F_lift_) pw_dot = -fsusp - F_lift_ - bt_ * vr;
   const T aw = (pw_dot + bt_ * vr) / Mw_;  // Xw'' (friction on the body does not enter)
 
   const auto& fr = p_.friction;

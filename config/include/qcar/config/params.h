@@ -168,9 +168,16 @@ struct Simulation {
 /// Every value defaults to "no effect"; see plant/include/qcar/plant/effects.h.
 struct Effects {
   double damper_compression_coefficient;  ///< bd when Xw' - Xb' > 0 [N s/m] (0 = bd)
+  double damper_rebound_coefficient;      ///< bd when Xw' - Xb' < 0 [N s/m] (0 = bd)
   double spring_cubic;                    ///< ks3 [N/m^3] : F = ks d + ks3 d^3
-  bool tyre_liftoff;                      ///< tyre force may not pull the wheel down
+  bool tyre_liftoff;                      ///< tyre spring force may not pull the wheel down
+  /// The whole tyre contact force, static load + kt (Xr - Xw) + bt (Xr' - Xw'),
+  /// is >= 0: off the road the tyre exerts nothing (spring and damping).
+  bool tyre_unilateral;
   double sensor_delay;                    ///< [s] delay of all displacement sensors
+  double sensor_delay_xb;                 ///< [s] further delay of the body sensor alone
+  double sensor_delay_xw;                 ///< [s] further delay of the wheel sensor alone
+  double spool_overlap;                   ///< [m] x0: no orifice flow while |xs| < x0
   std::array<double, 3> sensor_gain;      ///< scale of measured [xr, xb, xw] (1 = none)
   double valve_deadband;                  ///< [V] |ua| below it moves no spool
   double actuator_coulomb;                ///< [N] Coulomb friction on Xb' - Xw' in the actuator

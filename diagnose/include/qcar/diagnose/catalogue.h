@@ -12,6 +12,7 @@
 // carries a physical value of its own.
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -29,7 +30,14 @@ struct ParamSpec {
   double x0 = 0;      ///< baseline value (z = 0)
   double scale = 1;   ///< Linear only
   double z_lo = -5, z_hi = 5;
+  /// Physically plausible values [value units]: a fit outside them (or at a
+  /// bound of z) means the form absorbs something else, and is never
+  /// presented as a finding (issue 13, class 6).
+  double plausible_lo = -std::numeric_limits<double>::infinity();
+  double plausible_hi = std::numeric_limits<double>::infinity();
   double value(double z) const;
+  /// value(z) is plausible and z is not at a bound.
+  bool plausible(double z) const;
 };
 
 /// Sizes of the data that set the scales of some parameters.
@@ -38,6 +46,7 @@ struct DataScales {
   double max_travel = 0;     ///< max |Xw - Xb| measured [m]
   double max_ua = 0;         ///< max |ua| [V]
   double max_fhyd = 0;       ///< max |Fhyd| (measured, else simulated) [N]
+  double max_xs = 0;         ///< max |xs| (measured, else simulated) [m]
 };
 
 struct Candidate {

@@ -90,6 +90,7 @@ struct NamedValue {
   /// Standard error of the fitted value (FitResult::std_errors); infinite
   /// when these data do not determine it.
   double std_error = std::numeric_limits<double>::infinity();
+  bool plausible = true;  ///< inside the catalogue's physically plausible range (ParamSpec)
   /// The data determine the value: its standard error is at most half of it.
   bool identified() const { return std_error <= 0.5 * std::abs(value); }
 };
@@ -107,6 +108,10 @@ struct CandidateReport {
   std::vector<double> rms_before, rms_after;  ///< per channel, held-out
   std::string evidence;
   std::string failure;  ///< why it could not be fitted or judged (empty when it was)
+  /// Why a fit that lowers the held-out cost is still not a finding: a value
+  /// outside its plausible range, or every value indistinguishable from the
+  /// baseline's (empty when neither).
+  std::string rejected;
   long simulations = 0;
   int iterations = 0;
   double seconds = 0;
@@ -121,6 +126,13 @@ struct Segment {
 
 struct Result {
   Verdict verdict = Verdict::Unexplained;
+  /// The data carry no measurement noise (every channel's noise estimate is
+  /// below 1e-8 of its signal): the floor is the numerical precision of the
+  /// re-simulation (issue 16, item 3).
+  bool noise_free = false;
+  /// Causes forward selection chose that backward elimination removed
+  /// because they were no longer significant in the final joint model.
+  std::vector<std::string> eliminated;
   std::string summary;
   std::string remaining;  ///< what the extended model still misses (unexplained)
   plant::Mode mode = plant::Mode::Passive;

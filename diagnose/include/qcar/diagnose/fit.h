@@ -15,6 +15,7 @@
 #include "qcar/config/params.h"
 #include "qcar/diagnose/catalogue.h"
 #include "qcar/diagnose/replay.h"
+#include "qcar/diagnose/stats.h"
 
 namespace qcar::diagnose {
 
@@ -34,6 +35,10 @@ struct FitData {
   std::vector<Channel> channels;
   std::vector<const std::vector<double>*> measured;  ///< per channel
   std::vector<double> sigma;                         ///< noise floor per channel
+  /// Noise model per channel (stats.h): every residual is prewhitened by it
+  /// and divided by its innovation standard deviation before it is squared.
+  /// Empty = white at `sigma`.
+  std::vector<ArModel> noise;
   std::size_t train_rows = 0;
   /// Integrator-step budget of one training simulation (0 = none); a trial
   /// point over it counts as a failed evaluation (Ceres shrinks its step).
@@ -71,7 +76,10 @@ struct FitResult {
   std::string message;
 };
 
-/// Sum of squared normalised residuals of a trace over rows [begin, end), per channel.
+/// Normalised (prewhitened) residuals of channel c of a trace over rows [begin, end).
+std::vector<double> normalised_residual(const Trace& tr, const FitData& d, std::size_t c, std::size_t begin,
+                                        std::size_t end);
+/// Sum of squared normalised (prewhitened) residuals of a trace over rows [begin, end), per channel.
 std::vector<double> weighted_ssr(const Trace& tr, const FitData& d, std::size_t begin, std::size_t end);
 
 /// Scans `starts` (each a full z vector; empty = only z0), then runs

@@ -36,6 +36,28 @@ double noise_floor(const std::vector<double>& measured, const std::vector<double
 /// Sample autocorrelation rho_1..rho_h of x (mean removed).
 std::vector<double> autocorrelation(const std::vector<double>& x, int max_lag);
 
+/// An autoregressive noise model e_t = x_t - sum_j a_j x_{t-j}, e white with
+/// variance `innovation_var` (Yule-Walker, Levinson-Durbin recursion). The
+/// diagnosis fits it to a sample of the residual it would see if the model
+/// were right (white measurement noise at the floor plus the road sensor's
+/// noise passed through the model) and prewhitens every residual with it,
+/// so that sums of squares are chi-square and the whiteness test means
+/// "consistent with the noise" (issue 13, class 1).
+struct ArModel {
+  std::vector<double> a;      ///< a_1..a_p (empty: white)
+  double innovation_var = 1;  ///< var(e)
+  double variance = 1;        ///< var(x) of the sample it was fitted to
+  /// (1 - sum a)^-2 var(e) / var(x): the long-run variance over the plain
+  /// variance, i.e. how much a sum of n samples varies more than white noise.
+  double long_run_factor() const;
+};
+/// AR(p) by Yule-Walker; the order p <= max_order minimises Akaike's
+/// criterion n ln(var(e)) + 2p (0 = white).
+ArModel fit_ar(const std::vector<double>& x, int max_order);
+/// e_i = (x_i - sum_j a_j x_{i-j}) / sqrt(innovation_var) for i in
+/// [begin, end), using x before `begin` where there is some (x_{<0} = 0).
+std::vector<double> whiten(const ArModel& m, const std::vector<double>& x, std::size_t begin, std::size_t end);
+
 /// Ljung-Box portmanteau test of whiteness with h lags.
 struct WhitenessTest {
   double q = 0;        ///< Q = n (n + 2) sum rho_k^2 / (n - k)

@@ -6,15 +6,21 @@
 //   Xw'  = (pw + bt Xr) / Mw                      (convention 8: momentum form)
 //   Fsusp = c [ks d + ks3 d^3 + bd(dv) dv],  d = Xw - Xb, dv = Xw' - Xb'
 //          c = cos^2(theta) only with [model] passive_unit_angle_applied;
-//          bd(dv) = damper_compression_coefficient for dv > 0 when set (effect)
+//          bd(dv) = damper_compression_coefficient for dv > 0 when set (effect),
+//                   damper_rebound_coefficient for dv < 0 when set (effect)
 //   Mb Xb'' = Fsusp - Ffric                       (eq. 7)
 //   pw'  = -Fsusp + Ft - bt Xw',  Ft = kt (Xr - Xw) (eq. 8)
 //          tyre_liftoff effect: Ft >= -(Mb + Mw) g
+//          tyre_unilateral effect: the whole contact force is >= 0,
+//            Ft + bt (Xr' - Xw') >= -(Mb + Mw) g (spring and damping clipped
+//            together; then pw' = -Fsusp - (Mb + Mw) g - bt Xr')
 //
 // Active rig (eqs. 15-25), y = [xs, P1, P2, Xb, Xb', Xw, pw]:
 //   u    = db(clamp(G P ua, +-voltage_limit))     db: valve_deadband effect
 //   xs'  = (ka u - xs) / tau_a                    (eq. 15)
 //   Q1, Q2 by spool direction                     (eqs. 16-17, signed sqrt, tank 0)
+//          spool_overlap effect x0: eqs. 16-17 with the opening
+//          sign(xs) max(|xs| - x0, 0) in place of xs (no flow inside the overlap)
 //   (V/be) P1' = Q1 - Ac cq (Xb' - Xw') - (P1 - P2)/Ria   (eq. 21)
 //   (V/be) P2' = Ac cq (Xb' - Xw') + (P1 - P2)/Ria - Q2   (eq. 22)
 //   Fhyd = Ac (P1 - P2)                                    (eq. 23)
@@ -133,7 +139,7 @@ class RigModel {
   config::Params p_;
   Mode mode_;
   // Derived constants (all from p_).
-  double Mb_, Mw_, ks_, ks3_, bd_, bd_comp_, kt_, bt_, F_lift_;
+  double Mb_, Mw_, ks_, ks3_, bd_, bd_comp_, bd_reb_, kt_, bt_, F_lift_, x0_;
   double tan_theta_;
   double a0_, L_;
   double cos_a0_, sin_a0_, tan_a0_;  ///< of the actuator's static inclination a0
