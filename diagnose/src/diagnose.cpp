@@ -1,8 +1,11 @@
 // The diagnosis pipeline (see diagnose.h).
 #include "qcar/diagnose/diagnose.h"
 
+#include "qcar/plant/rig_model.h"
+
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cmath>
 #include <numeric>
@@ -55,7 +58,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Noise estimates below this fraction of the signal's RMS are rounding.
+/// Noise estimates below this fraction of the signal's RMS (or below
+/// kNumericalFactor x the integrator's rtol of it) are numerical error.
 constexpr double kNoiseFreeRelative = 1e-8;
 /// The numerical floor of noise-free data: this many times the integrator's tolerance.
 constexpr double kNumericalFactor = 10.0;
@@ -76,6 +80,18 @@ std::vector<double> residual(const std::vector<double>& m, const std::vector<dou
 std::vector<double> increments(const std::vector<double>& u, std::size_t b, std::size_t e) {
   std::vector<double> d(e - b, 0.0);
   for (std::size_t i = std::max<std::size_t>(b, 1); i < e; ++i) d[i - b] = u[i] - u[i - 1];
+  return d;
+}
+
+// Slopes of y at the samples by the five-point stencil (centred where it
+// fits, the three-point one near the ends): a second input reconstruction
+// for the numerical floor of noise-free data.
+std::vector<double> fourth_order_slopes(const std::vector<double>& t, const std::vector<double>& y) {
+  std::vector<double> d = hermite_slopes(t, y);
+  for (std::size_t i = 2; i + 2 < y.size(); ++i) {
+    const double h = 0.25 * (t[i + 2] - t[i - 2]);
+    d[i] = (-y[i + 2] + 8 * y[i + 1] - 8 * y[i - 1] + y[i - 2]) / (12 * h);
+  }
   return d;
 }
 
@@ -422,9 +438,16 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     double acc = 0;
     for (double v : meas) acc += (v - mean) * (v - mean);
     scale[c] = std::sqrt(acc / static_cast<double>(n));
-    // No transducer resolves 1e-8 of its signal: such an estimate is the
-    // rounding of a simulation's own output, not measurement noise.
-    if (!(s <= kNoiseFreeRelative * scale[c])) noise_free = false;
+    // No transducer resolves 1e-6 of its signal (10 x the integrator's
+    // relative tolerance): such an estimate is the numerical error of a
+    // simulation's own output, not measurement noise.
+    const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * baseline.simulation.rtol);
+    // Judged on the displacement channels (the transducers every record
+    // has); an acceleration's own fast content can keep its estimate up.
+    const bool displacement = res.channels[c] == Channel::Xb || res.channels[c] == Channel::Xw;
+    if (displacement && !(s <= rel * scale[c])) noise_free = false;
+    if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
+      std::fprintf(stderr, "floor %s: %.3g of signal RMS %.3g\n", to_string(res.channels[c]).c_str(), s, scale[c]);
     cx.data.sigma.push_back(s);
   }
   res.noise_free = noise_free;
@@ -433,11 +456,36 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     // precision of the re-simulation, 10 x its relative tolerance of the
     // signal (or the position tolerance); fits integrate at the set's own
     // tolerance, not the coarser fitting one.
+    // The re-simulation's precision has a second part: the inputs between
+    // samples are reconstructed (Hermite with centred-difference slopes),
+    // not known. Its size is the change of the output under an equally
+    // valid reconstruction (fourth-order slopes); twice that is the floor.
+    ReplayInput alt = cx.input;
+    alt.dxr = fourth_order_slopes(alt.t, alt.xr);
+    if (mode == plant::Mode::Active && !alt.hold_ua) alt.dua = fourth_order_slopes(alt.t, alt.ua);
+    const Trace ta = replay(baseline, alt);
+    ++cx.sims;
     const double rtol = baseline.simulation.rtol;
+    // The integrator's absolute tolerance of each channel's state.
+    const plant::RigModel model(baseline, mode);
+    const auto atol = model.abs_tolerances();
+    const int b = model.body_index();
+    auto channel_atol = [&](Channel ch) {
+      switch (ch) {
+        case Channel::Xb: return atol[static_cast<std::size_t>(b)];
+        case Channel::Xw: return atol[static_cast<std::size_t>(b + 2)];
+        case Channel::P1:
+        case Channel::P2: return mode == plant::Mode::Active ? atol[1] : 0.0;
+        case Channel::Fhyd: return mode == plant::Mode::Active ? baseline.actuator.area * atol[1] : 0.0;
+        case Channel::Xs: return mode == plant::Mode::Active ? atol[0] : 0.0;
+        case Channel::Ab: return 0.0;
+      }
+      return 0.0;
+    };
     for (std::size_t c = 0; c < res.channels.size(); ++c) {
-      const bool displacement = res.channels[c] == Channel::Xb || res.channels[c] == Channel::Xw;
-      const double num = std::max(kNumericalFactor * rtol * scale[c],
-                                  displacement ? kNumericalFactor * baseline.simulation.atol_position : 0.0);
+      const auto d = residual(ta.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
+      const double num = std::max({kNumericalFactor * rtol * scale[c], kNumericalFactor * channel_atol(res.channels[c]),
+                                   2.0 * rms(d)});
       cx.data.sigma[c] = std::max({cx.data.sigma[c], num, 1e-300});
     }
     cx.opt.fit.rtol = 0;

@@ -269,3 +269,62 @@ TEST(HiddenEffectActive, ActuatorFriction) {
 
 }  // namespace
 }  // namespace qcar::diagnose
+
+namespace qcar::diagnose {
+namespace {
+
+// Issue 16, item 3: a simulated run's own, noise-free output. Right verdict
+// nothing_missing, said as such, and no cause listed (before: the floor was
+// put at ~1e-14 m, rounding looked like 2.6e4 x the floor, and
+// tyre_stiffness 9.2e5 +- 0.047 N/m was listed).
+recorder::MeasuredData noise_free_record(plant::Mode mode, const std::vector<std::string>& effects) {
+  GenerateSpec g;
+  g.mode = mode;
+  g.road = "iso:C:50:3";
+  g.duration = 4.0;
+  g.rate = kRate;
+  g.seed = 3;
+  g.truth = config::reference_params();
+  for (const auto& e : effects) g.truth = with_hidden_effect(g.truth, e, kRate, g.ua_rms);
+  for (const auto& c : {"xr", "xb", "xw", "ab", "fhyd", "p1", "p2", "xs"}) g.noise[c] = ColumnNoise{0.0, 0.0};
+  auto m = generate(g);
+  m.origin = "noise-free record";
+  return m;
+}
+
+TEST(NoiseFree, PassiveOwnOutputIsNothingMissing) {
+  const auto m = noise_free_record(plant::Mode::Passive, {});
+  const auto r = run_diagnosis(m, plant::Mode::Passive, config::reference_params());
+  EXPECT_TRUE(r.noise_free);
+  EXPECT_EQ(r.verdict, Verdict::NothingMissing) << r.summary;
+  EXPECT_TRUE(r.causes.empty());
+  EXPECT_NE(r.summary.find("these data carry no measurement noise: residuals are at numerical precision"),
+            std::string::npos) << r.summary;
+}
+
+TEST(NoiseFree, ActiveOwnOutputIsNothingMissing) {
+  const auto m = noise_free_record(plant::Mode::Active, {});
+  const auto r = run_diagnosis(m, plant::Mode::Active, config::reference_params());
+  EXPECT_TRUE(r.noise_free);
+  EXPECT_EQ(r.verdict, Verdict::NothingMissing) << r.summary;
+  EXPECT_TRUE(r.causes.empty());
+}
+
+// Noise-free but with a hidden effect: not nothing_missing, and the cause is
+// found; no listed cause has values indistinguishable from the baseline's.
+TEST(NoiseFree, HiddenBodyMassIsFound) {
+  const auto m = noise_free_record(plant::Mode::Passive, {"body_mass"});
+  Options o;
+  o.only = {"body_mass", "tyre_stiffness", "damper_asymmetry", "sensor_gain"};
+  const auto r = run_diagnosis(m, plant::Mode::Passive, config::reference_params(), o);
+  EXPECT_TRUE(r.noise_free);
+  ASSERT_FALSE(r.causes.empty()) << r.summary;
+  EXPECT_EQ(r.causes.front().name, "body_mass") << r.summary;
+  const double mb = config::reference_params().passive.body_mass;
+  EXPECT_NEAR(param(r.causes.front(), "body_mass"), 1.2 * mb, 0.02 * mb);
+  for (const auto& c : r.causes)
+    for (const auto& p : c.params) EXPECT_TRUE(c.rejected.empty()) << c.name << ": " << c.rejected << " " << p.name;
+}
+
+}  // namespace
+}  // namespace qcar::diagnose

@@ -127,8 +127,8 @@ struct Segment {
 struct Result {
   Verdict verdict = Verdict::Unexplained;
   /// The data carry no measurement noise (every channel's noise estimate is
-  /// below 1e-8 of its signal): the floor is the numerical precision of the
-  /// re-simulation (issue 16, item 3).
+  /// below 10 x the integrator's rtol of its signal RMS): the floor is the
+  /// numerical precision of the re-simulation (issue 16, item 3).
   bool noise_free = false;
   /// Causes forward selection chose that backward elimination removed
   /// because they were no longer significant in the final joint model.
