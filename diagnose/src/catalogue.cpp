@@ -12,7 +12,9 @@ double ParamSpec::value(double z) const { return kind == ParamKind::Log ? x0 * s
 bool ParamSpec::plausible(double z) const {
   // At a bound of z: the fit wanted to go further than any physical value.
   const double tol = 1e-6 * std::max(1.0, z_hi - z_lo);
-  if (z <= z_lo + tol && z_lo != 0.0) return false;
+  // The lower bound is a finding only when the value may not vanish (a term
+  // that may be absent - a viscous or Coulomb coefficient - may go to it).
+  if (z <= z_lo + tol && z_lo != 0.0 && plausible_lo > 0) return false;
   if (z >= z_hi - tol) return false;
   const double v = value(z);
   return v >= plausible_lo && v <= plausible_hi;
@@ -70,6 +72,7 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
                 log_param("static_excess", "N", dfs0, 1e-3, 1e2),
                 log_param("stribeck_speed", "m/s", f.stribeck_speed, 1e-2, 1e2),
                 log_param("viscous_coefficient", "N s/m", std::max(f.viscous_coefficient, 1e-3), 1e-4, 1e2, 0, kInf)};
+    c.params[1].plausible_lo = 0;  // no stiction peak at all is physical
     c.params[2].plausible_lo = 0;  // any Stribeck speed the data can resolve
     c.params[2].plausible_hi = kInf;
     c.apply = [](config::Params& p, const std::vector<double>& v) {
@@ -105,6 +108,7 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
                 log_param("breakaway_force", "N", std::max(f.breakaway_force, 1e-3), 1e-3, 1e2)};
     c.params[1].plausible_lo = 0;
     c.params[1].plausible_hi = kInf;
+    c.params[2].plausible_lo = 0;  // mu = 0 is eq. 10
     c.apply = [](config::Params& p, const std::vector<double>& v) {
       p.friction.model = config::FrictionModel::General;
       p.friction.stribeck_level = v[0];
@@ -172,6 +176,13 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
                     "off the road the tyre exerts nothing";
     c.apply = [](config::Params& p, const std::vector<double>&) { p.effects.tyre_unilateral = true; };
     out.push_back(std::move(c));
+    // The same cause in the spring-only form (the tyre damping stays on in
+    // the air); choosing one retires the other.
+    Candidate s;
+    s.name = "tyre_liftoff";
+    s.description = "the tyre spring cannot pull the wheel down beyond the static load (tyre damping kept)";
+    s.apply = [](config::Params& p, const std::vector<double>&) { p.effects.tyre_liftoff = true; };
+    out.push_back(std::move(s));
   }
   {
     Candidate c;

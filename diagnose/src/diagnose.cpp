@@ -595,9 +595,9 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     auto r = judge(cx, baseline, ext, cat[i].starts, S0, bic0 + 0.0, rms0, 1);
     cx.sims += r.simulations;
     r.evidence = evidence(r, res.channels, res.regions);
-    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s)", i + 1,
+    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s){}", i + 1,
                          cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "", r.simulations,
-                         r.seconds));
+                         r.seconds, r.rejected.empty() ? "" : "; " + r.rejected));
     round1.push_back(std::move(r));
   }
   std::vector<std::size_t> order(cat.size());
@@ -638,6 +638,12 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     auto r = judge(pc, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
     cx.sims += r.simulations;
     if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return false;
+    // A refinement that takes a value out of its plausible range is not taken.
+    {
+      const auto specs = chosen.specs();
+      for (std::size_t j = 0; j < specs.size(); ++j)
+        if (specs[j].plausible(z_chosen[j]) && !specs[j].plausible(r.z[j])) return false;
+    }
     const bool material = r.heldout_cost < (1 - cx.opt.min_gain) * S_cur;
     z_chosen = r.z;
     S_cur = r.heldout_cost;
@@ -669,8 +675,13 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     ++cx.sims;
     return at_floor(summarise(cx, tr), opt, res.noise_free);
   };
-  if (!order.empty() && round1[order[0]].significant) {
-    const std::size_t b = order[0];
+  // The best significant candidate (a better fit that is no finding - an
+  // implausible value - does not stop the search).
+  std::size_t first = order.size();
+  for (std::size_t k = 0; k < order.size() && first == order.size(); ++k)
+    if (round1[order[k]].significant) first = k;
+  if (first < order.size()) {
+    const std::size_t b = order[first];
     chosen.effects = {&cat[b]};
     z_chosen = round1[b].z;
     use(b);
@@ -687,7 +698,10 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       }
       std::vector<std::size_t> next;
       for (std::size_t i : order)
-        if (!used[i] && round1[i].significant && static_cast<int>(next.size()) < opt.round2_candidates)
+        // Every effect that helped alone, also one whose lone fit was no
+        // finding (a value out of range absorbing another effect's misfit).
+        if (!used[i] && (round1[i].significant || (!round1[i].rejected.empty() && round1[i].lr > round1[i].critical)) &&
+            static_cast<int>(next.size()) < opt.round2_candidates)
           next.push_back(i);
       if (next.empty()) break;
       std::vector<CandidateReport> trial(next.size());
@@ -701,6 +715,18 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
         starts.push_back(s1);
         trial[k] = judge(cx, baseline, ext, starts, S_cur, bic_cur, rms_cur, round);
         cx.sims += trial[k].simulations;
+        // The joint refit must keep the causes already chosen plausible:
+        // otherwise the new one only helps an implausible model (class 6).
+        if (trial[k].significant && trial[k].z.size() == ext.specs().size()) {
+          const auto sp = ext.specs();
+          for (std::size_t j = 0; j < z_chosen.size(); ++j)
+            if (!sp[j].plausible(trial[k].z[j])) {
+              trial[k].significant = false;
+              trial[k].rejected = fmt::format("not a finding: the joint refit puts {} out of its plausible range",
+                                              sp[j].name);
+              break;
+            }
+        }
         progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat[i].name,
                              trial[k].gain_pct, trial[k].lr, trial[k].significant ? " significant" : ""));
       }
@@ -793,7 +819,10 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     rms_cur = drop_rms;
     take_refit(drop_fit.std_errors);
     for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
-    progress(fmt::format("backward elimination removed {}: not significant in the joint model", name));
+    progress(fmt::format("backward elimination removed {}: {}", name,
+                         drop_score == -std::numeric_limits<double>::infinity()
+                             ? "its values in the joint model are implausible"
+                             : "not significant in the joint model"));
   }
   // A single remaining cause whose joint refit left its plausible range is no finding either.
   if (chosen.effects.size() == 1) {
