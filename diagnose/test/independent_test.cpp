@@ -184,7 +184,6 @@ recorder::MeasuredData simulate(const Record& rec) {
     return e;
   };
   auto exr = noise_series(false), exb = noise_series(true), exw = noise_series(true);
-  if (std::getenv("XR_ONLY")) { for (auto& v : exb) v = 0; for (auto& v : exw) v = 0; }
   auto q = [](double v) { return 1e-6 * std::round(v / 1e-6); };
   recorder::MeasuredData m;
   m.metadata["format"] = "qcar-measured/1";
@@ -203,6 +202,14 @@ recorder::MeasuredData simulate(const Record& rec) {
 
 Result diagnose(const Record& rec) {
   const auto m = simulate(rec);
+  // QCAR_INDEPENDENT_DUMP=DIR writes each record as a measured-data CSV
+  // (to diagnose it with another build of qcar, for before/after figures).
+  if (const char* dir = std::getenv("QCAR_INDEPENDENT_DUMP")) {
+    static int k = 0;
+    recorder::write_measured_csv(fmt::format("{}/{}-{}.csv", dir,
+                                             ::testing::UnitTest::GetInstance()->current_test_info()->name(), k++),
+                                 m);
+  }
   Options o;
   if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
     o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };

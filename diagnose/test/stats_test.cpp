@@ -99,3 +99,35 @@ TEST(Concentration, LocatesExcessPower) {
 
 }  // namespace
 }  // namespace qcar::diagnose
+
+namespace qcar::diagnose {
+namespace {
+
+// The noise model: an AR(2) process is recovered, and prewhitening by it
+// leaves white noise (Ljung-Box passes) where the raw series fails.
+TEST(ArModel, RecoversAnAr2ProcessAndWhitensIt) {
+  std::mt19937_64 g(5);
+  std::normal_distribution<double> e(0, 1);
+  std::vector<double> x(20000);
+  for (std::size_t i = 2; i < x.size(); ++i) x[i] = 1.2 * x[i - 1] - 0.5 * x[i - 2] + e(g);
+  const ArModel m = fit_ar(x, 40);
+  ASSERT_GE(m.a.size(), 2u);
+  EXPECT_NEAR(m.a[0], 1.2, 0.03);
+  EXPECT_NEAR(m.a[1], -0.5, 0.03);
+  EXPECT_NEAR(m.innovation_var, 1.0, 0.05);
+  EXPECT_LT(ljung_box(x, 20).p_value, 1e-6);
+  EXPECT_GT(ljung_box(whiten(m, x, 100, x.size()), 20).p_value, 1e-3);
+}
+
+TEST(ArModel, WhiteNoiseGetsOrderZero) {
+  std::mt19937_64 g(6);
+  std::normal_distribution<double> e(0, 2);
+  std::vector<double> x(5000);
+  for (auto& v : x) v = e(g);
+  const ArModel m = fit_ar(x, 40);
+  EXPECT_LE(m.a.size(), 2u);
+  EXPECT_NEAR(m.innovation_var, 4.0, 0.3);
+}
+
+}  // namespace
+}  // namespace qcar::diagnose
