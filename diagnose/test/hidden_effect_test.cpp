@@ -72,8 +72,12 @@ double param(const CandidateReport& c, const std::string& name) {
   return NAN;
 }
 
-void expect_within(double fitted, double truth, double rel, const std::string& what) {
-  EXPECT_NEAR(fitted, truth, rel * std::abs(truth)) << what << ": fitted " << fitted << ", truth " << truth;
+// Within rel of the truth, and never so wide that the band holds the
+// nominal value the baseline started from (issue 13): at most half the
+// distance between truth and nominal.
+void expect_within(double fitted, double truth, double nominal, double rel, const std::string& what) {
+  const double band = std::min(rel * std::abs(truth), 0.5 * std::abs(truth - nominal));
+  EXPECT_NEAR(fitted, truth, band) << what << ": fitted " << fitted << ", truth " << truth << ", nominal " << nominal;
 }
 
 // The right cause first, a positive held-out gain on every compared channel
@@ -103,8 +107,8 @@ TEST(HiddenEffectPassive, BodyFrictionOnTheStepInput) {
   const auto r = diagnose_scenario({plant::Mode::Passive, {"body_friction"}, "step", 4}, &truth);
   const auto& c = expect_cause(r, "body_friction");
   if (c.params.empty()) return;
-  expect_within(param(c, "coulomb_force"), truth.friction.coulomb_force, 0.2, "Coulomb level");
-  expect_within(param(c, "coulomb_force") + param(c, "static_excess"), truth.friction.breakaway_force, 0.2, "breakaway");
+  expect_within(param(c, "coulomb_force"), truth.friction.coulomb_force, config::reference_params().friction.coulomb_force, 0.2, "Coulomb level");
+  expect_within(param(c, "coulomb_force") + param(c, "static_excess"), truth.friction.breakaway_force, config::reference_params().friction.breakaway_force, 0.2, "breakaway");
 }
 
 /// The five terms of eq. 9 as the body_friction candidate names them, with
@@ -116,6 +120,12 @@ std::vector<std::pair<std::string, double>> eq9_terms(const config::Params& trut
           {"coulomb_coefficient", f.coulomb_coefficient},
           {"viscous_coefficient", f.viscous_coefficient},
           {"stribeck_speed", std::abs(f.stribeck_velocity)}};
+}
+
+double nominal_eq9(const std::string& name) {
+  for (const auto& [n, v] : eq9_terms(config::reference_params()))
+    if (n == name) return v;
+  return NAN;
 }
 
 // The paper's own friction (eq. 9, its Coulomb term following Xw''), 20 %
@@ -133,10 +143,10 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnTheStepInput) {
   EXPECT_EQ(r.verdict, Verdict::Explained) << r.summary;
   // Every eq. 9 term within 20 %, or reported as not determined by these
   // data (never a wrong value presented as a finding); the level always.
-  expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, 0.2, "Ce");
+  expect_within(param(c, "stribeck_level"), truth.friction.stribeck_level, config::reference_params().friction.stribeck_level, 0.2, "Ce");
   for (const auto& [name, value] : eq9_terms(truth)) {
     const auto& p = named(c, name);
-    if (p.identified()) expect_within(p.value, value, 0.2, name);
+    if (p.identified()) expect_within(p.value, value, nominal_eq9(name), 0.2, name);
     else EXPECT_NE(c.evidence.find(name), std::string::npos) << c.evidence;
   }
 }
@@ -153,7 +163,7 @@ TEST(HiddenEffectPassive, PaperGeneralFrictionOnARandomRoad) {
   for (const auto& [name, value] : eq9_terms(truth)) {
     const auto& p = named(c, name);
     EXPECT_TRUE(p.identified()) << name << ": " << c.evidence;
-    expect_within(p.value, value, 0.2, name);
+    expect_within(p.value, value, nominal_eq9(name), 0.2, name);
   }
 }
 
@@ -161,21 +171,21 @@ TEST(HiddenEffectPassive, DamperAsymmetry) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"damper_asymmetry"}, "iso:D:50:5", 5}, &truth);
   const auto& c = expect_cause(r, "damper_asymmetry");
-  expect_within(param(c, "damper_compression_coefficient"), truth.effects.damper_compression_coefficient, 0.2, "bd comp");
+  expect_within(param(c, "damper_compression_coefficient"), truth.effects.damper_compression_coefficient, config::reference_params().passive.damper_coefficient, 0.2, "bd comp");
 }
 
 TEST(HiddenEffectPassive, SpringNonlinearity) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"spring_nonlinearity"}, "step", 6}, &truth);
   const auto& c = expect_cause(r, "spring_nonlinearity");
-  expect_within(param(c, "spring_cubic"), truth.effects.spring_cubic, 0.2, "ks3");
+  expect_within(param(c, "spring_cubic"), truth.effects.spring_cubic, 0.0, 0.2, "ks3");
 }
 
 TEST(HiddenEffectPassive, TyreStiffness) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"tyre_stiffness"}, "iso:D:100:7", 7}, &truth);
   const auto& c = expect_cause(r, "tyre_stiffness");
-  expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, 0.2, "kt");
+  expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, config::reference_params().passive.tyre_stiffness, 0.2, "kt");
 }
 
 TEST(HiddenEffectPassive, TyreLiftoff) {
@@ -187,7 +197,7 @@ TEST(HiddenEffectPassive, BodyMass) {
   config::Params truth;
   const auto r = diagnose_scenario({plant::Mode::Passive, {"body_mass"}, "step", 9}, &truth);
   const auto& c = expect_cause(r, "body_mass");
-  expect_within(param(c, "body_mass"), truth.passive.body_mass, 0.2, "Mb");
+  expect_within(param(c, "body_mass"), truth.passive.body_mass, config::reference_params().passive.body_mass, 0.2, "Mb");
 }
 
 TEST(HiddenEffectPassive, SensorDelay) {
@@ -195,8 +205,8 @@ TEST(HiddenEffectPassive, SensorDelay) {
   const auto r = diagnose_scenario({plant::Mode::Passive, {"sensor_delay"}, "iso:D:100:10", 10}, &truth);
   const auto& c = expect_cause(r, "sensor_delay");
   // One delay hidden in both transducers: each channel's delay finds it.
-  expect_within(param(c, "sensor_delay_xb"), truth.effects.sensor_delay, 0.2, "xb delay");
-  expect_within(param(c, "sensor_delay_xw"), truth.effects.sensor_delay, 0.2, "xw delay");
+  expect_within(param(c, "sensor_delay_xb"), truth.effects.sensor_delay, 0.0, 0.2, "xb delay");
+  expect_within(param(c, "sensor_delay_xw"), truth.effects.sensor_delay, 0.0, 0.2, "xw delay");
 }
 
 TEST(HiddenEffectPassive, SensorGain) {
@@ -204,8 +214,8 @@ TEST(HiddenEffectPassive, SensorGain) {
   const auto r = diagnose_scenario({plant::Mode::Passive, {"sensor_gain"}, "step", 11}, &truth);
   const auto& c = expect_cause(r, "sensor_gain");
   if (c.params.empty()) return;
-  expect_within(param(c, "sensor_gain_xb"), truth.effects.sensor_gain[1], 0.01, "gain xb");
-  expect_within(param(c, "sensor_gain_xw"), truth.effects.sensor_gain[2], 0.01, "gain xw");
+  expect_within(param(c, "sensor_gain_xb"), truth.effects.sensor_gain[1], 1.0, 0.01, "gain xb");
+  expect_within(param(c, "sensor_gain_xw"), truth.effects.sensor_gain[2], 1.0, 0.01, "gain xw");
 }
 
 TEST(HiddenEffectPassive, TwoEffectsByForwardSelection) {
@@ -217,8 +227,8 @@ TEST(HiddenEffectPassive, TwoEffectsByForwardSelection) {
   EXPECT_EQ(names, (std::vector<std::string>{"body_mass", "tyre_stiffness"})) << r.summary;
   EXPECT_EQ(r.verdict, Verdict::Explained) << r.summary;
   for (const auto& c : r.causes) {
-    if (c.name == "body_mass") expect_within(param(c, "body_mass"), truth.passive.body_mass, 0.2, "Mb");
-    if (c.name == "tyre_stiffness") expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, 0.2, "kt");
+    if (c.name == "body_mass") expect_within(param(c, "body_mass"), truth.passive.body_mass, config::reference_params().passive.body_mass, 0.2, "Mb");
+    if (c.name == "tyre_stiffness") expect_within(param(c, "tyre_stiffness"), truth.passive.tyre_stiffness, config::reference_params().passive.tyre_stiffness, 0.2, "kt");
   }
 }
 
@@ -236,35 +246,35 @@ TEST(HiddenEffectActive, ServovalveLag) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"servovalve_lag"}, 22), &truth);
   const auto& c = expect_cause(r, "servovalve_lag");
-  expect_within(param(c, "time_constant"), truth.servovalve.time_constant, 0.2, "tau_a");
+  expect_within(param(c, "time_constant"), truth.servovalve.time_constant, config::reference_params().servovalve.time_constant, 0.2, "tau_a");
 }
 
 TEST(HiddenEffectActive, ValveDeadband) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"valve_deadband"}, 23), &truth);
   const auto& c = expect_cause(r, "valve_deadband");
-  expect_within(param(c, "valve_deadband"), truth.effects.valve_deadband, 0.2, "dead band");
+  expect_within(param(c, "valve_deadband"), truth.effects.valve_deadband, 0.0, 0.2, "dead band");
 }
 
 TEST(HiddenEffectActive, ActuatorLeakage) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"actuator_leakage"}, 24), &truth);
   const auto& c = expect_cause(r, "actuator_leakage");
-  expect_within(param(c, "leakage_resistance"), truth.actuator.leakage_resistance, 0.2, "Ria");
+  expect_within(param(c, "leakage_resistance"), truth.actuator.leakage_resistance, config::reference_params().actuator.leakage_resistance, 0.2, "Ria");
 }
 
 TEST(HiddenEffectActive, BulkModulus) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"bulk_modulus"}, 25), &truth);
   const auto& c = expect_cause(r, "bulk_modulus");
-  expect_within(param(c, "bulk_modulus"), truth.actuator.bulk_modulus, 0.2, "beta_e");
+  expect_within(param(c, "bulk_modulus"), truth.actuator.bulk_modulus, config::reference_params().actuator.bulk_modulus, 0.2, "beta_e");
 }
 
 TEST(HiddenEffectActive, ActuatorFriction) {
   config::Params truth;
   const auto r = diagnose_scenario(active({"actuator_friction"}, 26), &truth);
   const auto& c = expect_cause(r, "actuator_friction");
-  expect_within(param(c, "actuator_coulomb"), truth.effects.actuator_coulomb, 0.2, "actuator Coulomb");
+  expect_within(param(c, "actuator_coulomb"), truth.effects.actuator_coulomb, 0.0, 0.2, "actuator Coulomb");
 }
 
 }  // namespace
