@@ -45,9 +45,10 @@ target_link_libraries(diagnose_bench PRIVATE qcar::diagnose CLI11::CLI11 fmt::fm
 if(BUILD_TESTING)
   # Data from an independent small simulator (its own RK4 of the 1/4-car and
   # effect forms the catalogue does not have), issue 13; one binary, one
-  # CTest test per case so `ctest -j2` runs them in parallel.
+  # CTest test per case so `ctest -j2` runs them in parallel. Label
+  # diagnose_independent (`ctest -L diagnose` matches it too).
   add_executable(diagnose_independent_test test/independent_test.cpp)
   target_link_libraries(diagnose_independent_test PRIVATE qcar::diagnose fmt::fmt GTest::gtest_main)
   gtest_discover_tests(diagnose_independent_test DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS "diagnose;diagnose_independent" TIMEOUT 300)
+                       PROPERTIES LABELS diagnose_independent TIMEOUT 300)
 endif()
