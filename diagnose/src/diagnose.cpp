@@ -1,10 +1,15 @@
 // The diagnosis pipeline (see diagnose.h).
 #include "qcar/diagnose/diagnose.h"
 
+#include "qcar/plant/rig_model.h"
+
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <numeric>
+#include <limits>
 #include <random>
 
 #include <fmt/format.h>
@@ -53,6 +58,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// Noise estimates below this fraction of the signal's RMS (or below
+/// kNumericalFactor x the integrator's rtol of it) are numerical error.
+constexpr double kNoiseFreeRelative = 1e-8;
+/// The numerical floor of noise-free data: this many times the integrator's tolerance.
+constexpr double kNumericalFactor = 10.0;
+/// Largest order of the AR noise model.
+constexpr int kNoiseArOrder = 40;
+
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -67,6 +80,18 @@ std::vector<double> residual(const std::vector<double>& m, const std::vector<dou
 std::vector<double> increments(const std::vector<double>& u, std::size_t b, std::size_t e) {
   std::vector<double> d(e - b, 0.0);
   for (std::size_t i = std::max<std::size_t>(b, 1); i < e; ++i) d[i - b] = u[i] - u[i - 1];
+  return d;
+}
+
+// Slopes of y at the samples by the five-point stencil (centred where it
+// fits, the three-point one near the ends): a second input reconstruction
+// for the numerical floor of noise-free data.
+std::vector<double> fourth_order_slopes(const std::vector<double>& t, const std::vector<double>& y) {
+  std::vector<double> d = hermite_slopes(t, y);
+  for (std::size_t i = 2; i + 2 < y.size(); ++i) {
+    const double h = 0.25 * (t[i + 2] - t[i - 2]);
+    d[i] = (-y[i + 2] + 8 * y[i + 1] - 8 * y[i - 1] + y[i - 2]) / (12 * h);
+  }
   return d;
 }
 
@@ -94,7 +119,10 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
     s.rms_heldout = rms(r_all, h0, n);
     s.ratio = s.rms_heldout / s.noise_floor;
     const std::vector<double> r_h(r_all.begin() + static_cast<long>(h0), r_all.end());
-    s.whiteness = ljung_box(r_h, std::min<int>(cx.opt.lags, static_cast<int>(r_h.size()) / 4));
+    // Whiteness of the held-out residual prewhitened by the noise model: a
+    // small p means "not the noise the data carry", not merely "coloured".
+    const auto e_h = normalised_residual(tr, cx.data, c, h0, n);
+    s.whiteness = ljung_box(e_h, std::min<int>(cx.opt.lags, static_cast<int>(e_h.size()) / 4));
     auto xc = cross_correlation(r_h, increments(cx.input.xr, h0, n), cx.opt.lags);
     if (cx.input.mode == plant::Mode::Active) {
       const auto xu = cross_correlation(r_h, increments(cx.input.ua, h0, n), cx.opt.lags);
@@ -111,9 +139,11 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
   return out;
 }
 
-bool at_floor(const std::vector<ChannelSummary>& s, const Options& o) {
+// At the floor on every channel (and white, unless the data are noise-free:
+// numerical error is not white, and its size is all that can be judged).
+bool at_floor(const std::vector<ChannelSummary>& s, const Options& o, bool noise_free = false) {
   for (const auto& c : s)
-    if (c.ratio > o.floor_ratio || c.whiteness.structured_fraction > o.max_structured) return false;
+    if (c.ratio > o.floor_ratio || (!noise_free && c.whiteness.structured_fraction > o.max_structured)) return false;
   return true;
 }
 
@@ -240,7 +270,36 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
   s += fmt::format("; likelihood ratio {:.4g} vs critical {:.3g} (chi2, {} dof), BIC change {:.4g}", c.lr, c.critical,
                    c.dof, c.delta_bic);
   if (!where.empty()) s = "baseline residual: " + where + "; " + s;
+  if (!c.rejected.empty()) s = c.rejected + "; " + s;
   return s;
+}
+
+// Why fitted values are not a finding (empty when they are): a value outside
+// its plausible range or at a bound (class 6), or every value
+// indistinguishable from the baseline's - within two standard errors, or
+// within 1e-6 of it (noise-free data, issue 16 item 3).
+std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, const std::vector<double>& z) {
+  std::vector<std::string> bad;
+  for (std::size_t j = 0; j < params.size() && j < z.size(); ++j) {
+    params[j].plausible = cand.params[j].plausible(z[j]);
+    if (!params[j].plausible) {
+      const auto& sp = cand.params[j];
+      const double lo = std::max(sp.plausible_lo, sp.value(sp.z_lo)), hi = std::min(sp.plausible_hi, sp.value(sp.z_hi));
+      bad.push_back(fmt::format("{} {} is outside its plausible range [{}, {}]", params[j].name,
+                                fmt_value(params[j].value, params[j].unit), fmt_value(lo, params[j].unit),
+                                fmt_value(hi, params[j].unit)));
+    }
+  }
+  if (!bad.empty())
+    return fmt::format("not a finding: {} (the form absorbs something else)", fmt::join(bad, "; "));
+  if (params.empty()) return {};
+  for (const auto& p : params) {
+    const double d = std::abs(p.value - p.baseline);
+    const double tiny = 1e-6 * std::max(std::abs(p.baseline), std::abs(p.value));
+    if (!(d <= tiny || (std::isfinite(p.std_error) && d <= 2 * p.std_error))) return {};
+  }
+  return "not a finding: every fitted value is indistinguishable from the baseline's (within two standard "
+         "errors)";
 }
 
 // Fits `ext` (the last effect new) against the model so far and judges it.
@@ -317,6 +376,8 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.delta_bic = r.bic - bic_prev;
   r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0 &&
                   r.heldout_cost < S_prev;
+  r.rejected = rejection(*last, r.params, std::vector<double>(fr.z.begin() + static_cast<long>(off), fr.z.end()));
+  if (!r.rejected.empty()) r.significant = false;
   r.seconds = seconds_since(t0);
   return r;
 }
@@ -366,24 +427,79 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
                        plant::to_string(mode), res.channels.size()));
   Trace base_tr = replay(baseline, cx.input, std::nullopt, true);
   ++cx.sims;
+  // Noise floor per channel, from the data (stats.h).
+  std::vector<double> scale(res.channels.size(), 0.0);  // signal RMS about its mean
+  bool noise_free = true;
   for (std::size_t c = 0; c < res.channels.size(); ++c) {
     const auto& meas = *cx.data.measured[c];
     const auto r = residual(meas, base_tr.at(res.channels[c]), 0, n);
-    double s = noise_floor(meas, &r);
-    if (!(s > 0)) {
-      // A noise-free channel: floor at the print resolution of its values.
-      double scale = 0;
-      for (double v : meas) scale = std::max(scale, std::abs(v));
-      s = std::max(scale, 1e-300) * 1e-9;
-    }
+    const double s = noise_floor(meas, &r);
+    const double mean = std::accumulate(meas.begin(), meas.end(), 0.0) / static_cast<double>(n);
+    double acc = 0;
+    for (double v : meas) acc += (v - mean) * (v - mean);
+    scale[c] = std::sqrt(acc / static_cast<double>(n));
+    // No transducer resolves 1e-6 of its signal (10 x the integrator's
+    // relative tolerance): such an estimate is the numerical error of a
+    // simulation's own output, not measurement noise.
+    const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * baseline.simulation.rtol);
+    // Judged on the displacement channels (the transducers every record
+    // has); an acceleration's own fast content can keep its estimate up.
+    const bool displacement = res.channels[c] == Channel::Xb || res.channels[c] == Channel::Xw;
+    if (displacement && !(s <= rel * scale[c])) noise_free = false;
+    if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
+      std::fprintf(stderr, "floor %s: %.3g of signal RMS %.3g\n", to_string(res.channels[c]).c_str(), s, scale[c]);
     cx.data.sigma.push_back(s);
   }
-  // The measured road displacement drives the model with its own sensor
-  // noise, which the model passes on to every channel (stiffly to the
-  // actuator force). That part of the residual is the floor too: estimate it
-  // by re-simulating with fresh noise of xr's noise level added to xr (fixed
-  // seed) and add its variance, channel by channel.
-  {
+  res.noise_free = noise_free;
+  if (noise_free) {
+    // Noise-free data (issue 16, item 3): the floor is the numerical
+    // precision of the re-simulation, 10 x its relative tolerance of the
+    // signal (or the position tolerance); fits integrate at the set's own
+    // tolerance, not the coarser fitting one.
+    // The re-simulation's precision has a second part: the inputs between
+    // samples are reconstructed (Hermite with centred-difference slopes),
+    // not known. Its size is the change of the output under an equally
+    // valid reconstruction (fourth-order slopes); twice that is the floor.
+    ReplayInput alt = cx.input;
+    alt.dxr = fourth_order_slopes(alt.t, alt.xr);
+    if (mode == plant::Mode::Active && !alt.hold_ua) alt.dua = fourth_order_slopes(alt.t, alt.ua);
+    const Trace ta = replay(baseline, alt);
+    ++cx.sims;
+    const double rtol = baseline.simulation.rtol;
+    // The integrator's absolute tolerance of each channel's state.
+    const plant::RigModel model(baseline, mode);
+    const auto atol = model.abs_tolerances();
+    const int b = model.body_index();
+    auto channel_atol = [&](Channel ch) {
+      switch (ch) {
+        case Channel::Xb: return atol[static_cast<std::size_t>(b)];
+        case Channel::Xw: return atol[static_cast<std::size_t>(b + 2)];
+        case Channel::P1:
+        case Channel::P2: return mode == plant::Mode::Active ? atol[1] : 0.0;
+        case Channel::Fhyd: return mode == plant::Mode::Active ? baseline.actuator.area * atol[1] : 0.0;
+        case Channel::Xs: return mode == plant::Mode::Active ? atol[0] : 0.0;
+        case Channel::Ab: return 0.0;
+      }
+      return 0.0;
+    };
+    for (std::size_t c = 0; c < res.channels.size(); ++c) {
+      const auto d = residual(ta.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
+      const double num = std::max({kNumericalFactor * rtol * scale[c], kNumericalFactor * channel_atol(res.channels[c]),
+                                   2.0 * rms(d)});
+      cx.data.sigma[c] = std::max({cx.data.sigma[c], num, 1e-300});
+    }
+    cx.opt.fit.rtol = 0;
+    progress("these data carry no measurement noise: the floor is the re-simulation's numerical precision");
+  } else {
+    // The measured road displacement drives the model with its own sensor
+    // noise, which the model passes on to every channel (stiffly to the
+    // actuator force). That part of the residual is noise too, and it is
+    // coloured by the model's dynamics. Sample the residual the right model
+    // would leave: white measurement noise at each channel's floor plus
+    // the response to fresh road-sensor noise of xr's level (fixed seed).
+    // Its variance adds to the floor; an AR model fitted to it is the noise
+    // model that prewhitens every residual (stats.h, ArModel), so that the
+    // likelihood ratio is chi-square and the whiteness test tests "noise".
     const double s_xr = noise_floor(cx.input.xr);
     ReplayInput noisy = cx.input;
     std::mt19937_64 gen(20240611);
@@ -392,13 +508,33 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     noisy.dxr = hermite_slopes(noisy.t, noisy.xr);
     const Trace tn = replay(baseline, noisy);
     ++cx.sims;
+    std::normal_distribution<double> unit(0.0, 1.0);
     for (std::size_t c = 0; c < res.channels.size(); ++c) {
       const auto& a = tn.at(res.channels[c]);
       const auto& b = base_tr.at(res.channels[c]);
       double acc = 0;
-      for (std::size_t i = 0; i < n; ++i) acc += (a[i] - b[i]) * (a[i] - b[i]);
+      std::vector<double> prop(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        prop[i] = a[i] - b[i];
+        acc += prop[i] * prop[i];
+      }
+      // The difference estimate of the floor already saw the fast part of
+      // the passed-on noise: the white part is what remains of it.
+      const double s_diff = cx.data.sigma[c];
+      const double d_prop = difference_noise_std(prop);
+      const double s_white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
+      std::vector<double> sample(n);
+      for (std::size_t i = 0; i < n; ++i) sample[i] = s_white * unit(gen) + prop[i];
       const double p = std::sqrt(acc / static_cast<double>(n));
-      cx.data.sigma[c] = std::hypot(cx.data.sigma[c], p);
+      cx.data.sigma[c] = std::hypot(s_white, p);
+      if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
+        progress(fmt::format("noise {}: road sensor {:.3g}, difference estimate {:.3g}, of it passed on {:.3g}, "
+                             "white {:.3g}, passed on {:.3g}", to_string(res.channels[c]), s_xr, s_diff, d_prop,
+                             s_white, p));
+      ArModel am = fit_ar(sample, kNoiseArOrder);
+      if (am.a.empty()) am.innovation_var = cx.data.sigma[c] * cx.data.sigma[c];
+      else am.innovation_var *= cx.data.sigma[c] * cx.data.sigma[c] / am.variance;
+      cx.data.noise.push_back(std::move(am));
     }
   }
   // Budgets: a trial point may take 5 times the baseline's integrator
@@ -435,11 +571,21 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       for (double u : cx.input.ua) sc.max_ua = std::max(sc.max_ua, std::abs(u));
       const auto& f = m.has("fhyd") ? m.col("fhyd") : base_tr.at(Channel::Fhyd);
       for (double v : f) sc.max_fhyd = std::max(sc.max_fhyd, std::abs(v));
+      const auto& xs = m.has("xs") ? m.col("xs") : base_tr.at(Channel::Xs);
+      for (double v : xs) sc.max_xs = std::max(sc.max_xs, std::abs(v));
     }
   }
   auto cat = catalogue(baseline, mode, sc);
   if (!opt.only.empty())
     std::erase_if(cat, [&](const Candidate& c) { return std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end(); });
+  // Noise-free data that the baseline reproduces to numerical precision:
+  // there is nothing a candidate could explain (any "improvement" would be
+  // a fit to the integrator's rounding).
+  const bool numerically_exact = res.noise_free && at_floor(res.baseline, opt, true);
+  if (numerically_exact) {
+    progress("the baseline reproduces these noise-free data to numerical precision: no candidate is fitted");
+    cat.clear();
+  }
 
   // Round 1: every candidate alone.
   std::vector<CandidateReport> round1;
@@ -449,9 +595,9 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     auto r = judge(cx, baseline, ext, cat[i].starts, S0, bic0 + 0.0, rms0, 1);
     cx.sims += r.simulations;
     r.evidence = evidence(r, res.channels, res.regions);
-    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s)", i + 1,
+    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s){}", i + 1,
                          cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "", r.simulations,
-                         r.seconds));
+                         r.seconds, r.rejected.empty() ? "" : "; " + r.rejected));
     round1.push_back(std::move(r));
   }
   std::vector<std::size_t> order(cat.size());
@@ -492,6 +638,12 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     auto r = judge(pc, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
     cx.sims += r.simulations;
     if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return false;
+    // A refinement that takes a value out of its plausible range is not taken.
+    {
+      const auto specs = chosen.specs();
+      for (std::size_t j = 0; j < specs.size(); ++j)
+        if (specs[j].plausible(z_chosen[j]) && !specs[j].plausible(r.z[j])) return false;
+    }
     const bool material = r.heldout_cost < (1 - cx.opt.min_gain) * S_cur;
     z_chosen = r.z;
     S_cur = r.heldout_cost;
@@ -521,10 +673,15 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   auto done = [&] {
     const Trace tr = replay(chosen.apply(baseline, z_chosen), cx.input, std::nullopt, false, cx.full_max_steps);
     ++cx.sims;
-    return at_floor(summarise(cx, tr), opt);
+    return at_floor(summarise(cx, tr), opt, res.noise_free);
   };
-  if (!order.empty() && round1[order[0]].significant) {
-    const std::size_t b = order[0];
+  // The best significant candidate (a better fit that is no finding - an
+  // implausible value - does not stop the search).
+  std::size_t first = order.size();
+  for (std::size_t k = 0; k < order.size() && first == order.size(); ++k)
+    if (round1[order[k]].significant) first = k;
+  if (first < order.size()) {
+    const std::size_t b = order[first];
     chosen.effects = {&cat[b]};
     z_chosen = round1[b].z;
     use(b);
@@ -541,7 +698,10 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       }
       std::vector<std::size_t> next;
       for (std::size_t i : order)
-        if (!used[i] && round1[i].significant && static_cast<int>(next.size()) < opt.round2_candidates)
+        // Every effect that helped alone, also one whose lone fit was no
+        // finding (a value out of range absorbing another effect's misfit).
+        if (!used[i] && (round1[i].significant || (!round1[i].rejected.empty() && round1[i].lr > round1[i].critical)) &&
+            static_cast<int>(next.size()) < opt.round2_candidates)
           next.push_back(i);
       if (next.empty()) break;
       std::vector<CandidateReport> trial(next.size());
@@ -555,6 +715,18 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
         starts.push_back(s1);
         trial[k] = judge(cx, baseline, ext, starts, S_cur, bic_cur, rms_cur, round);
         cx.sims += trial[k].simulations;
+        // The joint refit must keep the causes already chosen plausible:
+        // otherwise the new one only helps an implausible model (class 6).
+        if (trial[k].significant && trial[k].z.size() == ext.specs().size()) {
+          const auto sp = ext.specs();
+          for (std::size_t j = 0; j < z_chosen.size(); ++j)
+            if (!sp[j].plausible(trial[k].z[j])) {
+              trial[k].significant = false;
+              trial[k].rejected = fmt::format("not a finding: the joint refit puts {} out of its plausible range",
+                                              sp[j].name);
+              break;
+            }
+        }
         progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat[i].name,
                              trial[k].gain_pct, trial[k].lr, trial[k].significant ? " significant" : ""));
       }
@@ -579,6 +751,93 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     }
   }
 
+  // Backward elimination (issue 13, class 6): after a first cause of the
+  // wrong form, later ones may only absorb its misfit. Every cause must stay
+  // significant in the final joint model: refit the model without each one
+  // (the others free to take its share), and drop the least significant
+  // while it is not (or while a joint refit put a value out of its
+  // plausible range), then test again.
+  while (chosen.effects.size() >= 2) {
+    std::vector<std::size_t> off(chosen.effects.size() + 1, 0);
+    for (std::size_t j = 0; j < chosen.effects.size(); ++j) off[j + 1] = off[j] + chosen.effects[j]->params.size();
+    std::size_t drop = chosen.effects.size();
+    double drop_score = std::numeric_limits<double>::infinity();
+    FitResult drop_fit;
+    double drop_S = 0;
+    std::vector<double> drop_rms;
+    for (std::size_t j = 0; j < chosen.effects.size(); ++j) {
+      const Candidate& cj = *chosen.effects[j];
+      bool plausible = true;
+      for (std::size_t q = 0; q < cj.params.size(); ++q) plausible = plausible && cj.params[q].plausible(z_chosen[off[j] + q]);
+      Extension without;
+      std::vector<double> z0;
+      for (std::size_t q = 0; q < chosen.effects.size(); ++q)
+        if (q != j) {
+          without.effects.push_back(chosen.effects[q]);
+          z0.insert(z0.end(), z_chosen.begin() + static_cast<long>(off[q]), z_chosen.begin() + static_cast<long>(off[q + 1]));
+        }
+      const FitResult fr = fit_extension(baseline, without, cx.data, {z0}, cx.opt.fit);
+      cx.sims += fr.simulations;
+      if (!fr.ok) continue;
+      double S_w = 0;
+      std::vector<double> rms_w;
+      try {
+        const Trace tw = replay(without.apply(baseline, fr.z), cx.input, std::nullopt, false, cx.full_max_steps);
+        ++cx.sims;
+        const auto ssr = weighted_ssr(tw, cx.data, cx.seg.heldout_begin, n);
+        S_w = total(ssr);
+        const double nh = static_cast<double>(n - cx.seg.heldout_begin);
+        for (std::size_t c = 0; c < ssr.size(); ++c) {
+          const auto r = residual(*cx.data.measured[c], tw.at(res.channels[c]), cx.seg.heldout_begin, n);
+          rms_w.push_back(rms(r));
+        }
+        (void)nh;
+      } catch (const std::exception&) {
+        continue;
+      }
+      const double lr = S_w - S_cur;
+      const double crit = chi2_isf(opt.alpha, cj.dof());
+      const bool significant = lr > crit && lr >= opt.min_gain * S_w;
+      progress(fmt::format("backward elimination: without {}: LR {:.4g} vs critical {:.3g}{}{}", cj.name, lr, crit,
+                           significant ? " (stays)" : " (not significant)", plausible ? "" : ", implausible values"));
+      const double score = !plausible ? -std::numeric_limits<double>::infinity() : (significant ? std::numeric_limits<double>::infinity() : lr / crit);
+      if (score < drop_score) {
+        drop_score = score;
+        drop = j;
+        drop_fit = fr;
+        drop_S = S_w;
+        drop_rms = rms_w;
+      }
+    }
+    if (drop == chosen.effects.size() || drop_score == std::numeric_limits<double>::infinity()) break;
+    const std::string name = chosen.effects[drop]->name;
+    chosen.effects.erase(chosen.effects.begin() + static_cast<long>(drop));
+    res.causes.erase(res.causes.begin() + static_cast<long>(drop));
+    res.eliminated.push_back(name);
+    z_chosen = drop_fit.z;
+    S_cur = drop_S;
+    rms_cur = drop_rms;
+    take_refit(drop_fit.std_errors);
+    for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
+    progress(fmt::format("backward elimination removed {}: {}", name,
+                         drop_score == -std::numeric_limits<double>::infinity()
+                             ? "its values in the joint model are implausible"
+                             : "not significant in the joint model"));
+  }
+  // A single remaining cause whose joint refit left its plausible range is no finding either.
+  if (chosen.effects.size() == 1) {
+    const Candidate& c0 = *chosen.effects[0];
+    bool plausible = true;
+    for (std::size_t q = 0; q < c0.params.size(); ++q) plausible = plausible && c0.params[q].plausible(z_chosen[q]);
+    if (!plausible) {
+      res.eliminated.push_back(c0.name);
+      res.causes.clear();
+      chosen.effects.clear();
+      z_chosen.clear();
+      progress(fmt::format("{}: the fitted values are implausible; not a finding", c0.name));
+    }
+  }
+
   // Extended model and verdict.
   res.extended_params = chosen.effects.empty() ? baseline : chosen.apply(baseline, z_chosen);
   res.extended_effects = chosen.names();
@@ -596,12 +855,16 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
   auto describe = [&](const std::vector<ChannelSummary>& s) {
     std::vector<std::string> parts;
     for (const auto& c : s)
-      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g}",
+      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g} (prewhitened)",
                                   to_string(c.channel), c.ratio, c.whiteness.structured_fraction, c.whiteness.p_value));
     return fmt::format("{}", fmt::join(parts, "; "));
   };
   if (res.causes.empty()) {
-    if (at_floor(res.baseline, opt)) {
+    if (numerically_exact) {
+      res.verdict = Verdict::NothingMissing;
+      res.summary = "nothing is missing: these data carry no measurement noise: residuals are at numerical "
+                    "precision (" + describe(res.baseline) + ")";
+    } else if (at_floor(res.baseline, opt, res.noise_free)) {
       res.verdict = Verdict::NothingMissing;
       res.summary = "nothing is missing: the baseline residual is white and at the noise floor (" +
                     describe(res.baseline) + "), and no candidate effect improves the held-out fit significantly";
@@ -613,7 +876,7 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       res.remaining = describe(res.baseline);
     }
   } else {
-    const bool ok = at_floor(res.extended, opt);
+    const bool ok = at_floor(res.extended, opt, res.noise_free);
     res.verdict = ok ? Verdict::Explained : Verdict::Unexplained;
     res.summary = fmt::format("{}: {} (held-out normalised RMS gain {:.1f} %); extended model: {}",
                               ok ? "explained" : "unexplained",
