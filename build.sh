@@ -14,6 +14,7 @@ PACKAGES=(
   libceres-dev libzstd-dev
   libssl-dev openssl
   iproute2 iptables fastdds-tools
+  python3
   clang
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium

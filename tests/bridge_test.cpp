@@ -252,3 +252,28 @@ TEST(Bridge, LinkFaultsAreCountedAndTheWatchdogTripsAndRecovers) {
   EXPECT_GT(b["periods"].get<int>(), 4000);
   EXPECT_LE(b["periods"].get<int>(), 5001);
 }
+
+// The user story end to end: a rig (the emulator) with body-bearing friction
+// the nominal model lacks (eq. 9, general form) and sensor noise, run through
+// the bridge with the same controller, recorded; `qcar diagnose run.mcap`
+// names body friction as the cause and gives the extended model's gain.
+TEST(Bridge, DiagnosingARecordingThroughTheBridgeNamesTheEmulatorsHiddenFriction) {
+  TempDir dir;
+  spit(dir / "emulator.toml", "[friction]\nmodel = \"general\"\n");
+  const auto j = qcar_run(dir, "fric",
+                          "[run]\nduration = 6\n[road]\nprofile = \"iso:D:50:4\"\n[plant]\nbackend = \"bridge\"\n"
+                          "[bridge]\nrig = \"emulator\"\nparams = \"emulator.toml\"\nnoise = 2e-5\nnoise_seed = 3\n",
+                          {"--record", dir / "run.mcap"});
+  ASSERT_FALSE(j.empty());
+  qi::Process diag(bin("qcar"), {"diagnose", dir / "run.mcap", "--json", dir / "diag.json", "--quiet"},
+                   dir / "diagnose.log");
+  ASSERT_EQ(wait_ok(diag, 240s), 0) << slurp(dir / "diagnose.log");
+  const auto r = nlohmann::json::parse(slurp(dir / "diag.json"));
+  EXPECT_EQ(r["verdict"], "explained") << r["summary"];
+  ASSERT_FALSE(r["causes"].empty()) << r.dump(2).substr(0, 4000);
+  EXPECT_EQ(r["causes"][0]["name"], "body_friction") << r["causes"].dump(2).substr(0, 4000);
+  EXPECT_GT(r["causes"][0]["gain_pct"].get<double>(), 10.0) << r["causes"][0].dump(2);
+  std::printf("diagnosis of the bridged recording: %s; first cause %s, held-out gain %.1f %%\n",
+              r["verdict"].get<std::string>().c_str(), r["causes"][0]["name"].get<std::string>().c_str(),
+              r["causes"][0]["gain_pct"].get<double>());
+}

@@ -5,6 +5,7 @@
 #include <sys/prctl.h>
 #include <time.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -633,6 +634,15 @@ void write_outputs(const PlantOptions& o, const PlantResult& r, const std::strin
     j["timing"] = idl::profile_set(o.timing);
     j["transport"] = idl::to_string(o.transport);
     j["backend"] = o.backend;
+    // The loop's round trip at the rig node: measurement k written -> its answer received (periods answered in time).
+    std::vector<double> rtt;
+    for (const auto& t : r.timing)
+      if (t.meas_tx > 0 && t.cmd_rx > t.meas_tx) rtt.push_back(static_cast<double>(t.cmd_rx - t.meas_tx) / 1e3);
+    if (!rtt.empty()) {
+      std::sort(rtt.begin(), rtt.end());
+      const auto q = [&](double f) { return rtt[std::min(rtt.size() - 1, static_cast<std::size_t>(f * rtt.size()))]; };
+      j["round_trip_us"] = {{"n", rtt.size()}, {"p50", q(0.5)}, {"p99", q(0.99)}, {"max", rtt.back()}};
+    }
     const auto b = nlohmann::json::parse(backend_summary);
     if (!b.empty()) j["link"] = b;
     write_text_atomic(o.summary_json, j.dump(2) + "\n", who);
