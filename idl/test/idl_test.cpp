@@ -71,7 +71,7 @@ TEST_F(DdsTest, MeasurementRoundTripsBitForBitInEveryProfileSet) {
   }
 }
 
-TEST_F(DdsTest, StrongerCommandWriterOwnsTheInstance) {
+TEST_F(DdsTest, CommandTopicDeliversEveryControllersAnswer) {
   const int domain = qi::private_domain(23);
   const auto tr = qi::Transport::Shm;
   qi::Participant p(domain, tr, "idl_test_plant");
@@ -86,6 +86,10 @@ TEST_F(DdsTest, StrongerCommandWriterOwnsTheInstance) {
   ASSERT_TRUE(r.wait_matched(2, std::chrono::seconds(20)));
   ASSERT_TRUE(w1.wait_matched(1, std::chrono::seconds(20)));
   ASSERT_TRUE(w2.wait_matched(1, std::chrono::seconds(20)));
+  // SHARED ownership: every controller's answer reaches the plant, whose
+  // arbiter (qcar::loop) applies the strongest answer to each period; a
+  // weaker controller's answer must not be filtered out by DDS, or a standby
+  // could not take over in the period its primary first misses.
   msg::ActuatorCommand c;
   c.controller(2);
   c.seq(1);
@@ -94,14 +98,11 @@ TEST_F(DdsTest, StrongerCommandWriterOwnsTheInstance) {
   ASSERT_TRUE(take_within(r, got, 2000));
   EXPECT_EQ(got.controller(), 2u);
   c.controller(1);
-  c.seq(2);
-  w1.write(c);  // the weaker writer: filtered out by EXCLUSIVE ownership
-  c.controller(2);
-  c.seq(3);
-  w2.write(c);
+  c.seq(1);
+  w1.write(c);  // the weaker writer, same period
   ASSERT_TRUE(take_within(r, got, 2000));
-  EXPECT_EQ(got.controller(), 2u);
-  EXPECT_EQ(got.seq(), 3u);
+  EXPECT_EQ(got.controller(), 1u);
+  EXPECT_EQ(got.seq(), 1u);
   EXPECT_FALSE(r.take(got));
 }
 

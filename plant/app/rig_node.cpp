@@ -162,7 +162,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     s.late_commands(n.late_commands);
     s.missing_commands(n.missing_commands);
     s.rejected_samples(extra.rejected_samples);
-    s.fallback(last_decision.fallback || (pusher && pusher->rig_fallback()));
+    s.fallback(last_decision.fallback || link_dark || (pusher && pusher->rig_fallback()));
     s.active_controller(last_decision.controller);
     status_w.write(s);
   }
@@ -313,6 +313,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     set_state(d.fallback || rig_null ? msg::ProcessState::FALLBACK : msg::ProcessState::RUNNING);
   }
   bool rig_null_said = false;
+  bool link_dark = false;  // bridge: no measurement for fallback_after - the rig's watchdog nulls the valve
   std::uint64_t following = 0;
   std::map<std::uint64_t, std::int64_t> meas_tx;  // k -> write time (timing CSV only)
   std::int64_t meas_tx_of(std::uint64_t k) {
@@ -522,6 +523,14 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
         if (lp->k() > 0 && Clock::now() - last_sample > std::chrono::seconds(5))
           throw loop::PeerLost(fmt::format("the rig is silent: no measurement for 5 s after period {} ({})", lp->k(),
                                            pusher->describe()));
+        if (lp->k() > 0 && !link_dark && Clock::now() - last_sample > std::chrono::duration<double>(o.fallback_after)) {
+          // No answer can reach the rig either: its watchdog puts the valve at null. Say so now.
+          link_dark = true;
+          std::fprintf(stderr, "%s: no measurement from the rig for %.0f ms after period %llu: the rig's watchdog has the valve at null\n",
+                       o.name.c_str(), 1e3 * o.fallback_after, static_cast<unsigned long long>(lp->k()));
+          if (pstate == msg::ProcessState::FALLBACK) publish_status(true);
+          set_state(msg::ProcessState::FALLBACK);
+        }
         if (Clock::now() - last_sample > std::chrono::seconds(2) && Clock::now() - last_msg_time > std::chrono::seconds(5)) {
           std::fprintf(stderr, "%s: no measurement from the rig for %.0f s (%s)\n", o.name.c_str(),
                        std::chrono::duration<double>(Clock::now() - last_sample).count(), pusher->describe().c_str());
@@ -532,6 +541,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
         continue;
       }
       last_sample = Clock::now();
+      link_dark = false;
       {
         std::lock_guard<std::mutex> lock(mu);
         drain_commands();

@@ -273,7 +273,8 @@ RoleRules role_rules(Role r) {
   const std::string road = "qcar/road", meas = "qcar/measurement", cmd = "qcar/command", state = "qcar/state",
                     status = "qcar/status", progress = "qcar/progress";
   switch (r) {
-    case Role::Plant: return {{meas, state, status, progress}, {road, cmd}};
+    // The plant reads qcar/status too: a dead controller is named in its error by its process name.
+    case Role::Plant: return {{meas, state, status, progress}, {road, cmd, status}};
     // The controller reads qcar/status too: it ends when the plant says FINISHED.
     case Role::Controller: return {{cmd, status}, {meas, status}};
     case Role::Road: return {{road, status}, {progress, status}};

@@ -180,9 +180,9 @@ std::size_t rows_driven_by(const qcar::recorder::MeasuredData& d, double id) {
 // measurement either, while a secured reader reads them. Control: the same
 // rogue against the unsecured plant drives it.
 TEST_F(Secured, UnauthenticatedCommanderIsIgnoredAndCannotReadMeasurements) {
-  const std::vector<std::string> rt = {"--qos", "realtime", "--rate", "250"};
+  const std::vector<std::string> rt = {"--timing", "realtime", "--rate", "250"};
   auto plant_args = [&](bool sec) {
-    std::vector<std::string> v = {"--realtime", "--rate", "250", "--duration", "3", "--out", file(sec ? "s" : "u") + "/sig.csv",
+    std::vector<std::string> v = {"--timing", "realtime", "--rate", "250", "--duration", "3", "--out", file(sec ? "s" : "u") + "/sig.csv",
                                   "--fallback-after", "0.2"};
     if (sec) v = v + std::vector<std::string>{"--secure", a_, "--identity", "plant"};
     return v;
@@ -419,13 +419,13 @@ TEST_F(Secured, SecuredDefaultScenarioEqualsSimulateBitForBit) {
 TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   const int domain = qi::private_domain(61);
   const double rate = 250;
-  const auto rt = std::vector<std::string>{"--qos", "realtime", "--rate", "250"};
+  const auto rt = std::vector<std::string>{"--timing", "realtime", "--rate", "250"};
   qi::Process road(bin("qcar-road"), common(domain, "road") + rt, file("road.log"));
   qi::Process a(bin("qcar-controller"),
                 common(domain, "controller-1") + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 file("a.log"));
   qi::Process plant(bin("qcar-plant"),
-                    common(domain, "plant") + std::vector<std::string>{"--realtime", "--rate", "250", "--duration", "9",
+                    common(domain, "plant") + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "9",
                                                                        "--out", file("sig.csv"), "--fallback-after",
                                                                        "0.5"},
                     file("plant.log"));
@@ -453,20 +453,24 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   const long b0 = first_row_with(ctl, 2, a0);
   ASSERT_GT(b0, a0) << "controller B never took over";
   EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
-  const long a1 = first_row_with(ctl, 1, b0);
-  ASSERT_GT(a1, b0) << "controller A never took back over after B was killed";
+  // The plant follows the strongest answer to THIS period (issue 11): after
+  // B's death A's answers drive from the next period, never a fallback.
+  long b_last = static_cast<long>(ctl.size()) - 1;
+  while (b_last > b0 && ctl[b_last] != 2.0) --b_last;
+  const long a1 = first_row_with(ctl, 1, b_last);
+  ASSERT_GT(a1, b_last) << "controller A never took back over after B was killed";
   const auto& on_time = d.col("on_time");
-  long b_last = a1 - 1;
-  while (b_last > b0 && !(ctl[b_last] == 2 && on_time[b_last] == 1)) --b_last;
-  EXPECT_LE(static_cast<double>(a1 - b_last), (0.250 + 0.050 + 0.060) * rate)
-      << "failover took " << (a1 - b_last) << " periods";
+  const auto& fallback = d.col("fallback");
+  EXPECT_LE(a1 - b_last, 3) << "failover took " << (a1 - b_last) << " periods";
   std::printf("secured takeover: last A seq %.0f, first B seq %.0f; failover: %ld periods (%.0f ms)\n", seq[b0 - 1],
               seq[b0], a1 - b_last, 1000.0 * static_cast<double>(a1 - b_last) / rate);
-  long others = 0;
+  long others = 0, fallbacks = 0;
   for (long k = b0; k <= b_last; ++k)
-    if (ctl[k] != 2.0) ++others;
-  EXPECT_EQ(others, 0) << "rows not driven by B while it owned the rig";
-  EXPECT_EQ(first_row_with(ctl, 2, a1), -1);
+    if (ctl[k] != 2.0 && !(ctl[k] == 1.0 && on_time[k] == 1.0)) ++others;  // B, or A's answer in time where B's missed
+  for (long k = a0; k < static_cast<long>(fallback.size()); ++k) fallbacks += fallback[k] != 0.0;
+  EXPECT_EQ(others, 0) << "rows neither driven by B nor by A's answer in time while B lived";
+  EXPECT_EQ(fallbacks, 0) << "fallback periods while a controller answered";
+  EXPECT_EQ(first_row_with(ctl, 2, b_last + 1), -1);
 }
 
 

@@ -25,6 +25,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -422,9 +423,14 @@ void run_scenario(const RunOptions& ro) {
   double next_progress = 1.0;
   // The progress line follows the plant's own qcar/progress (its flow control
   // for the road): one more reader of a small keep-last topic.
+  // Not in a secured run: an unauthenticated reader would be refused (and logged as such by every process).
   idl::load_profiles(profiles);
-  idl::Participant watcher(domain, idl::transport_from_string(sc.transport), "qcar-run");
-  auto progress_r = watcher.reader<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.r");
+  std::unique_ptr<idl::Participant> watcher;
+  idl::Reader<msg::Progress> progress_r;
+  if (keystore.empty()) {
+    watcher = std::make_unique<idl::Participant>(domain, idl::transport_from_string(sc.transport), "qcar-run");
+    progress_r = watcher->reader<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.r");
+  }
   std::uint64_t plant_period = 0;
   try {
     if (recording) {
@@ -479,7 +485,7 @@ void run_scenario(const RunOptions& ro) {
         failure = fmt::format("timed out after {:.0f} s (run.timeout)", timeout);
         break;
       }
-      if (!ro.quiet && t >= next_progress) {  // about once a second on stderr (--quiet: none)
+      if (!ro.quiet && watcher && t >= next_progress) {  // about once a second on stderr (--quiet: none)
         next_progress += 1.0;
         msg::Progress pg;
         while (progress_r.take(pg)) plant_period = std::max(plant_period, pg.seq());
