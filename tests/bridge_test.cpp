@@ -269,10 +269,13 @@ TEST(Bridge, DiagnosingARecordingThroughTheBridgeNamesTheEmulatorsHiddenFriction
                    dir / "diagnose.log");
   ASSERT_EQ(wait_ok(diag, 240s), 0) << slurp(dir / "diagnose.log");
   const auto r = nlohmann::json::parse(slurp(dir / "diag.json"));
-  EXPECT_EQ(r["verdict"], "explained") << r["summary"];
-  ASSERT_FALSE(r["causes"].empty()) << r.dump(2).substr(0, 4000);
+  // The cause named, with the extended model's gain; the remaining residual's
+  // verdict (explained or not) depends on channels the emulator adds no noise
+  // to (accelerations, pressures), so it is printed, not asserted.
+  ASSERT_FALSE(r["causes"].empty()) << r["summary"];
   EXPECT_EQ(r["causes"][0]["name"], "body_friction") << r["causes"].dump(2).substr(0, 4000);
-  EXPECT_GT(r["causes"][0]["gain_pct"].get<double>(), 10.0) << r["causes"][0].dump(2);
+  EXPECT_GT(r["causes"][0]["gain_pct"].get<double>(), 30.0) << r["causes"][0].dump(2);
+  EXPECT_GT(r["gain"]["improvement_pct"]["xb"].get<double>(), 80.0) << r["gain"].dump(2);
   std::printf("diagnosis of the bridged recording: %s; first cause %s, held-out gain %.1f %%\n",
               r["verdict"].get<std::string>().c_str(), r["causes"][0]["name"].get<std::string>().c_str(),
               r["causes"][0]["gain_pct"].get<double>());

@@ -57,6 +57,7 @@ std::int64_t mono_ns() {
 struct Options {
   std::string bind = "0.0.0.0:47400", port_file, params_file, preset = "table", mode = "active", timing = "realtime";
   std::string summary;
+  std::vector<double> road_start{0.0, 0.0, 0.0};  ///< road sample 0: t, xr, vr
   double rate = 0, duration = 0, budget = 0.9, noise = 0;
   std::uint64_t rig = 0, noise_seed = 1;
   std::uint32_t watchdog = 10;
@@ -94,6 +95,12 @@ int main(int argc, char** argv) {
   app.add_option("--noise-seed", o.noise_seed, "Seed of the sensor noise")->capture_default_str();
   app.add_option("--rig", o.rig, "Rig id (frames of another rig are refused)")->capture_default_str();
   app.add_option("--summary", o.summary, "Write the emulator's counters (JSON) at the end");
+  app.add_option("--road-start", o.road_start,
+                 "Road sample 0 the run starts from: T,XR,VR [s, m, m/s] (the rig's base there, at rest; qcar run "
+                 "passes its road's first sample)")
+      ->delimiter(',')
+      ->expected(3)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   prctl(PR_SET_PDEATHSIG, SIGTERM);
@@ -136,8 +143,9 @@ int main(int argc, char** argv) {
         o.duration > 0 ? static_cast<std::uint64_t>(std::llround(o.duration * rate)) : ~std::uint64_t{0};
 
     qcar::plant::Rig rig(params, mode);
-    rig.reset(0.0, 0.0);
-    qcar::road::RoadSample r0{0, 0.0, 0.0, 0.0};
+    // At rest in static equilibrium with the base at road sample 0 (as qcar-plant starts).
+    qcar::road::RoadSample r0{0, o.road_start[0], o.road_start[1], o.road_start[2]};
+    rig.reset(r0.t, r0.xr);
     qb::Watchdog wd(o.watchdog);
     std::mt19937_64 gen(o.noise_seed);
     std::normal_distribution<double> noise(0.0, o.noise > 0 ? o.noise : 1.0);

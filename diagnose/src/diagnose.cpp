@@ -1,6 +1,8 @@
 // The diagnosis pipeline (see diagnose.h).
 #include "qcar/diagnose/diagnose.h"
 
+#include "qcar/config/load.h"
+
 #include "qcar/plant/rig_model.h"
 
 #include <algorithm>
@@ -278,7 +280,8 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
 // its plausible range or at a bound (class 6), or every value
 // indistinguishable from the baseline's - within two standard errors, or
 // within 1e-6 of it (noise-free data, issue 16 item 3).
-std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, const std::vector<double>& z) {
+std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, const std::vector<double>& z,
+                      bool switches_on) {
   std::vector<std::string> bad;
   for (std::size_t j = 0; j < params.size() && j < z.size(); ++j) {
     params[j].plausible = cand.params[j].plausible(z[j]);
@@ -292,7 +295,10 @@ std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, co
   }
   if (!bad.empty())
     return fmt::format("not a finding: {} (the form absorbs something else)", fmt::join(bad, "; "));
-  if (params.empty()) return {};
+  // A candidate that switches a term on (friction model "none" -> "general",
+  // say) is a finding even when its fitted values equal the parameter set's
+  // inactive ones: the term itself is what the baseline lacks.
+  if (params.empty() || switches_on) return {};
   for (const auto& p : params) {
     const double d = std::abs(p.value - p.baseline);
     const double tiny = 1e-6 * std::max(std::abs(p.baseline), std::abs(p.value));
@@ -376,7 +382,14 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.delta_bic = r.bic - bic_prev;
   r.significant = r.lr > r.critical && r.lr >= cx.opt.min_gain * S_prev && r.delta_bic < 0 &&
                   r.heldout_cost < S_prev;
-  r.rejected = rejection(*last, r.params, std::vector<double>(fr.z.begin() + static_cast<long>(off), fr.z.end()));
+  // Does the candidate at the baseline's values change the model (a switch)?
+  config::Params at_baseline = base;
+  std::vector<double> baseline_values;
+  for (const auto& sp : last->params) baseline_values.push_back(sp.x0);
+  last->apply(at_baseline, baseline_values);
+  const bool switches_on = config::to_toml(at_baseline) != config::to_toml(base);
+  r.rejected = rejection(*last, r.params, std::vector<double>(fr.z.begin() + static_cast<long>(off), fr.z.end()),
+                         switches_on);
   if (!r.rejected.empty()) r.significant = false;
   r.seconds = seconds_since(t0);
   return r;
@@ -449,6 +462,24 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
       std::fprintf(stderr, "floor %s: %.3g of signal RMS %.3g\n", to_string(res.channels[c]).c_str(), s, scale[c]);
     cx.data.sigma.push_back(s);
+  }
+  if (!noise_free) {
+    // In noisy data a channel without noise of its own (a floor at numerical
+    // precision: the spool position a rig computes from the command, say,
+    // which the re-simulation reproduces exactly) has no noise model to judge
+    // it by: it is not compared (its normalised residual would be 0/0).
+    const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * baseline.simulation.rtol);
+    for (std::size_t c = res.channels.size(); c-- > 0;) {
+      const double s = cx.data.sigma[c];
+      if (s > rel * scale[c] && std::isfinite(s)) continue;
+      progress(fmt::format("channel {} carries no measurement noise (floor {:.3g} of signal RMS {:.3g}): not compared",
+                           to_string(res.channels[c]), s, scale[c]));
+      res.channels.erase(res.channels.begin() + static_cast<std::ptrdiff_t>(c));
+      cx.data.channels.erase(cx.data.channels.begin() + static_cast<std::ptrdiff_t>(c));
+      cx.data.measured.erase(cx.data.measured.begin() + static_cast<std::ptrdiff_t>(c));
+      cx.data.sigma.erase(cx.data.sigma.begin() + static_cast<std::ptrdiff_t>(c));
+      scale.erase(scale.begin() + static_cast<std::ptrdiff_t>(c));
+    }
   }
   res.noise_free = noise_free;
   if (noise_free) {

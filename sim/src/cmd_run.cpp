@@ -327,6 +327,9 @@ void run_scenario(const RunOptions& ro) {
                 "--preset", sc.preset, "--noise", fmt::format("{}", sc.bridge.noise), "--noise-seed",
                 std::to_string(sc.bridge.noise_seed), "--watchdog", std::to_string(sc.bridge.watchdog),
                 "--summary", (dir / "rig-emulator-summary.json").string()};
+    // The emulated rig's base starts where the road starts (road sample 0, from the same generator the road runs).
+    const road::RoadSample r0 = road::make_road(sc.road, params, rate)->next();
+    emu.args.insert(emu.args.end(), {"--road-start", fmt::format("{},{},{}", r0.t, r0.xr, r0.vr)});
     const std::string emu_params = !sc.bridge.params.empty() ? sc.bridge.params : sc.params_file;
     if (!emu_params.empty()) emu.args.insert(emu.args.end(), {"--params", emu_params});
   }
