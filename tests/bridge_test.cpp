@@ -29,39 +29,11 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
-
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("qcar_bridge_test_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-void spit(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
-
-int wait_ok(qi::Process& p, std::chrono::milliseconds timeout) {
-  auto c = p.wait(timeout);
-  if (!c) {
-    ADD_FAILURE() << p.name() << " did not exit within " << timeout.count() << " ms";
-    return p.stop();
-  }
-  return *c;
-}
 
 /// `qcar run SCENARIO --out DIR --json` -> its summary (and the exit code checked).
 nlohmann::json qcar_run(const TempDir& dir, const std::string& name, const std::string& scenario_toml,
@@ -87,7 +59,7 @@ nlohmann::json qcar_run(const TempDir& dir, const std::string& name, const std::
 // physics, so every signal equals the simulated plant's - and `qcar
 // simulate`'s - bit for bit.
 TEST(Bridge, LockstepThroughTheEmulatorEqualsThePlantBitForBit) {
-  TempDir dir;
+  TempDir dir("qcar_bridge_test_");
   const std::string base = "[run]\nduration = 1.6\n[road]\nprofile = \"step\"\n";
   const auto sim = qcar_run(dir, "sim", base);
   const auto bridged = qcar_run(dir, "bridge", base + "[plant]\nbackend = \"bridge\"\n[bridge]\nrig = \"emulator\"\n");
@@ -125,7 +97,7 @@ TEST(Bridge, LockstepThroughTheEmulatorEqualsThePlantBitForBit) {
 // Real time through the emulator: the rig's clock paces the loop; the
 // summary has the plant's fields and the link's round trip and jitter.
 TEST(Bridge, RealTimeThroughTheEmulatorReportsTheLinkRoundTrip) {
-  TempDir dir;
+  TempDir dir("qcar_bridge_test_");
   const auto j = qcar_run(dir, "rt",
                           "[run]\ntiming = \"realtime\"\nduration = 1.5\n[plant]\nbackend = \"bridge\"\n"
                           "[bridge]\nrig = \"emulator\"\n");
@@ -157,7 +129,7 @@ TEST(Bridge, RealTimeThroughTheEmulatorReportsTheLinkRoundTrip) {
 // ends; a blackout trips the emulator's watchdog (the valve at null), the
 // bridge's status says FALLBACK, and both recover when frames flow again.
 TEST(Bridge, LinkFaultsAreCountedAndTheWatchdogTripsAndRecovers) {
-  TempDir dir;
+  TempDir dir("qcar_bridge_test_");
   const int domain = qi::private_domain(41);
   qi::Process emu(bin("qcar-rig-emulator"),
                   {"--bind", "127.0.0.1:0", "--port-file", dir / "emu.port", "--watchdog", "20", "--summary",
@@ -258,7 +230,7 @@ TEST(Bridge, LinkFaultsAreCountedAndTheWatchdogTripsAndRecovers) {
 // the bridge with the same controller, recorded; `qcar diagnose run.mcap`
 // names body friction as the cause and gives the extended model's gain.
 TEST(Bridge, DiagnosingARecordingThroughTheBridgeNamesTheEmulatorsHiddenFriction) {
-  TempDir dir;
+  TempDir dir("qcar_bridge_test_");
   spit(dir / "emulator.toml", "[friction]\nmodel = \"general\"\n");
   const auto j = qcar_run(dir, "fric",
                           "[run]\nduration = 6\n[road]\nprofile = \"iso:D:50:4\"\n[plant]\nbackend = \"bridge\"\n"

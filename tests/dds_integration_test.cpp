@@ -34,48 +34,11 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
-
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-/// A fresh directory for one test's files, removed at the end.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("qcar_dds_test_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> common(int domain) {
-  return {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE};
-}
-
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-int wait_ok(qi::Process& p, std::chrono::milliseconds timeout) {
-  auto c = p.wait(timeout);
-  if (!c) {
-    ADD_FAILURE() << p.name() << " did not exit within " << timeout.count() << " ms";
-    return p.stop();
-  }
-  return *c;
-}
 
 /// Index of the first row at/after `from` whose controller column equals id; -1 if none.
 long first_row_with(const std::vector<double>& ctl, double id, std::size_t from = 0) {
@@ -123,7 +86,7 @@ void compare_bitwise(const qcar::sim::ClosedLoopResult& ref, const qcar::recorde
 // bit, on every sample of every signal. Active rig, PA law, step road, over
 // the step at 1 s; and the passive rig on an ISO road.
 TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(3);
   struct Case {
     const char* mode;
@@ -167,7 +130,7 @@ TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
 // the plant then says where it is when it waits, and the lockstep run still
 // completes and still equals the in-process run bit for bit.
 TEST(Lockstep, RoadWindowShorterThanTheProgressPeriodStillCompletes) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(5);
   qi::Process road(bin("qcar-road"), common(domain) + std::vector<std::string>{"--road", "step", "--window", "10"},
                    dir / "road.log");
@@ -197,7 +160,7 @@ TEST(Lockstep, RoadWindowShorterThanTheProgressPeriodStillCompletes) {
 // 5 periods behind the newest one; the road must go far beyond its first
 // window (60) and end when the status says FINISHED.
 TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(11);
   qi::load_profiles(QCAR_PROFILES_FILE);
   qi::Participant bridge(domain, qi::Transport::Shm, "bridge_test");
@@ -242,7 +205,7 @@ TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
 // two cores with the rest of the suite, and a 4 ms period leaves the
 // scheduler room; the ownership logic does not depend on the rate.
 TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(61);
   const double rate = 250;
   const auto rt = std::vector<std::string>{"--timing", "realtime", "--rate", "250"};
@@ -306,7 +269,7 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
 // No live controller: the plant falls back to ua = 0 (valve at null) and
 // says so in qcar/status; when a controller appears, it follows it.
 TEST(Fallback, NoControllerMeansNullCommandAndStatusSaysSo) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(97);
   qi::load_profiles(QCAR_PROFILES_FILE);
   qi::Participant watcher(domain, qi::Transport::Shm, "fallback_test");
@@ -348,7 +311,7 @@ TEST(Fallback, NoControllerMeansNullCommandAndStatusSaysSo) {
 // the process keeps running: the plant refuses a NaN command (and falls back
 // or holds), the controller refuses a NaN measurement and answers the next.
 TEST(Rejection, NanCommandAndNanMeasurementAreRefusedAndProcessesKeepRunning) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(131);
   qi::load_profiles(QCAR_PROFILES_FILE);
   const auto tr = qi::Transport::Shm;
@@ -435,7 +398,7 @@ TEST(Rejection, NanCommandAndNanMeasurementAreRefusedAndProcessesKeepRunning) {
 // A malformed scenario is refused by `qcar run` with exit code 2 and a
 // message naming the key; an unknown key too.
 TEST(Scenario, MalformedScenarioIsRefusedNamingTheKey) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const auto qcar_bin = bin("qcar");
   struct Case {
     const char* text;
@@ -536,7 +499,7 @@ void expect_complete_in_order(const std::vector<T>& v, std::uint64_t n, const ch
 // the measurements equal the plant's signals.csv bit for bit, and the run's
 // summary.json names the file with per-topic counts and zero losses.
 TEST(Record, QcarRunRecordsEveryMessageOfTheRun) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(171);
   std::ofstream(dir / "rec.toml") << "[run]\nname = \"recorded\"\nduration = 1.2\n"
                                      "[record]\nfile = \"rec.mcap\"\nchunk_ms = 50\n";
@@ -637,7 +600,7 @@ void run_recorded(int domain, const TempDir& dir, qi::Process& rec, double durat
 // history and what is in flight - is lost: Fast DDS does not wait for
 // acknowledgements when a writer is deleted; the test bounds it.)
 TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(181);
   auto rec = slow_recorder(domain, dir, dir / "slow.mcap");
   ASSERT_NO_FATAL_FAILURE(run_recorded(domain, dir, rec, 3.0));
@@ -667,7 +630,7 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
 // the plant: its participant's lease (250 ms) expires, the writers stop
 // waiting for it, and the run completes with every period.
 TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(191);
   auto rec = slow_recorder(domain, dir, dir / "killed.mcap");
   ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
@@ -697,7 +660,7 @@ TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
 //    writers deliver every one, in order) into a new qcar-controller while a
 //    second qcar-recorder records its qcar/command.
 TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForBit) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(201);
   const std::string first = dir / "run.mcap", second = dir / "replayed.mcap";
   {
@@ -756,7 +719,7 @@ TEST(Replay, ControllerAnswersReplayedMeasurementsWithTheRecordedCommandsBitForB
 // A recording that cannot be written fails `qcar run` at once, before any
 // other process is started, with the recorder's reason.
 TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   qi::Process run(bin("qcar"), {"run", "--record", dir / "no/such/dir/x.mcap", "--out", dir / "out", "--domain",
                                 std::to_string(qi::private_domain(221)), "--profiles", QCAR_PROFILES_FILE},
                   dir / "run.log");
@@ -773,7 +736,7 @@ TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
 // Small sample counts: this checks the figures are there and sane, not how
 // fast this machine is (the benchmark is `qcar latency` itself).
 TEST(Latency, JsonHasEveryFigureInBothModes) {
-  TempDir dir;
+  TempDir dir("qcar_dds_test_");
   for (const std::string rate : {"0", "500"}) {
     SCOPED_TRACE("--rate " + rate);
     const std::string out = dir / ("latency_" + rate + ".json");

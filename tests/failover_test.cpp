@@ -29,28 +29,11 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
-
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("qcar_failover_test_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
 
 std::optional<int> wait_for(qi::Process& p, std::chrono::milliseconds timeout) {
   auto c = p.wait(timeout);
@@ -68,7 +51,7 @@ std::optional<int> wait_for(qi::Process& p, std::chrono::milliseconds timeout) {
 // it, then applies the standby's answer to the same period - the same
 // command, so the run still equals `qcar simulate` bit for bit.
 TEST(Failover, LockstepHotStandbyReplacesASigkilledPrimaryBitForBit) {
-  TempDir dir;
+  TempDir dir("qcar_failover_test_");
   const std::string sc = dir / "failover.toml";
   // Killed 1.5 s after the start: both controllers have been discovered by then, even on a loaded machine.
   std::ofstream(sc) << "[run]\nduration = 40\n[road]\nprofile = \"iso:D:100:3\"\n"
@@ -115,7 +98,7 @@ TEST(Failover, LockstepHotStandbyReplacesASigkilledPrimaryBitForBit) {
 // period; `qcar run` exits non-zero with that message first and says
 // "killed by SIGKILL", not an exit code.
 TEST(Failover, LockstepWithNoControllerLeftNamesTheDeadProcess) {
-  TempDir dir;
+  TempDir dir("qcar_failover_test_");
   const std::string sc = dir / "dead.toml";
   // Killed 2 s after the start (discovery can take a second here), in the middle of a 120 s run.
   std::ofstream(sc) << "[run]\nduration = 120\n[road]\nprofile = \"iso:D:100:3\"\n"
@@ -146,7 +129,7 @@ TEST(Failover, LockstepWithNoControllerLeftNamesTheDeadProcess) {
 // least every 100 ms, in complete rows, so a SIGKILL 150 ms after period K
 // was reported leaves every period up to K in signals.csv.partial.
 TEST(Failover, SigkilledPlantLeavesEveryPeriodUpToItsLast100ms) {
-  TempDir dir;
+  TempDir dir("qcar_failover_test_");
   const int domain = qi::private_domain(151);
   const std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE,
                                            "--timing", "realtime"};

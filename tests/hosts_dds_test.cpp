@@ -39,33 +39,11 @@ namespace qh = qcar::hosts;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
-
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("qcar_hosts_test_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
 
 std::string ip_path() {
   for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"})
@@ -295,7 +273,7 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
 
 // Baseline for the figures: the same run with no fault.
 TEST(HostsLockstep, NoFaultEqualsSimulate) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   const auto r = lockstep_run(dir, 1.2, [](qh::Network&, Net&) {});
   std::cout << fmt::format("[ figure ] lockstep across hosts, no fault: {:.0f} steps/s ({} periods)\n", r.steps_per_s,
                            r.periods);
@@ -305,7 +283,7 @@ TEST(HostsLockstep, NoFaultEqualsSimulate) {
 // 20 % random loss on every path of the loop and on the recorder's link (of
 // the data: Net::data_ports()).
 TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   std::vector<qh::Fault> f;
   const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net& n) {
     f.push_back(net.loss("plant", "controller", 0.20, n.data_ports()));
@@ -320,7 +298,7 @@ TEST(HostsLockstep, Under20PercentLossEqualsSimulateAndRecordsEveryPeriod) {
 // 5 % random loss plant <-> controller and bursts (60 ms dropped every 300 ms)
 // plant <-> road.
 TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   std::vector<qh::Fault> f;
   const auto r = lockstep_run(dir, 1.2, [&](qh::Network& net, Net& n) {
     f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
@@ -339,7 +317,7 @@ TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
 // and plant <-> controller keeps the run long enough for both faults to fall inside it. The run
 // equals the in-process one, and the recording holds every period.
 TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   std::vector<qh::Fault> f;
   bool running_at_down = false, running_at_cut = false;
   const auto r = lockstep_run(
@@ -372,7 +350,7 @@ TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
 // controller again once the partition heals; the recorder, behind a 20 %
 // lossy link, counts its losses per topic.
 TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   Net n(dir, {"road", "controller", "plant", "recorder"});
   const auto rt = std::vector<std::string>{"--timing", "realtime"};
   const auto rec_log = dir / "recorder.log";
@@ -483,7 +461,7 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
 // processes seen inside their namespaces while it runs, the run equal to
 // the in-process one.
 TEST(HostsRun, DefaultScenarioEveryProcessOnItsOwnHost) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   const auto why = qh::unavailable_reason();
   ASSERT_TRUE(why.empty()) << "test hosts cannot be made on this machine: " << why;
   std::map<std::string, bool> seen;
@@ -539,20 +517,20 @@ void discovery_run(TempDir& dir, const std::string& mode) {
 
 // Multicast dropped in every host; discovery by the initial-peers list.
 TEST(HostsRun, DiscoveryByInitialPeersWithMulticastBlocked) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   discovery_run(dir, "peers");
 }
 
 // Multicast dropped in every host; discovery by fast-discovery-server.
 TEST(HostsRun, DiscoveryByServerWithMulticastBlocked) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   discovery_run(dir, "server");
 }
 
 // The control for both: with multicast blocked and multicast discovery, the
 // processes never find each other (the block is real for Fast DDS).
 TEST(HostsRun, MulticastBlockedWithoutPeersOrServerFindsNobody) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   Net n(dir, {"road", "controller", "plant"});
   auto block = n.net->block_multicast();
   qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"});
@@ -565,7 +543,7 @@ TEST(HostsRun, MulticastBlockedWithoutPeersOrServerFindsNobody) {
 
 // qcar run SIGKILLed mid-run: its janitor removes every host.
 TEST(HostsRun, KilledQcarRunLeavesNoHosts) {
-  TempDir dir;
+  TempDir dir("qcar_hosts_test_");
   const auto why = qh::unavailable_reason();
   ASSERT_TRUE(why.empty()) << "test hosts cannot be made on this machine: " << why;
   qi::Process p(bin("qcar"), {"run", "--hosts", "netns", "--out", dir / "out"}, dir / "run.log");

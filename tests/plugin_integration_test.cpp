@@ -28,47 +28,13 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
 
 const std::string kHook = std::string(QCAR_LAW_DIR) + "/qcar_law_hook.so";
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("qcar_plugin_test_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> common(int domain) {
-  return {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE};
-}
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-int wait_ok(qi::Process& p, std::chrono::milliseconds timeout) {
-  auto c = p.wait(timeout);
-  if (!c) {
-    ADD_FAILURE() << p.name() << " did not exit within " << timeout.count() << " ms";
-    return p.stop();
-  }
-  return *c;
-}
-
 /// Every column both have, sample by sample, as exact doubles.
 void expect_same_signals(const qcar::sim::ClosedLoopResult& ref, const qcar::recorder::MeasuredData& d,
                          const std::string& what) {
@@ -101,7 +67,7 @@ void expect_same_signals(const qcar::sim::ClosedLoopResult& ref, const qcar::rec
 // `qcar run` in lockstep, gives the very signals of the in-process run and
 // of `qcar simulate --controller plugin:...`.
 TEST(PluginLockstep, QcarRunWithThePluginEqualsQcarSimulateBitForBit) {
-  TempDir dir;
+  TempDir dir("qcar_plugin_test_");
   std::ofstream(dir / "hook.toml") << "c_sky = 3000.0\nc_gnd = 400.0\n";
   std::ofstream(dir / "run.toml") << "[run]\nmode = \"active\"\ntiming = \"lockstep\"\nduration = 1.6\n"
                                   << "[road]\nprofile = \"step\"\n"
@@ -136,7 +102,7 @@ TEST(PluginLockstep, QcarRunWithThePluginEqualsQcarSimulateBitForBit) {
 
 // A plugin that does not load is bad input for every process that takes a law.
 TEST(PluginLockstep, ABrokenPluginIsRefusedByEveryEntryPointNamingTheFile) {
-  TempDir dir;
+  TempDir dir("qcar_plugin_test_");
   const std::string missing = dir / "no_such_law.so";
   for (const auto& args : std::vector<std::vector<std::string>>{
            {"simulate", "--controller", "plugin:" + missing, "--duration", "0.1"},
@@ -160,7 +126,7 @@ TEST(PluginLockstep, ABrokenPluginIsRefusedByEveryEntryPointNamingTheFile) {
 // the wall clock, so the hand-overs happen whatever the machine's speed (20 s
 // simulated: at 12000 periods/s the plugin's ~0.5 s start-up falls inside the run).
 TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) {
-  TempDir dir;
+  TempDir dir("qcar_plugin_test_");
   const int domain = qi::private_domain(17);
   std::ofstream(dir / "hook.toml") << "c_sky = 3000.0\nc_gnd = 0.0\n";
   qi::load_profiles(QCAR_PROFILES_FILE);

@@ -28,28 +28,11 @@ namespace fs = std::filesystem;
 namespace mc = qcar::recorder::mcap;
 using namespace std::chrono_literals;
 
+#include "support.h"
+
+using namespace qcar::test;
+
 namespace {
-
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("qcar_rec_test_" + std::to_string(getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(path);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
 
 int run(const std::vector<std::string>& args, const std::string& log, std::chrono::seconds timeout) {
   qi::Process p(bin("qcar"), args, log);
@@ -89,7 +72,7 @@ struct CpuLoad {
 // ends by itself with every period run (before the fix, the plant waited for
 // road sample 0 until it timed out in 7 of 11 tries).
 TEST(RecordedRuns, RealtimeRecordingNeverHangs) {
-  TempDir dir;
+  TempDir dir("qcar_rec_test_");
   CpuLoad load;
   const auto t0 = std::chrono::steady_clock::now();
   int missing_road = 0;
@@ -123,7 +106,7 @@ TEST(RecordedRuns, RealtimeRecordingNeverHangs) {
 // MCAP and the export say what ran; `qcar record info` shows per-topic
 // counts, losses and simulated time.
 TEST(RecordedRuns, LockstepExportResimulatesExactly) {
-  TempDir dir;
+  TempDir dir("qcar_rec_test_");
   const std::string file = dir / "run.mcap";
   // An ISO road moves from t = 0 (the step road is flat for its first second).
   ASSERT_EQ(run({"run", "--duration", "1", "--road", "iso:D:100:7", "--record", file, "--out", dir / "out", "--quiet", "--json",
@@ -195,7 +178,7 @@ TEST(RecordedRuns, LockstepExportResimulatesExactly) {
 // Items 4 and 5: a partial parameter file (one key) is an overlay on the
 // reference set; the run says which file, its hash and the value it changed.
 TEST(RecordedRuns, PartialParameterFileAndItsProvenance) {
-  TempDir dir;
+  TempDir dir("qcar_rec_test_");
   std::ofstream(dir / "heavier.toml") << "[passive]\nbody_mass = 260.0\n";
   ASSERT_EQ(run({"run", "--duration", "0.3", "--params", dir / "heavier.toml", "--mode", "passive", "--out",
                  dir / "out", "--quiet", "--domain", std::to_string(qi::private_domain(251)), "--profiles",

@@ -425,7 +425,7 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
                 common(domain, "controller-1") + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 file("a.log"));
   qi::Process plant(bin("qcar-plant"),
-                    common(domain, "plant") + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "9",
+                    common(domain, "plant") + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "14",
                                                                        "--out", file("sig.csv"), "--fallback-after",
                                                                        "0.5"},
                     file("plant.log"));
@@ -436,7 +436,7 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   // B's secured discovery (authentication handshakes with every participant)
   // takes longer than an unsecured one on a loaded machine: kill it once it drives.
   EXPECT_TRUE(eventually([&] { return slurp(file("plant.log")).find("following controller 2") != std::string::npos; },
-                         5s))
+                         10s))
       << slurp(file("plant.log"));
   std::this_thread::sleep_for(500ms);
   b.signal(SIGKILL);

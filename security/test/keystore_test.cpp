@@ -127,7 +127,8 @@ TEST_F(Keystore, PermissionsFollowTheRoleWithDefaultDeny) {
     EXPECT_NE(sub.find(t), std::string::npos) << t;
   const auto plant = role_rules(Role::Plant);
   EXPECT_EQ(plant.publish, (std::vector<std::string>{"qcar/measurement", "qcar/state", "qcar/status", "qcar/progress"}));
-  EXPECT_EQ(plant.subscribe, (std::vector<std::string>{"qcar/road", "qcar/command"}));
+  // qcar/status too: the plant names a dead controller by its process name.
+  EXPECT_EQ(plant.subscribe, (std::vector<std::string>{"qcar/road", "qcar/command", "qcar/status"}));
   const auto ctl = role_rules(Role::Controller);
   EXPECT_EQ(ctl.publish, (std::vector<std::string>{"qcar/command", "qcar/status"}));
 }
