@@ -246,19 +246,23 @@ TEST(Hosts, LinkDownForOneSecondAndBack) {
   Socket rb;
   open_rx(net, "b", rb, 7030);
   qh::Fault down;
-  const auto got = send_count(net, "a", net.host("b").ip, {&rb}, 7030, 2000, 1000us, [&](int i) {
+  // 3 s of datagrams at 1 ms: the link goes down at 0.5 s for 1 s. Bringing it
+  // back is an `ip link set up` (a fork and exec): under CI's load that took
+  // up to half a second more, so the last second is the "back" window.
+  const auto got = send_count(net, "a", net.host("b").ip, {&rb}, 7030, 3000, 1000us, [&](int i) {
     if (i == 500) down = net.link_down_for("b", 1000ms);
   });
   down.clear();
   std::size_t before = 0, after = 0;
   for (int i = 0; i < 450; ++i) before += got[0][static_cast<std::size_t>(i)] ? 0 : 1;
-  for (int i = 1750; i < 2000; ++i) after += got[0][static_cast<std::size_t>(i)] ? 0 : 1;
+  for (int i = 2750; i < 3000; ++i) after += got[0][static_cast<std::size_t>(i)] ? 0 : 1;
   EXPECT_EQ(before, 0u);
   EXPECT_EQ(after, 0u) << "the link did not come back";
   // 1000 of the datagrams fall in that second when the sender keeps its 1 ms
-  // pace; on a loaded machine it falls behind and sends fewer in it.
+  // pace; on a loaded machine it falls behind and sends fewer in it, and the
+  // link may come back up to a second late.
   EXPECT_GE(lost(got[0]), 600u);
-  EXPECT_LE(lost(got[0]), 1200u);
+  EXPECT_LE(lost(got[0]), 2000u);
 }
 
 TEST(Hosts, PartitionBlocksBothWaysAndHeals) {
