@@ -54,7 +54,9 @@ TEST(Failover, LockstepHotStandbyReplacesASigkilledPrimaryBitForBit) {
   TempDir dir("qcar_failover_test_");
   const std::string sc = dir / "failover.toml";
   // Killed 1.5 s after the start: both controllers have been discovered by then, even on a loaded machine.
-  std::ofstream(sc) << "[run]\nduration = 40\n[road]\nprofile = \"iso:D:100:3\"\n"
+  // Over UDP: a SIGKILLed participant's shared-memory port can cut a live
+  // peer's data path in Fast DDS 2.9 (docs/dds.md, "SIGKILL and shared memory").
+  std::ofstream(sc) << "[run]\nduration = 40\ntransport = \"udp\"\n[road]\nprofile = \"iso:D:100:3\"\n"
                        "[[controller]]\nlaw = \"pa\"\nstrength = 20\nkill = 1.5\n"
                        "[[controller]]\nlaw = \"pa\"\nstrength = 10\n";
   qi::Process run(bin("qcar"), {"run", sc, "--out", dir / "out", "--profiles", QCAR_PROFILES_FILE}, dir / "run.log");

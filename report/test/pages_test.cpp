@@ -148,11 +148,13 @@ struct FailoverRun {
   std::string error;
   FailoverRun() {
     fs::create_directories(dir);
-    // Lockstep is not paced (about 5000 periods/s here): 30 s of run time outlast the kill at 2.5 s wall.
-    std::ofstream(dir / "failover.toml") << "[run]\nname = \"failover\"\nmode = \"active\"\ntiming = \"lockstep\"\n"
+    // Lockstep is not paced (about 5000 periods/s here): 30 s of run time outlast the kill at 1.5 s wall.
+    // Over UDP: a SIGKILLed participant's shared-memory port can cut a live
+    // peer's data path in Fast DDS 2.9 (docs/dds.md, "SIGKILL and shared memory").
+    std::ofstream(dir / "failover.toml") << "[run]\nname = \"failover\"\nmode = \"active\"\ntiming = \"lockstep\"\ntransport = \"udp\"\n"
                                             "duration = 30.0\n[road]\nprofile = \"step\"\n"
                                             "[record]\nfile = \"run.mcap\"\n"
-                                            "[[controller]]\nlaw = \"pa\"\nstrength = 20\nkill = 2.5\n"
+                                            "[[controller]]\nlaw = \"pa\"\nstrength = 20\nkill = 1.5\n"
                                             "[[controller]]\nlaw = \"pa\"\nstrength = 10\n";
     qi::Process run(bin("qcar"),
                     {"run", (dir / "failover.toml").string(), "--out", (dir / "out").string(), "--domain",
