@@ -143,12 +143,8 @@ TEST(Bridge, LinkFaultsAreCountedAndTheWatchdogTripsAndRecovers) {
   ASSERT_FALSE(port.empty()) << slurp(dir / "emu.log");
   qcar::bridge::RelayFaults clean;
   qcar::bridge::FaultRelay relay(0, "127.0.0.1:" + port, clean, clean);
-  const std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE,
-                                           "--timing", "realtime"};
-  auto with = [&](std::vector<std::string> a) {
-    a.insert(a.begin(), common.begin(), common.end());
-    return a;
-  };
+  const auto rt = common(domain) + std::vector<std::string>{"--timing", "realtime"};
+  auto with = [&](const std::vector<std::string>& a) { return rt + a; };
   qi::load_profiles(QCAR_PROFILES_FILE);
   qi::Participant watcher(domain, qi::Transport::Shm, "bridge_test");
   auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");

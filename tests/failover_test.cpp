@@ -133,12 +133,8 @@ TEST(Failover, LockstepWithNoControllerLeftNamesTheDeadProcess) {
 TEST(Failover, SigkilledPlantLeavesEveryPeriodUpToItsLast100ms) {
   TempDir dir("qcar_failover_test_");
   const int domain = qi::private_domain(151);
-  const std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", QCAR_PROFILES_FILE,
-                                           "--timing", "realtime"};
-  auto with = [&](std::vector<std::string> a) {
-    a.insert(a.begin(), common.begin(), common.end());
-    return a;
-  };
+  const auto rt = common(domain) + std::vector<std::string>{"--timing", "realtime"};
+  auto with = [&](const std::vector<std::string>& a) { return rt + a; };
   qi::load_profiles(QCAR_PROFILES_FILE);
   qi::Participant watcher(domain, qi::Transport::Shm, "signals_test");
   auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
