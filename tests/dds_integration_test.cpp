@@ -737,12 +737,12 @@ TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
 // fast this machine is (the benchmark is `qcar latency` itself).
 TEST(Latency, JsonHasEveryFigureInBothModes) {
   TempDir dir("qcar_dds_test_");
-  for (const std::string rate : {"0", "500"}) {
-    SCOPED_TRACE("--rate " + rate);
-    const std::string out = dir / ("latency_" + rate + ".json");
+  for (const std::string timing : {"lockstep", "realtime_reliable"}) {
+    SCOPED_TRACE("--timing " + timing);
+    const std::string out = dir / ("latency_" + timing + ".json");
     qi::Process p(bin("qcar"),
-                  {"latency", "--rate", rate, "--samples", "300", "--reliability", "reliable", "--json", "--profiles",
-                   QCAR_PROFILES_FILE, "--raw", dir / ("raw_" + rate + ".csv")},
+                  {"latency", "--timing", timing, "--rate", "500", "--samples", "300", "--json", "--profiles",
+                   QCAR_PROFILES_FILE, "--raw", dir / ("raw_" + timing + ".csv")},
                   out);
     ASSERT_EQ(wait_ok(p, 100s), 0) << slurp(out);
     // The log holds stdout and stderr: the JSON object runs from the first "{" line to the last "}" line.
@@ -769,7 +769,7 @@ TEST(Latency, JsonHasEveryFigureInBothModes) {
     const auto& legs = j.at("loop").at("legs_us");
     EXPECT_GE(j["loop"]["rtt_us"]["max"].get<double>(),
               legs["plant_to_controller"]["min"].get<double>() + legs["controller_to_plant"]["min"].get<double>());
-    if (rate == "0") {
+    if (timing == "lockstep") {
       EXPECT_GT(j.at("loop").at("steps_per_s").get<double>(), 0.0);
       EXPECT_GE(j["loop"]["step_us"]["p50"].get<double>(), j["loop"]["rtt_us"]["min"].get<double>());
       EXPECT_GT(j.at("ratios").at("step_over_ping_pong_p50").get<double>(), 0.0);
@@ -781,7 +781,7 @@ TEST(Latency, JsonHasEveryFigureInBothModes) {
                 j.at("ping_pong").at("deadline_misses").get<std::size_t>());
     }
     // --raw exports every sample of the three measurements.
-    const std::string raw = slurp(dir / ("raw_" + rate + ".csv"));
+    const std::string raw = slurp(dir / ("raw_" + timing + ".csv"));
     for (const char* kind : {"\nloop,", "\nping_pong,", "\nudp_floor,"}) EXPECT_NE(raw.find(kind), std::string::npos) << kind;
   }
 }

@@ -100,23 +100,25 @@ TEST(RecordedRuns, RealtimeRecordingNeverHangs) {
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), missing_road);
 }
 
-// Items 2, 4 and 5: a nominal lockstep recording, exported, has one row per
-// period with the ua applied over it; re-simulated open loop from the
-// export it equals the plant's own signals.csv to 1e-9 m. The summary, the
+// Items 2, 3, 4 and 5: a nominal lockstep recording, exported, has one row
+// per period with the ua applied over it; re-simulated open loop from the
+// export it equals the plant's own signals.csv to 1e-9 m; `qcar diagnose`
+// on the recording and on signals.csv finds nothing missing and says the
+// data carry no measurement noise. The summary, the
 // MCAP and the export say what ran; `qcar record info` shows per-topic
 // counts, losses and simulated time.
 TEST(RecordedRuns, LockstepExportResimulatesExactly) {
   TempDir dir("qcar_rec_test_");
   const std::string file = dir / "run.mcap";
   // An ISO road moves from t = 0 (the step road is flat for its first second).
-  ASSERT_EQ(run({"run", "--duration", "1", "--road", "iso:D:100:7", "--record", file, "--out", dir / "out", "--quiet", "--json",
+  ASSERT_EQ(run({"run", "--duration", "2", "--road", "iso:D:100:7", "--record", file, "--out", dir / "out", "--quiet", "--json",
                  dir / "summary-copy.json", "--domain", std::to_string(qi::private_domain(241)), "--profiles",
                  QCAR_PROFILES_FILE},
                 dir / "run.log", 90s),
             0)
       << slurp(dir / "run.log");
   const auto sig = qcar::recorder::read_measured_csv(dir / "out/signals.csv");
-  ASSERT_EQ(sig.rows(), 1001u);
+  ASSERT_EQ(sig.rows(), 2001u);
   ASSERT_EQ(run({"record", "export", file, "--out", dir / "export.csv"}, dir / "export.log", 30s), 0)
       << slurp(dir / "export.log");
   const auto exp = qcar::recorder::read_measured_csv(dir / "export.csv");
@@ -168,11 +170,26 @@ TEST(RecordedRuns, LockstepExportResimulatesExactly) {
     if (ch["topic"] != "qcar/measurement") continue;
     saw_measurement = true;
     EXPECT_EQ(ch["sim_time_first_s"].get<double>(), 0.0);
-    EXPECT_DOUBLE_EQ(ch["sim_time_last_s"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(ch["sim_time_last_s"].get<double>(), 2.0);
     EXPECT_EQ(ch["losses"]["lost"].get<int>(), 0);
-    EXPECT_GE(ch["messages"].get<int>(), 1001);
+    EXPECT_GE(ch["messages"].get<int>(), 2001);
   }
   EXPECT_TRUE(saw_measurement) << info.dump(2);
+
+  // Diagnosing one's own recording: the recording's parameter set is the
+  // baseline, the road velocity comes with the data, nothing is missing.
+  for (const std::string& data : {file, std::string(dir / "out/signals.csv")}) {
+    SCOPED_TRACE(data);
+    const std::string json = data + ".diagnose.json";
+    ASSERT_EQ(run({"diagnose", data, "--json", json, "--quiet"}, dir / "diagnose.log", 90s), 0)
+        << slurp(dir / "diagnose.log");
+    const auto d = nlohmann::json::parse(slurp(json));
+    EXPECT_EQ(d["verdict"].get<std::string>(), "nothing_missing") << d.dump(2);
+    EXPECT_TRUE(d["noise_free"].get<bool>());
+    EXPECT_TRUE(d["causes"].empty()) << d["causes"].dump(2);
+    EXPECT_NE(slurp(dir / "diagnose.log").find("carry no measurement noise"), std::string::npos)
+        << slurp(dir / "diagnose.log");
+  }
 }
 
 // Items 4 and 5: a partial parameter file (one key) is an overlay on the

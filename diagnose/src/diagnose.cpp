@@ -97,6 +97,13 @@ std::vector<double> fourth_order_slopes(const std::vector<double>& t, const std:
   return d;
 }
 
+// One-sided (backward) difference slopes: a first-order reconstruction.
+std::vector<double> backward_slopes(const std::vector<double>& t, const std::vector<double>& y) {
+  std::vector<double> d = hermite_slopes(t, y);
+  for (std::size_t i = 1; i < y.size(); ++i) d[i] = (y[i] - y[i - 1]) / (t[i] - t[i - 1]);
+  return d;
+}
+
 struct Context {
   const recorder::MeasuredData* m;
   ReplayInput input;
@@ -489,12 +496,21 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     // tolerance, not the coarser fitting one.
     // The re-simulation's precision has a second part: the inputs between
     // samples are reconstructed (Hermite with centred-difference slopes),
-    // not known. Its size is the change of the output under an equally
-    // valid reconstruction (fourth-order slopes); twice that is the floor.
+    // not known. Its size is the change of the output under other valid
+    // reconstructions: fourth-order slopes (what a smooth input allows) and
+    // one-sided first-order ones (what a rough input, an ISO road whose
+    // slope is itself noise-driven, allows: there the higher order gains
+    // nothing). Twice the larger change is the floor. A road velocity the
+    // data carry (a vr column) leaves only the command's part.
     ReplayInput alt = cx.input;
-    alt.dxr = fourth_order_slopes(alt.t, alt.xr);
+    if (!alt.dxr_given) alt.dxr = fourth_order_slopes(alt.t, alt.xr);
     if (mode == plant::Mode::Active && !alt.hold_ua) alt.dua = fourth_order_slopes(alt.t, alt.ua);
     const Trace ta = replay(baseline, alt);
+    ++cx.sims;
+    ReplayInput alt1 = cx.input;
+    if (!alt1.dxr_given) alt1.dxr = backward_slopes(alt1.t, alt1.xr);
+    if (mode == plant::Mode::Active && !alt1.hold_ua) alt1.dua = backward_slopes(alt1.t, alt1.ua);
+    const Trace ta1 = replay(baseline, alt1);
     ++cx.sims;
     const double rtol = baseline.simulation.rtol;
     // The integrator's absolute tolerance of each channel's state.
@@ -515,8 +531,9 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     };
     for (std::size_t c = 0; c < res.channels.size(); ++c) {
       const auto d = residual(ta.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
+      const auto d1 = residual(ta1.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
       const double num = std::max({kNumericalFactor * rtol * scale[c], kNumericalFactor * channel_atol(res.channels[c]),
-                                   2.0 * rms(d)});
+                                   2.0 * rms(d), 2.0 * rms(d1)});
       cx.data.sigma[c] = std::max({cx.data.sigma[c], num, 1e-300});
     }
     cx.opt.fit.rtol = 0;
@@ -535,8 +552,12 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
     ReplayInput noisy = cx.input;
     std::mt19937_64 gen(20240611);
     std::normal_distribution<double> e(0.0, s_xr);
-    for (auto& v : noisy.xr) v += e(gen);
-    noisy.dxr = hermite_slopes(noisy.t, noisy.xr);
+    std::vector<double> dx(noisy.xr.size());
+    for (auto& v : dx) v = e(gen);
+    for (std::size_t i = 0; i < dx.size(); ++i) noisy.xr[i] += dx[i];
+    // The same reconstruction as the baseline's, of noisier samples (slopes are linear in the samples).
+    const auto d_slopes = hermite_slopes(noisy.t, dx);
+    for (std::size_t i = 0; i < dx.size(); ++i) noisy.dxr[i] += d_slopes[i];
     const Trace tn = replay(baseline, noisy);
     ++cx.sims;
     std::normal_distribution<double> unit(0.0, 1.0);

@@ -55,7 +55,10 @@ ReplayInput make_replay_input(const recorder::MeasuredData& m, plant::Mode mode)
   in.mode = mode;
   in.t = m.col("t");
   in.xr = m.col("xr");
-  in.dxr = plant::centred_slopes(in.t, in.xr);
+  // The road's own velocity when the data carry it (qcar record export writes
+  // it), as qcar simulate --inputs interpolates; centred differences otherwise.
+  in.dxr_given = m.has("vr");
+  in.dxr = in.dxr_given ? m.col("vr") : plant::centred_slopes(in.t, in.xr);
   if (mode == plant::Mode::Active) {
     if (!m.has("ua"))
       throw recorder::FormatError(fmt::format("{}: mode active needs a 'ua' column", m.origin));

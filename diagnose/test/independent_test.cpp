@@ -44,6 +44,7 @@ struct Noise {
   double sigma = 2e-5;  // [m] on xr, xb, xw
   double ar1 = 0;       // coloured: e_k = ar1 e_{k-1} + w_k (stationary std sigma)
   double drift = 0;     // [m] linear drift of xb and xw over the record
+  bool quantise = true; // to 1 um, as a transducer's resolution (off: noise-free data)
 };
 
 struct Record {
@@ -184,7 +185,7 @@ recorder::MeasuredData simulate(const Record& rec) {
     return e;
   };
   auto exr = noise_series(false), exb = noise_series(true), exw = noise_series(true);
-  auto q = [](double v) { return 1e-6 * std::round(v / 1e-6); };
+  auto q = [&](double v) { return rec.noise.quantise ? 1e-6 * std::round(v / 1e-6) : v; };
   recorder::MeasuredData m;
   m.metadata["format"] = "qcar-measured/1";
   m.metadata["mode"] = "passive";
@@ -246,6 +247,26 @@ TEST(IndependentRig, CleanWhiteNoiseIsNothingMissing) {
     EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
     EXPECT_TRUE(res.causes.empty()) << names(res);
     for (const auto& c : res.baseline) EXPECT_GT(c.whiteness.p_value, 1e-3) << to_string(c.channel);
+  }
+}
+
+// Issue 16 item 3: noise-free data from another simulator (a fixed-step RK4
+// at 20 kHz, no road velocity column: the input between samples must be
+// reconstructed) - recognised as noise-free, nothing missing, no cause; at
+// 500 Hz with bumps the reconstruction error is largest.
+TEST(IndependentRig, NoiseFreeIsNothingMissing) {
+  for (const double rate : {500.0, 1000.0}) {
+    Record r;
+    r.seed = 8;
+    r.rate = rate;
+    r.duration = 3.0;
+    r.noise.sigma = 0;
+    r.noise.quantise = false;
+    r.bump = rate < 1000 ? 0.01 : 0.0;
+    const auto res = diagnose(r);
+    EXPECT_TRUE(res.noise_free) << rate << " Hz: " << res.summary;
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << rate << " Hz: " << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
   }
 }
 

@@ -247,6 +247,7 @@ void Loop::tick(double now) {
 void Loop::decide(double now) {
   rec_.k = k_;
   rec_.sensors = m_;
+  rec_.vr = r0_.vr;
   rec_.decision = arb_.decide(now, port_.live_controllers());
   rec_.answer = rec_.decision.on_time ? *arb_.best() : Answer{};
   rec_.sent = sent_;

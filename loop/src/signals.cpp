@@ -12,7 +12,7 @@
 namespace qcar::loop {
 
 recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant::Mode mode, double control_rate,
-                                   const std::string& controller, const std::string& source) {
+                                   const std::string& controller, const std::string& source, bool road_velocity) {
   recorder::MeasuredData d;
   const bool active = mode == plant::Mode::Active;
   d.metadata["format"] = "qcar-measured/1";
@@ -24,12 +24,14 @@ recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant
   d.mode = plant::to_string(mode);
   d.input_hold = active ? recorder::InputHold::Zoh : recorder::InputHold::Smooth;
   d.columns = {"t", "xr", "xb", "xw", "ab"};
+  if (road_velocity) d.columns.insert(d.columns.begin() + 2, "vr");
   if (active) d.columns.insert(d.columns.end(), {"ua", "fhyd", "p1", "p2", "xs"});
   for (const auto& c : d.columns) d.data[c].reserve(samples.size());
   for (const auto& s : samples) {
     const auto& z = s.sensors;
     d.data["t"].push_back(z.t);
     d.data["xr"].push_back(z.xr);
+    if (road_velocity) d.data["vr"].push_back(s.vr);
     d.data["xb"].push_back(z.xb);
     d.data["xw"].push_back(z.xw);
     d.data["ab"].push_back(z.ab);
@@ -45,11 +47,12 @@ recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant
 }
 
 SignalsStream::SignalsStream(const std::string& path, plant::Mode mode, double control_rate,
-                             const std::string& controller, const std::string& source,
+                             const std::string& controller, const std::string& source, bool road_velocity,
                              std::chrono::milliseconds flush_every)
-    : path_(path), partial_(path + ".partial"), active_(mode == plant::Mode::Active), every_(flush_every) {
+    : path_(path), partial_(path + ".partial"), active_(mode == plant::Mode::Active), vr_(road_velocity),
+      every_(flush_every) {
   // The header exactly as the format writes it: the same metadata and columns, no rows.
-  auto d = to_measured({}, mode, control_rate, controller, source);
+  auto d = to_measured({}, mode, control_rate, controller, source, road_velocity);
   for (const char* c : {"vb", "vw", "cmd_seq", "controller", "on_time", "fallback"}) {
     d.columns.push_back(c);
     d.data[c];
@@ -75,6 +78,7 @@ void SignalsStream::append(const PeriodRecord& r) {
   std::size_t n = 0;
   v[n++] = z.t;
   v[n++] = z.xr;
+  if (vr_) v[n++] = r.vr;
   v[n++] = z.xb;
   v[n++] = z.xw;
   v[n++] = z.ab;

@@ -40,6 +40,7 @@ inline void take_node_options(const idl::NodeOptions& c, PlantOptions& o, const 
   o.domain = c.domain;
   o.rig = c.rig;
   o.name = c.name;
+  o.quiet = c.quiet;
   o.timing = c.timing_mode();
   o.transport = c.transport_mode();
   o.duration = duration > 0 ? duration : o.params.step_road.duration;

@@ -311,7 +311,18 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
                    static_cast<unsigned long long>(r.k));
     rig_null_said = rig_null;
     set_state(d.fallback || rig_null ? msg::ProcessState::FALLBACK : msg::ProcessState::RUNNING);
+    print_progress(r.k + 1);
   }
+  /// About once a second of wall time on stderr (--quiet: never): how far the run is.
+  void print_progress(std::uint64_t periods_done) {
+    if (o.quiet) return;
+    const double w = now_s();
+    if (w < next_progress_s) return;
+    next_progress_s = std::floor(w) + 1.0;
+    std::fprintf(stderr, "%s: progress: %.3f of %.3f s simulated (period %llu), %.0f s wall\n", o.name.c_str(),
+                 static_cast<double>(periods_done) * h, o.duration, static_cast<unsigned long long>(periods_done), w);
+  }
+  double next_progress_s = 1.0;
   bool rig_null_said = false;
   bool link_dark = false;  // bridge: no measurement for fallback_after - the rig's watchdog nulls the valve
   std::uint64_t following = 0;
@@ -562,7 +573,8 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       signals = std::make_unique<loop::SignalsStream>(
           o.out_csv, o.mode, o.params.simulation.control_rate, "dds",
           fmt::format("qcar-{} ({} over DDS, backend {})", o.backend == "bridge" ? "bridge" : "plant",
-                      idl::profile_set(o.timing), o.backend));
+                      idl::profile_set(o.timing), o.backend),
+          /*road_velocity=*/!pusher);  // a rig's xr is its own measurement: the road generator's vr is not its slope
     const auto wall0 = Clock::now();
     publish_status(true);
     try {

@@ -54,6 +54,7 @@ struct PlantOptions {
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)
   std::string name = "plant";
+  bool quiet = false;           ///< no progress line on stderr (about once a second of wall time otherwise)
   std::string backend = "sim";  ///< "sim" | "bridge" (summary, signals source)
 };
 

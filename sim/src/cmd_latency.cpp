@@ -14,13 +14,13 @@
 //    the plant does (--spin).
 //  * udp_floor: a raw UDP socket echo on 127.0.0.1 in a forked child, the
 //    same payload: what the platform costs with no middleware at all.
-// With --rate > 0 (real time) everything is paced at the rate and a
+// In real time (--timing realtime | realtime_reliable) everything is paced at --rate and a
 // period's answer is late ("deadline miss") when it takes longer than half a
 // period (the plant's command budget). The UDP floor then runs during the
 // loop and during the ping-pong, so a miss of either can be matched with a
 // floor miss within two periods (a stall of the machine that no middleware
 // could avoid).
-// With --rate 0 each exchange starts when the previous one ends (lockstep).
+// In lockstep (--timing lockstep) each exchange starts when the previous one ends.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -63,8 +63,13 @@ using Clock = std::chrono::steady_clock;
 struct LatencyOptions {
   std::string transport = "shm";
   std::string hosts = "none";  ///< --hosts none|netns
-  std::string reliability = "best-effort";
-  double rate = 1000;
+  std::string timing = "realtime";  ///< --timing lockstep|realtime|realtime_reliable, as every qcar executable
+  double rate = 1000;                ///< --rate [Hz]: the pace in real time, the control rate in lockstep
+  bool realtime() const { return timing != "lockstep"; }
+  bool reliable() const { return timing != "realtime"; }
+  /// [Hz] the exchanges' pace: 0 = back to back (lockstep).
+  double pace() const { return realtime() ? rate : 0.0; }
+  const char* reliability() const { return reliable() ? "reliable" : "best-effort"; }
   int samples = 5000;
   int payload = 104;  // bytes: the Measurement's CDR body (13 x 8)
   std::string raw;
@@ -348,9 +353,8 @@ double spin_of(const LatencyOptions& o) { return std::max(0.0, o.spin); }
 
 LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& profiles, const fs::path& dir,
                     double control_rate, const RunHosts* hosts = nullptr) {
-  const bool realtime = o.rate > 0;
-  const std::string qos = !realtime ? "lockstep" : o.reliability == "reliable" ? "realtime_reliable" : "realtime";
-  const double rate = realtime ? o.rate : control_rate;
+  const std::string& qos = o.timing;
+  const double rate = o.realtime() ? o.rate : control_rate;
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
                                      "--transport", o.transport, "--rate", fmt::format("{}", rate)};
   auto with = [&](std::vector<std::string> extra, const std::string& identity = {}) {
@@ -398,10 +402,10 @@ void run_latency(const LatencyOptions& o) {
   }
   if (o.samples < 10) throw UsageError("--samples must be >= 10");
   if (o.payload < 16 || o.payload > 65536) throw UsageError("--payload must be in [16, 65536] bytes");
-  const bool realtime = o.rate > 0;
+  const bool realtime = o.realtime();
   const double period = realtime ? 1.0 / o.rate : 0.0;
   const double budget_ns = realtime ? o.budget * period * 1e9 : 0.0;
-  const std::string bench_set = o.reliability == "reliable" ? "bench_reliable" : "bench_best_effort";
+  const std::string bench_set = o.reliable() ? "bench_reliable" : "bench_best_effort";
   std::string profiles = idl::find_profiles_file(o.profiles);
   const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
   const double timeout_s = realtime ? period : 1.0;
@@ -443,7 +447,7 @@ void run_latency(const LatencyOptions& o) {
       idl::Participant p(domain, tr, "qcar-latency");
       // In real time the floor also runs beside the ping-pong, so that the
       // bare middleware's misses can be told from the machine's stalls too.
-      auto ping_pong = [&] { pingpong = dds_ping(p, tr, bench_set, o.samples, o.rate, o.payload, timeout_s, spin); };
+      auto ping_pong = [&] { pingpong = dds_ping(p, tr, bench_set, o.samples, o.pace(), o.payload, timeout_s, spin); };
       if (realtime)
         with_floor_beside(echo, o.rate, o.payload, timeout_s, pp_floor, ping_pong);
       else
@@ -454,7 +458,7 @@ void run_latency(const LatencyOptions& o) {
       with_floor_beside(echo, o.rate, o.payload, timeout_s, floor,
                         [&] { loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate, hosts.get()); });
     } else {
-      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, 1000.0, hosts.get());
+      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate, hosts.get());
     }
   } catch (...) {
     reap();
@@ -489,8 +493,8 @@ void run_latency(const LatencyOptions& o) {
                   static_cast<double>(loop.meas_tx[loop.meas_tx.size() - 2] - loop.meas_tx[1]);
 
   nlohmann::json j;
-  j["config"] = {{"transport", o.transport}, {"hosts", o.hosts}, {"reliability", o.reliability}, {"rate_hz", o.rate},
-                 {"spin_s", spin},
+  j["config"] = {{"transport", o.transport}, {"hosts", o.hosts}, {"timing", o.timing},
+                 {"reliability", o.reliability()}, {"rate_hz", o.rate}, {"spin_s", spin},
                  {"samples", o.samples}, {"payload_bytes", o.payload},
                  {"loop_payload_bytes", "Measurement 112 / ActuatorCommand 56 (fixed types)"}};
   j["loop"]["rtt_us"] = to_json(loop_rtt);
@@ -575,7 +579,7 @@ void run_latency(const LatencyOptions& o) {
     fmt::print("  {:<22} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.1f} {:>9.1f} {:>9.1f}  (n = {})\n", name, s.min, s.p50, s.p90,
                s.p99, s.p999, s.max, s.n);
   };
-  fmt::print("qcar latency: {} {}, {}, payload {} B, {} samples\n", o.transport, o.reliability,
+  fmt::print("qcar latency: {} {}, {}, payload {} B, {} samples\n", o.transport, o.reliability(),
              realtime ? fmt::format("{} Hz", o.rate) : "back to back (lockstep)", o.payload, o.samples);
   fmt::print("  {:<22} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}   [us]\n", "", "min", "p50", "p90", "p99", "p99.9", "max");
   row("loop round trip", loop_rtt);
@@ -621,13 +625,14 @@ void run_security_cost(const LatencyOptions& o) {
   }
   const std::string profiles = idl::find_profiles_file(o.profiles);
   const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
-  const double rate = o.rate > 0 ? o.rate : 1000.0;
+  const double rate = o.rate;
   fs::path dir = fs::temp_directory_path() / fmt::format("qcar-latency-{}", getpid());
   fs::create_directories(dir);
   idl::g_stop = false;
   idl::install_stop_handlers();
   nlohmann::json j;
-  j["config"] = {{"transport", o.transport}, {"reliability", o.reliability}, {"rate_hz", rate},
+  j["config"] = {{"transport", o.transport}, {"realtime_timing", o.realtime() ? o.timing : "realtime"},
+                 {"rate_hz", rate},
                  {"samples", o.samples}, {"keystore", o.secure}};
   struct Row {
     double steps_per_s = 0;
@@ -640,7 +645,7 @@ void run_security_cost(const LatencyOptions& o) {
     if (!secured) lo.secure.clear();
     const std::string key = secured ? "secured" : "unsecured";
     // lockstep: back to back
-    lo.rate = 0;
+    lo.timing = "lockstep";
     const auto ls = run_loop(lo, domain, profiles, dir, 1000.0);
     Row& r = rows[key];
     std::vector<double> steps;
@@ -651,7 +656,7 @@ void run_security_cost(const LatencyOptions& o) {
       r.steps_per_s = static_cast<double>(ls.meas_tx.size() - 3) * 1e9 /
                       static_cast<double>(ls.meas_tx[ls.meas_tx.size() - 2] - ls.meas_tx[1]);
     // real time at the rate
-    lo.rate = rate;
+    lo.timing = o.realtime() ? o.timing : "realtime";
     const auto rt = run_loop(lo, domain, profiles, dir, rate);
     std::vector<double> rtt(rt.rtt.size() > 2 ? rt.rtt.begin() + 1 : rt.rtt.begin(),
                             rt.rtt.size() > 2 ? rt.rtt.end() - 1 : rt.rtt.end());
@@ -671,7 +676,8 @@ void run_security_cost(const LatencyOptions& o) {
     o.json.write(j.dump(2));
     if (o.json.file.empty()) return;
   }
-  fmt::print("qcar latency --secure {}: {} {}, {} samples per loop\n", o.secure, o.transport, o.reliability, o.samples);
+  fmt::print("qcar latency --secure {}: {} {}, {} samples per loop\n", o.secure, o.transport,
+             o.realtime() ? o.timing : "realtime", o.samples);
   fmt::print("  {:<34} {:>12} {:>12} {:>8}\n", "", "unsecured", "secured", "ratio");
   auto line = [](const char* name, double a, double b) {
     fmt::print("  {:<34} {:>12.1f} {:>12.1f} {:>7.2f}x\n", name, a, b, a > 0 ? b / a : 0.0);
@@ -692,9 +698,14 @@ void add_latency_command(CLI::App& app) {
                                  "Loop round trip and legs over DDS vs a bare Fast DDS ping-pong and a raw UDP floor");
   sub->add_option("--transport", o->transport, "shm | udp | datasharing")
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
-  sub->add_option("--reliability", o->reliability, "reliable | best-effort (ping-pong and real-time loop)")
-      ->check(CLI::IsMember({"reliable", "best-effort"}));
-  sub->add_option("--rate", o->rate, "Rate [Hz]; 0 = back to back (the loop in lockstep)")->check(CLI::Range(0.0, 20000.0));
+  sub->add_option("--timing", o->timing,
+                  "Timing mode, as every qcar executable: lockstep (each exchange starts when the previous one ends; "
+                  "reliable) | realtime (paced at --rate, best effort) | realtime_reliable (paced, reliable)")
+      ->check(CLI::IsMember({"lockstep", "realtime", "realtime_reliable"}))
+      ->capture_default_str();
+  sub->add_option("--rate", o->rate, "Control rate [Hz]: the pace in real time, the processes' control rate in lockstep")
+      ->check(CLI::Range(1.0, 20000.0))
+      ->capture_default_str();
   sub->add_option("--samples", o->samples, "Round trips per measurement");
   sub->add_option("--payload", o->payload, "Ping-pong and UDP payload [bytes]");
   sub->add_option("--raw", o->raw, "Write every sample to a CSV file");

@@ -157,12 +157,18 @@ std::string exit_text(int code) {
 }
 
 /// The message of the last "...: error: MESSAGE" line of a child's log (empty if none).
-std::string last_error_line(const std::string& log) {
+/// The last line of `log` that contains `marker` ("" if none).
+std::string last_line_with(const std::string& log, const std::string& marker) {
   std::ifstream f(log);
   std::string found;
   for (std::string l; std::getline(f, l);)
-    if (const auto at = l.find(": error: "); at != std::string::npos) found = l.substr(at + 9);
+    if (l.find(marker) != std::string::npos) found = l;
   return found;
+}
+
+std::string last_error_line(const std::string& log) {
+  const std::string l = last_line_with(log, ": error: ");
+  return l.empty() ? l : l.substr(l.find(": error: ") + 9);
 }
 
 void plant_args_add_link(Child& bridge, const std::string& host_port) {
@@ -488,12 +494,17 @@ void run_scenario(const RunOptions& ro) {
         failure = fmt::format("timed out after {:.0f} s (run.timeout)", timeout);
         break;
       }
-      if (!ro.quiet && watcher && t >= next_progress) {  // about once a second on stderr (--quiet: none)
+      if (!ro.quiet && t >= next_progress) {  // about once a second on stderr (--quiet: none)
         next_progress += 1.0;
-        msg::Progress pg;
-        while (progress_r.take(pg)) plant_period = std::max(plant_period, pg.seq());
-        fmt::print(stderr, "qcar run: progress: {:.3f} of {:.3f} s simulated (period {}), {:.0f} s wall\n",
-                   static_cast<double>(plant_period) / rate, duration, plant_period, t);
+        if (watcher) {
+          msg::Progress pg;
+          while (progress_r.take(pg)) plant_period = std::max(plant_period, pg.seq());
+          fmt::print(stderr, "qcar run: progress: {:.3f} of {:.3f} s simulated (period {}), {:.0f} s wall\n",
+                     static_cast<double>(plant_period) / rate, duration, plant_period, t);
+        } else if (const auto line = last_line_with(plant.log, ": progress: "); !line.empty()) {
+          // Secured: the plant's own progress line (its log), not a reader the access control would refuse.
+          fmt::print(stderr, "qcar run: {}: {}\n", plant.role, line.substr(line.find("progress: ")));
+        }
       }
     }
     // The others end by themselves when the plant says FINISHED; give them a moment.

@@ -38,6 +38,7 @@ std::vector<Channel> compared_channels(const recorder::MeasuredData& measured, p
 struct ReplayInput {
   plant::Mode mode = plant::Mode::Passive;
   bool hold_ua = false;
+  bool dxr_given = false;  ///< dxr is the data's own road velocity (a vr column), not centred differences
   std::vector<double> t, xr, dxr, ua, dua;
 };
 /// Throws recorder::FormatError if `measured` lacks what `mode` needs.

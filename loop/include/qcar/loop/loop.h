@@ -190,6 +190,7 @@ struct PeriodRecord {
   Sample sensors;            ///< measurement k, as sent
   bool has_truth = false;    ///< the backend has a ground truth (the simulation)
   plant::State truth;        ///< ground truth at t_k
+  double vr = 0;             ///< [m/s] the road's velocity at t_k (road sample k's own; its xr is sensors.xr)
   Decision decision;
   Answer answer;             ///< the answer applied (timestamps), if on time
   double sent = 0;           ///< [s] driver clock: measurement k went out

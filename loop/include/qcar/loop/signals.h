@@ -18,15 +18,20 @@ struct LoopSample {
   plant::State state;      ///< ground truth (zero where the backend has none)
   plant::Sensors sensors;  ///< what the controller saw
   double ua = 0;           ///< command k (as applied over [t_k, t_k+1], before the rig's limit)
+  double vr = 0;           ///< [m/s] the road's velocity at t_k (with sensors.xr: the road input exactly)
 };
 
 inline LoopSample to_sample(const PeriodRecord& r) {
-  return {r.has_truth ? r.truth : plant::State{}, r.sensors, r.decision.ua};
+  return {r.has_truth ? r.truth : plant::State{}, r.sensors, r.decision.ua, r.vr};
 }
 
-/// The run's signals in the measured-data format.
+/// The run's signals in the measured-data format. With `road_velocity` the
+/// road's own velocity is a `vr` column: a re-simulation (qcar simulate
+/// --inputs, qcar diagnose) then has the road input exactly, not a
+/// reconstruction from differences. Without it (a rig's measured road,
+/// whose velocity the node does not know) there is none.
 recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant::Mode mode, double control_rate,
-                                   const std::string& controller, const std::string& source);
+                                   const std::string& controller, const std::string& source, bool road_velocity = true);
 
 /// A run's signals written as it runs (issue 11: nothing recorded is lost
 /// when a process dies): the measured-data header, then one complete row per
@@ -38,7 +43,8 @@ recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant
 class SignalsStream {
  public:
   SignalsStream(const std::string& path, plant::Mode mode, double control_rate, const std::string& controller,
-                const std::string& source, std::chrono::milliseconds flush_every = std::chrono::milliseconds(100));
+                const std::string& source, bool road_velocity = true,
+                std::chrono::milliseconds flush_every = std::chrono::milliseconds(100));
   ~SignalsStream();
   SignalsStream(const SignalsStream&) = delete;
   SignalsStream& operator=(const SignalsStream&) = delete;
@@ -53,6 +59,7 @@ class SignalsStream {
   void flush();
   std::string path_, partial_;
   bool active_;
+  bool vr_;  // a vr column (the road's own velocity)
   std::FILE* f_ = nullptr;
   std::string buf_;
   std::size_t rows_ = 0;
