@@ -560,12 +560,14 @@ struct LockstepRun {
               dir / "plant.log") {}
 };
 
-/// A recorder too slow for lockstep: reader history 16 samples, 50 ms
-/// pause after every wake-up (at most ~320 samples/s per topic).
+/// A recorder too slow for lockstep: at most 16 samples per topic per
+/// wake-up, 50 ms pause after every wake-up (at most ~320 samples/s per
+/// topic), a small requested history (raised to the writers' 1024).
 qi::Process slow_recorder(int domain, const TempDir& dir, const std::string& file) {
   return qi::Process(bin("qcar-recorder"),
-                     common(domain) + std::vector<std::string>{"--out", file, "--history", "16", "--batch-us", "50000",
-                                                               "--topics", "qcar/measurement,qcar/state"},
+                     common(domain) + std::vector<std::string>{"--out", file, "--history", "16", "--take-max", "16",
+                                                               "--batch-us", "50000", "--topics",
+                                                               "qcar/measurement,qcar/state"},
                      dir / "recorder.log");
 }
 
@@ -592,13 +594,17 @@ void run_recorded(int domain, const TempDir& dir, qi::Process& rec, double durat
 
 }  // namespace
 
-// Issue 4 item 3, lockstep: a recorder slower than the loop back-pressures
-// it (KEEP_ALL writers wait for its acknowledgements) instead of losing
-// samples: while the plant runs, every measurement and state reaches the
-// file, none lost, and the loop goes at the recorder's pace. (What the
-// plant's writers still hold when it exits - at most their 1024-sample
-// history and what is in flight - is lost: Fast DDS does not wait for
-// acknowledgements when a writer is deleted; the test bounds it.)
+// Issue 4 item 3 and issue 11 item 6, lockstep: a recorder slower than the
+// loop back-pressures it (KEEP_ALL writers wait for its acknowledgements)
+// instead of losing samples: every measurement and state reaches the file,
+// none lost, and the loop goes at the recorder's pace. At its end the plant
+// waits (bounded, reported) until the recorder has acknowledged the last
+// sample. It used to lose a block now and then (2 of 15 runs under load):
+// when the recorder's readers matched the plant's writers after their first
+// samples, Fast DDS sent it the writers' history at once, and the part its
+// 16-sample KEEP_ALL reader refused was lost (a recorder started 0.4 s
+// late lost 1007 of 1024). The recorder now sizes a reliable reader to at
+// least the writer's history, so the replay always fits.
 TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
   TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(181);
@@ -615,12 +621,16 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
   EXPECT_EQ(md.at("qcar/state.seq_gaps"), "0");
   EXPECT_EQ(md.at("qcar/state.dds_sample_lost"), "0");
   const double steps_per_s = sum["steps_per_s"].get<double>();
-  std::printf("slow recorder (<= ~320 samples/s per topic): plant loop %.3f s (%.0f steps/s); recorded %llu "
-              "measurements, %llu states of 3001 periods, none missing before the last %llu\n",
-              sum["wall_s"].get<double>(), steps_per_s, static_cast<unsigned long long>(nm),
-              static_cast<unsigned long long>(ns), static_cast<unsigned long long>(3001 - std::min(nm, ns)));
-  // Held back to about the recorder's pace (unrecorded, this loop runs at thousands of steps/s),
-  EXPECT_LT(steps_per_s, 700.0);
+  std::printf("slow recorder (<= ~320 samples/s per topic): plant loop %.3f s (%.0f steps/s), then %.2f s until "
+              "acknowledged; recorded %llu measurements, %llu states of 3001 periods\n",
+              sum["wall_s"].get<double>(), steps_per_s, sum["drain_s"].get<double>(),
+              static_cast<unsigned long long>(nm), static_cast<unsigned long long>(ns));
+  EXPECT_TRUE(sum["drain_acked"].get<bool>());
+  // Held back to the recorder's pace: at most 2048 samples in flight (the
+  // writer's 1024 unacknowledged, the recorder's 1024 untaken) and at most
+  // 320 taken per second, 3001 periods take at least (3001 - 2048) / 320 =
+  // 2.98 s; unrecorded, this loop takes about 0.4 s.
+  EXPECT_GT(sum["wall_s"].get<double>(), 2.5);
   // and nothing missing: the plant drains its writers' history before it exits.
   EXPECT_EQ(nm, 3001u);
   EXPECT_EQ(ns, 3001u);

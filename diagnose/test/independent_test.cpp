@@ -11,6 +11,8 @@
 //
 // Nothing of qcar's plant, road or generator is used to make the data: only
 // the reference parameter values (the nominal rig) are read from config.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -201,6 +203,153 @@ recorder::MeasuredData simulate(const Record& rec) {
   return m;
 }
 
+// ---- The independent active rig ------------------------------------------
+//
+// The active rig of the paper written out again (eqs. 15-25: servovalve lag,
+// orifice flows switched on the spool direction, chamber pressures with
+// cross-port leakage, actuator force through the inclined linkage), plain
+// velocities instead of qcar's momentum form, the same fixed-step RK4, the
+// command held over each sample (a DAC), and an overlapped spool: no
+// orifice flow while |xs| < x0, after the spool's lag (the electronic dead
+// zone of valve_deadband acts on the voltage before it).
+
+struct ActiveRecord {
+  double rate = 1000, duration = 3.0;
+  std::uint64_t seed = 1;
+  double overlap = 0;     // [m] x0 of the lapped spool (0: critically lapped)
+  double ua_rms = 0.3;    // [V] multisine command
+  double sigma = 2e-5;    // [m] displacement noise; pressures 2e4 Pa, force 5 N
+  double road_rms = 1e-3;
+};
+
+recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
+  const config::Params P = config::reference_params();
+  const auto& ps = P.passive;
+  const auto& ac = P.actuator;
+  const auto& sv = P.servovalve;
+  const double Mb = ps.body_mass, Mw = ps.wheel_mass + (P.model.add_tyre_mass ? ps.tyre_mass : 0.0);
+  const double kt = ps.tyre_stiffness, bt = ps.tyre_damping;
+  const double a0 = ac.angle * M_PI / 180, L = P.model.linkage_length;
+  const double Psa = ac.supply_pressure, Ac = ac.area, V = ac.chamber_volume, be = ac.bulk_modulus;
+  Record road_rec;
+  road_rec.seed = rec.seed;
+  road_rec.road_rms = rec.road_rms;
+  const Road road(road_rec);
+  // The command: tones 0.4-14 Hz, random phases, faded in like the road.
+  std::mt19937_64 g(rec.seed * 131 + 5);
+  std::uniform_real_distribution<double> u01(0, 2 * M_PI);
+  std::vector<double> uf, uphi;
+  for (int i = 0; i < 10; ++i) {
+    uf.push_back(0.4 * std::pow(14.0 / 0.4, i / 9.0));
+    uphi.push_back(u01(g));
+  }
+  auto ua_at = [&](double t) {
+    double s = 0;
+    for (std::size_t i = 0; i < uf.size(); ++i) s += std::sin(2 * M_PI * uf[i] * t + uphi[i]);
+    const double fade = t < 0.5 ? 0.5 * (1 - std::cos(M_PI * t / 0.5)) : 1.0;
+    return fade * rec.ua_rms * std::sqrt(2.0 / static_cast<double>(uf.size())) * s;
+  };
+  auto opening = [&](double xs) {  // the lapped spool's orifice opening: none inside the lap
+    if (rec.overlap <= 0) return xs;
+    return (xs < 0 ? -1.0 : 1.0) * std::max(std::abs(xs) - rec.overlap, 0.0);
+  };
+  auto ssqrt = [](double x) { return x < 0 ? -std::sqrt(-x) : std::sqrt(x); };
+  // State: xs, P1, P2, xb, vb, xw, vw.
+  using S = std::array<double, 7>;
+  auto deriv = [&](double t, double ua, const S& y, S& dy, double* fhyd_out, double* ab_out) {
+    double xr, vr;
+    road.at(t, &xr, &vr);
+    const double volts = std::clamp(sv.da_gain * sv.forward_gain * ua, -sv.voltage_limit, sv.voltage_limit);
+    dy[0] = (sv.spool_gain * volts - y[0]) / sv.time_constant;  // eq. 15
+    const double xe = opening(y[0]);
+    double Q1, Q2;  // eqs. 16-17
+    if (xe >= 0) {
+      Q1 = sv.flow_constant * xe * ssqrt(Psa - y[1]);
+      Q2 = sv.flow_constant * xe * ssqrt(y[2]);
+    } else {
+      Q1 = sv.flow_constant * xe * ssqrt(y[1]);
+      Q2 = sv.flow_constant * xe * ssqrt(Psa - y[2]);
+    }
+    double ca = std::cos(a0);  // the linkage's inclination (eqs. 24-25)
+    if (P.model.delta_alpha_geometry) {
+      const double X = L * std::cos(a0) + (y[3] - y[5]), Y = L * std::sin(a0);
+      ca = X / std::hypot(X, Y);
+    }
+    const double rel = y[4] - y[6];
+    const double qv = (P.model.cos_on_volume_rate ? ca : 1.0) * Ac * rel;
+    const double leak = (y[1] - y[2]) / ac.leakage_resistance;
+    dy[1] = be / V * (Q1 - qv - leak);  // eq. 21
+    dy[2] = be / V * (qv + leak - Q2);  // eq. 22
+    const double fhyd = Ac * (y[1] - y[2]);  // eq. 23
+    const double fs = fhyd * ca - (P.model.cos_on_viscous ? ca : 1.0) * ac.viscous_damping * rel;  // eq. 24
+    dy[3] = y[4];
+    dy[4] = fs / Mb;
+    dy[5] = y[6];
+    dy[6] = (-fs + kt * (xr - y[5]) + bt * (vr - y[6])) / Mw;  // eq. 25
+    if (fhyd_out) *fhyd_out = fhyd;
+    if (ab_out) *ab_out = dy[4];
+  };
+  const int sub = std::max(1, static_cast<int>(std::lround(40000.0 / rec.rate)));
+  const double dt = 1.0 / rec.rate, h = dt / sub;
+  const std::size_t n = static_cast<std::size_t>(std::llround(rec.duration * rec.rate)) + 1;
+  S y{0, 0.5 * Psa, 0.5 * Psa, 0, 0, 0, 0};
+  std::mt19937_64 ng(rec.seed * 7919 + 11);
+  std::normal_distribution<double> unit(0, 1);
+  auto q = [](double v, double lsb) { return lsb * std::round(v / lsb); };
+  recorder::MeasuredData m;
+  m.metadata["format"] = "qcar-measured/1";
+  m.metadata["mode"] = "active";
+  m.metadata["input_hold"] = "zoh";
+  m.mode = "active";
+  m.input_hold = recorder::InputHold::Zoh;
+  m.origin = "independent RK4 active rig";
+  m.columns = {"t", "xr", "xb", "xw", "ua", "fhyd", "p1", "p2"};
+  double t = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double ua = q(ua_at(t), 1e-4);  // what the DAC holds over [t_i, t_i+1]
+    double xr, vr, fhyd;
+    road.at(t, &xr, &vr);
+    S dy;
+    deriv(t, ua, y, dy, &fhyd, nullptr);
+    m.data["t"].push_back(t);
+    m.data["xr"].push_back(q(xr + rec.sigma * unit(ng), 1e-6));
+    m.data["xb"].push_back(q(y[3] + rec.sigma * unit(ng), 1e-6));
+    m.data["xw"].push_back(q(y[5] + rec.sigma * unit(ng), 1e-6));
+    m.data["ua"].push_back(ua);
+    m.data["fhyd"].push_back(fhyd + 5.0 * unit(ng));
+    m.data["p1"].push_back(y[1] + 2e4 * unit(ng));
+    m.data["p2"].push_back(y[2] + 2e4 * unit(ng));
+    for (int k = 0; k < sub && i + 1 < n; ++k) {
+      S k1, k2, k3, k4, tmp;
+      deriv(t, ua, y, k1, nullptr, nullptr);
+      for (int j = 0; j < 7; ++j) tmp[j] = y[j] + 0.5 * h * k1[j];
+      deriv(t + 0.5 * h, ua, tmp, k2, nullptr, nullptr);
+      for (int j = 0; j < 7; ++j) tmp[j] = y[j] + 0.5 * h * k2[j];
+      deriv(t + 0.5 * h, ua, tmp, k3, nullptr, nullptr);
+      for (int j = 0; j < 7; ++j) tmp[j] = y[j] + h * k3[j];
+      deriv(t + h, ua, tmp, k4, nullptr, nullptr);
+      for (int j = 0; j < 7; ++j) y[j] += h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
+      t += h;
+    }
+    t = static_cast<double>(i + 1) * dt;
+  }
+  return m;
+}
+
+Result diagnose_active(const ActiveRecord& rec) {
+  const auto m = simulate_active(rec);
+  if (const char* dir = std::getenv("QCAR_INDEPENDENT_DUMP")) {
+    static int k = 0;
+    recorder::write_measured_csv(fmt::format("{}/active-{}-{}.csv", dir,
+                                             ::testing::UnitTest::GetInstance()->current_test_info()->name(), k++),
+                                 m);
+  }
+  Options o;
+  if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
+    o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
+  return run_diagnosis(m, plant::Mode::Active, config::reference_params(), o);
+}
+
 Result diagnose(const Record& rec) {
   const auto m = simulate(rec);
   // QCAR_INDEPENDENT_DUMP=DIR writes each record as a measured-data CSV
@@ -372,6 +521,45 @@ TEST(IndependentRig, LuGreFrictionColouredNoiseAndDrift) {
   const auto res = diagnose(r);
   ASSERT_FALSE(res.causes.empty()) << res.summary;
   EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+}
+
+// Class 1, active: open-loop active data with nothing hidden (the class
+// that gave `explained`, body_friction at 1 %, on coloured residuals):
+// nothing_missing, three seeds, 500 Hz to 2 kHz.
+TEST(IndependentActiveRig, NothingHiddenIsNothingMissing) {
+  for (const auto [seed, rate] : {std::pair{21u, 500.0}, std::pair{22u, 1000.0}, std::pair{23u, 2000.0}}) {
+    ActiveRecord r;
+    r.seed = seed;
+    r.rate = rate;
+    r.sigma = seed == 23 ? 5e-5 : 1e-5;
+    const auto res = diagnose_active(r);
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
+  }
+}
+
+// Class 4: an overlapped spool, clearly (x0 = 5 um, ~20 % of the spool
+// travel) and near the limit (0.5 um), three seeds, 1 and 2 kHz: explained
+// by spool_overlap, first (not the voltage dead zone valve_deadband); the
+// fitted lap within 25 % of the true one (the band excludes 0, the nominal).
+TEST(IndependentActiveRig, OverlappedSpool) {
+  struct C {
+    double x0, rate, sigma;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{5e-6, 1000, 2e-5, 31}, C{5e-6, 2000, 5e-5, 32}, C{0.05e-6, 1000, 1e-5, 33}}) {
+    SCOPED_TRACE(fmt::format("x0 {} m, {} Hz, seed {}", c.x0, c.rate, c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.overlap = c.x0;
+    const auto res = diagnose_active(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "spool_overlap") << names(res) << "\n" << res.summary;
+    EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    EXPECT_NEAR(param(res.causes.front(), "spool_overlap"), c.x0, 0.25 * c.x0) << res.causes.front().evidence;
+  }
 }
 
 }  // namespace

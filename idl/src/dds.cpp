@@ -13,6 +13,7 @@
 #include <thread>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
 #include <fastdds/dds/core/status/DeadlineMissedStatus.hpp>
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
@@ -161,6 +162,22 @@ std::int64_t reception_ns(const dds::SampleInfo& info) {
          static_cast<std::int64_t>(info.reception_timestamp.nanosec());
 }
 
+namespace {
+std::atomic<std::uint64_t> g_dropped{0};
+}
+
+void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
+                                            eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
+  if (info.status != eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) return;
+  ++g_dropped;
+  const std::string local = participant ? participant->get_qos().name().to_string() : "?";
+  std::fprintf(stderr, "%s: DDS participant '%s' dropped: its lease expired (the process died or stalled, or the "
+               "network lost it)\n", local.c_str(), info.info.m_participantName.to_string().c_str());
+  std::fflush(stderr);
+}
+
+std::uint64_t DiscoveryLog::dropped() { return g_dropped.load(); }
+
 Participant::Participant(int domain, Transport transport, const std::string& name)
     : transport_(transport), name_(name) {
   auto* factory = dds::DomainParticipantFactory::get_instance();
@@ -172,8 +189,9 @@ Participant::Participant(int domain, Transport transport, const std::string& nam
   const ParticipantExtras& extras = participant_extras();
   if (!extras.properties.empty()) check_secured(pqos, transport, name);  // docs/security.md: Fast DDS 2.9's limits
   for (const auto& [key, value] : extras.properties) pqos.properties().properties().emplace_back(key, value);
-  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos, extras.listener,
-                                             dds::StatusMask::none());
+  static DiscoveryLog* plain_log = new DiscoveryLog();  // lives as long as the process (as the participants may)
+  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), pqos,
+                                             extras.listener ? extras.listener : plain_log, dds::StatusMask::none());
   if (!participant_)
     throw DdsError("Participant '" + name + "': create_participant(domain " + std::to_string(domain) +
                    ", profile " + profile + ") returned nullptr");

@@ -599,14 +599,21 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     extra.wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
     r.counters = extra;
     // Samples the reliable (lockstep) writers still hold unacknowledged - a
-    // recorder behind by up to the history depth - would go with the
-    // participant: let them drain first, bounded (a dead reader is dropped
-    // within the participant lease anyway).
-    const eprosima::fastrtps::Duration_t kDrain(5, 0);
+    // recorder behind by up to the writers' history (1024) - would go with
+    // the participant: let them drain first. A live reader takes them at its
+    // own pace (a recorder at 320 samples/s needs 3.2 s, more on a loaded
+    // machine); a dead one is dropped within the participant lease, which
+    // ends the wait too. Bounded at 30 s, and reported.
+    const auto drain0 = Clock::now();
+    const eprosima::fastrtps::Duration_t kDrain(30, 0);
     const bool acked = meas_w.get()->wait_for_acknowledgments(kDrain) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
                        state_w.get()->wait_for_acknowledgments(kDrain) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+    r.drain_s = std::chrono::duration<double>(Clock::now() - drain0).count();
+    r.drain_acked = acked;
     if (!acked)
-      std::fprintf(stderr, "%s: warning: not every reader acknowledged the last samples within 5 s\n", o.name.c_str());
+      std::fprintf(stderr, "%s: warning: not every reader acknowledged the last samples within 30 s\n", o.name.c_str());
+    else if (r.drain_s > 0.5)
+      std::fprintf(stderr, "%s: every reader acknowledged the last samples after %.1f s\n", o.name.c_str(), r.drain_s);
     set_state(failure || r.interrupted ? msg::ProcessState::FAILED : msg::ProcessState::FINISHED);
     // Let the status reach late readers before the participant goes.
     status_w.get()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 300000000));
@@ -653,6 +660,8 @@ void write_outputs(const PlantOptions& o, const PlantResult& r, const std::strin
     j["wall_s"] = c.wall_s;
     j["steps_per_s"] = c.wall_s > 0 ? static_cast<double>(c.periods) / c.wall_s : 0.0;
     j["interrupted"] = r.interrupted;
+    j["drain_s"] = r.drain_s;            // the end's wait for every reliable reader's acknowledgement
+    j["drain_acked"] = r.drain_acked;
     j["timing"] = idl::profile_set(o.timing);
     j["transport"] = idl::to_string(o.transport);
     j["backend"] = o.backend;

@@ -77,6 +77,8 @@ struct PlantResult {
   std::size_t signals_rows = 0;  ///< rows written to --out
   PlantCounters counters;
   bool interrupted = false;
+  double drain_s = 0;        ///< [s] waiting at the end for every reliable reader's acknowledgement
+  bool drain_acked = true;   ///< ... and they all came (false: 30 s passed)
 };
 
 /// A backend whose rig is its own master clock: the node waits for its

@@ -38,7 +38,14 @@ int main(int argc, char** argv) {
   app.add_option("--batch-us", o.batch_us, "Wait this long after a wake-up before draining [us] (0: drain at once)")
       ->check(CLI::Range(0, 50000))
       ->capture_default_str();
-  app.add_option("--history", o.history_depth, "Reader history depth per instance")
+  app.add_option("--take-max", o.take_max,
+                 "Take at most N samples per topic per wake-up (0: all): bounds each wake-up's work, and paces a "
+                 "recorder on a slow disk (a reliable writer then waits for it)")
+      ->check(CLI::Range(0, 1 << 20))
+      ->capture_default_str();
+  app.add_option("--history", o.history_depth,
+                 "Reader history depth per instance (against a reliable writer at least the writer's own history, "
+                 "so that the replay a late-matching recorder is sent fits whole)")
       ->check(CLI::Range(16, 1 << 20))
       ->capture_default_str();
   app.add_option("--meta", meta,

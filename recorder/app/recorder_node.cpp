@@ -46,7 +46,8 @@ std::string qos_text(const dds::DataReaderQos& q, std::map<std::string, std::str
 struct TapBase {
   virtual ~TapBase() = default;
   /// Takes every available sample into the writer; returns how many.
-  virtual std::size_t drain(mc::Writer& w) = 0;
+  /// Takes what the reader holds (at most `take_max` samples; 0: all) into the file.
+  virtual std::size_t drain(mc::Writer& w, std::size_t take_max) = 0;
   virtual dds::DataReader* reader() = 0;
   TopicCounters c;
   double lag_sum = 0;
@@ -70,6 +71,12 @@ struct Tap : TapBase {
   /// the history is KEEP_ALL bounded by `depth` samples per instance: when it is full the
   /// reader refuses (does not acknowledge) new samples, and a KEEP_ALL writer
   /// waits for the recorder instead of dropping (back-pressure, no loss).
+  /// `depth` is raised to the writer's own history: a recorder that matches
+  /// a writer after its first samples is sent that history at once, and Fast
+  /// DDS 2.9 loses the part of this replay that a KEEP_ALL reader's limits
+  /// refuse (a recorder of 16 samples matched 0.4 s into a lockstep run lost
+  /// 1007 of the replay's 1024; of 2048, none) - refusal only back-pressures
+  /// live samples.
   /// Against a BEST_EFFORT writer nothing can wait: KEEP_LAST `depth`.
   Tap(idl::Participant& p, dds::Subscriber* sub, dds::Publisher* pub, const std::string& topic,
       const std::string& profile, const std::string& writer_profile, std::int32_t depth, mc::Writer& w,
@@ -90,6 +97,12 @@ struct Tap : TapBase {
         writer_profile.empty() ? q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS
                                : wq.reliability().kind == dds::RELIABLE_RELIABILITY_QOS;
     const auto instances = std::max<std::int32_t>(1, q.resource_limits().max_instances);
+    if (reliable_writer && !writer_profile.empty()) {
+      const std::int32_t replay = wq.history().kind == dds::KEEP_ALL_HISTORY_QOS
+                                      ? wq.resource_limits().max_samples_per_instance
+                                      : wq.history().depth;
+      if (replay > depth) depth = replay;
+    }
     if (reliable_writer && q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS) {
       q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
       q.history().depth = 1;
@@ -118,10 +131,10 @@ struct Tap : TapBase {
   }
   dds::DataReader* reader() override { return r.get(); }
 
-  std::size_t drain(mc::Writer& w) override {
+  std::size_t drain(mc::Writer& w, std::size_t take_max) override {
     std::size_t n = 0;
     dds::SampleInfo info;
-    while (r.take(sample, &info)) {
+    while ((take_max == 0 || n < take_max) && r.take(sample, &info)) {
       const auto log_ns = static_cast<std::uint64_t>(idl::realtime_ns());
       payload.length = 0;
       payload.pos = 0;
@@ -253,11 +266,11 @@ RecorderResult RecorderNode::run() {
     // histories hold them), instead of one wake-up per sample.
     if (rc == ReturnCode_t::RETCODE_OK && im.o.batch_us > 0)
       std::this_thread::sleep_for(std::chrono::microseconds(im.o.batch_us));
-    for (auto& t : im.taps) t->drain(im.writer);
+    for (auto& t : im.taps) t->drain(im.writer, static_cast<std::size_t>(im.o.take_max));
     im.writer.flush_if_due(static_cast<std::uint64_t>(idl::realtime_ns()));
   }
   res.interrupted = idl::g_stop.load();
-  for (auto& t : im.taps) t->drain(im.writer);  // what arrived meanwhile
+  for (auto& t : im.taps) t->drain(im.writer, 0);  // what arrived meanwhile
   mc::KeyValues losses;
   for (auto& t : im.taps) {
     dds::SampleLostStatus st;

@@ -36,6 +36,7 @@ struct RecorderOptions {
   std::string name = "recorder";
   std::int32_t history_depth = 8192;    ///< reader history per instance (>= 0.8 s at 10 kHz)
   int batch_us = 0;                     ///< after a wake-up, wait this long before draining (fewer wake-ups)
+  int take_max = 0;                     ///< samples taken per topic per wake-up (0: all it holds)
   std::map<std::string, std::string> provenance;  ///< written as the "qcar.provenance" metadata record (if any)
 };
 

@@ -251,13 +251,25 @@ class Participant {
 
 std::string participant_profile(Transport t);
 
+/// The participant listener every Participant has: it logs, on stderr, a
+/// remote participant whose lease expired (DROPPED: the process died or
+/// stalled, or the network lost it; a participant that leaves properly is
+/// not logged). Derived listeners (security's authentication log) keep it.
+class DiscoveryLog : public eprosima::fastdds::dds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override;
+  /// Participants dropped on lease expiry, by every Participant of this process.
+  static std::uint64_t dropped();
+};
+
 /// What every Participant created afterwards gets besides its profile: extra
 /// properties (qcar::security's nine dds.sec.* entries, per process because
 /// they name the process's own files) and a listener for participant events
 /// (authentication; StatusMask::none(), so no entity status is routed to it).
 struct ParticipantExtras {
   std::vector<std::pair<std::string, std::string>> properties;
-  eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
+  DiscoveryLog* listener = nullptr;  ///< nullptr: a plain DiscoveryLog
 };
 void set_participant_extras(ParticipantExtras extras);
 const ParticipantExtras& participant_extras();
