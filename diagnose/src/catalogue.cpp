@@ -15,7 +15,7 @@ bool ParamSpec::plausible(double z) const {
   // The lower bound is a finding only when the value may not vanish (a term
   // that may be absent - a viscous or Coulomb coefficient - may go to it).
   if (z <= z_lo + tol && z_lo != 0.0 && plausible_lo > 0) return false;
-  if (z >= z_hi - tol) return false;
+  if (z >= z_hi - tol && !upper_bound_is_a_limit) return false;
   const double v = value(z);
   return v >= plausible_lo && v <= plausible_hi;
 }
@@ -75,6 +75,7 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
     c.params[1].plausible_lo = 0;  // no stiction peak at all is physical
     c.params[2].plausible_lo = 0;  // any Stribeck speed the data can resolve
     c.params[2].plausible_hi = kInf;
+    c.params[2].upper_bound_is_a_limit = true;  // 100 x the set's: no Stribeck decay the data can see
     c.apply = [](config::Params& p, const std::vector<double>& v) {
       p.friction.model = config::FrictionModel::Stribeck;
       p.friction.coulomb_force = v[0];
@@ -86,9 +87,12 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
       p.friction.viscous_coefficient = v[3];
     };
     // A grid over the Coulomb level and the static excess: the stuck phase
-    // makes the cost of the breakaway force rugged far from its minimum.
-    for (double f1 : {0.5, 1.0, 1.6})
-      for (double f2 : {0.5, 1.5, 3.0}) c.starts.push_back({std::log(f1), std::log(f2), 0.0, 0.0});
+    // makes the cost of the breakaway force rugged far from its minimum. It
+    // spans a quarter to 1.6 times the set's levels: a light bearing (a
+    // quarter of the set's friction) is reached from below, not only from
+    // the set's own values.
+    for (double f1 : {0.25, 0.6, 1.6})
+      for (double f2 : {0.3, 1.0, 3.0}) c.starts.push_back({std::log(f1), std::log(f2), 0.0, 0.0});
     out.push_back(std::move(c));
   }
   {  // Body-bearing friction, the paper's general model (eq. 9) with its stuck phase:
@@ -108,6 +112,7 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
                 log_param("breakaway_force", "N", std::max(f.breakaway_force, 1e-3), 1e-3, 1e2)};
     c.params[1].plausible_lo = 0;
     c.params[1].plausible_hi = kInf;
+    c.params[1].upper_bound_is_a_limit = true;
     c.params[2].plausible_lo = 0;  // mu = 0 is eq. 10
     c.apply = [](config::Params& p, const std::vector<double>& v) {
       p.friction.model = config::FrictionModel::General;

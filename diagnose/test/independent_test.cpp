@@ -420,14 +420,14 @@ TEST(IndependentRig, NoiseFreeIsNothingMissing) {
 }
 
 // Class 2: the wheel transducer alone 4 ms late (and near the limit: 1 ms
-// at 2 kHz). Right verdict explained by sensor_delay, the delay on xw and
-// none on xb.
+// at 2 kHz; and 6 ms at 500 Hz under noise of 5e-5 m). Right verdict
+// explained by sensor_delay, the delay on xw and none on xb.
 TEST(IndependentRig, DelayOnOneChannel) {
   struct C {
     double delay, rate, sigma;
     std::uint64_t seed;
   };
-  for (const C c : {C{4e-3, 1000, 2e-5, 4}, C{1e-3, 2000, 1e-5, 5}}) {
+  for (const C c : {C{4e-3, 1000, 2e-5, 4}, C{1e-3, 2000, 1e-5, 5}, C{6e-3, 500, 5e-5, 12}}) {
     Record r;
     r.seed = c.seed;
     r.rate = c.rate;
@@ -444,13 +444,14 @@ TEST(IndependentRig, DelayOnOneChannel) {
   }
 }
 
-// Class 3: both damper sides off nominal (large, and near the limit).
+// Class 3: both damper sides off nominal (large, near the limit, and the
+// other way round: softer in compression, harder in rebound), 500 Hz to 2 kHz.
 TEST(IndependentRig, DamperBothSides) {
   struct C {
     double comp, reb, rate, sigma;
     std::uint64_t seed;
   };
-  for (const C c : {C{1.8, 0.6, 500, 3e-5, 6}, C{1.3, 0.8, 1000, 1e-5, 7}}) {
+  for (const C c : {C{1.8, 0.6, 500, 3e-5, 6}, C{1.3, 0.8, 1000, 1e-5, 7}, C{0.7, 1.5, 2000, 5e-5, 13}}) {
     Record r;
     r.seed = c.seed;
     r.rate = c.rate;
@@ -473,10 +474,10 @@ TEST(IndependentRig, DamperBothSides) {
 // Class 5: bumps that throw the wheel off the road; the tyre, spring and
 // damping alike, exerts nothing while it is in the air.
 TEST(IndependentRig, UnilateralTyreWithDamping) {
-  for (const auto [bump, seed] : {std::pair{0.03, 8u}, std::pair{0.018, 9u}}) {
+  for (const auto [bump, seed] : {std::pair{0.03, 8u}, std::pair{0.018, 9u}, std::pair{0.025, 14u}}) {
     Record r;
     r.seed = seed;
-    r.rate = 1000;
+    r.rate = seed == 14 ? 500 : 1000;
     r.duration = 4.0;
     r.noise.sigma = 2e-5;
     r.bump = bump;
@@ -492,35 +493,50 @@ TEST(IndependentRig, UnilateralTyreWithDamping) {
 // Class 6 / out of catalogue: a sinusoidal force from outside on the body
 // (no candidate has it). Right verdict unexplained, no implausible cause.
 TEST(IndependentRig, OutsideForceIsUnexplained) {
-  Record r;
-  r.seed = 10;
-  r.rate = 1000;
-  r.duration = 3.0;
-  r.noise.sigma = 2e-5;
-  r.truth.shaker = 40.0;
-  const auto res = diagnose(r);
-  EXPECT_EQ(res.verdict, Verdict::Unexplained) << res.summary;
-  for (const auto& c : res.causes)
-    for (const auto& p : c.params) EXPECT_TRUE(p.plausible) << c.name << " " << p.name;
+  for (const std::uint64_t seed : {10u, 15u, 16u}) {
+    Record r;
+    r.seed = seed;
+    r.rate = seed == 16 ? 2000 : 1000;
+    r.duration = 3.0;
+    r.noise.sigma = seed == 15 ? 5e-5 : 2e-5;
+    r.noise.ar1 = seed == 15 ? 0.5 : 0.0;
+    r.truth.shaker = 40.0;
+    r.truth.shaker_hz = seed == 10 ? 7.0 : 4.5;
+    const auto res = diagnose(r);
+    EXPECT_EQ(res.verdict, Verdict::Unexplained) << "seed " << seed << ": " << res.summary;
+    for (const auto& c : res.causes)
+      for (const auto& p : c.params) EXPECT_TRUE(p.plausible) << c.name << " " << p.name;
+  }
 }
 
 // A friction law the catalogue does not have (LuGre, bristle dynamics),
 // with coloured measurement noise and a slow drift: the cause is body
 // friction, named first.
 TEST(IndependentRig, LuGreFrictionColouredNoiseAndDrift) {
-  Record r;
-  r.seed = 11;
-  r.rate = 1000;
-  r.duration = 4.0;
-  r.road_rms = 3e-3;
-  r.noise.sigma = 2e-5;
-  r.noise.ar1 = 0.6;
-  r.noise.drift = 2e-5;
-  r.truth.lugre_fc = 25;
-  r.truth.lugre_fs = 40;
-  const auto res = diagnose(r);
-  ASSERT_FALSE(res.causes.empty()) << res.summary;
-  EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+  struct C {
+    double fc, fs, rate, sigma, ar1, drift;
+    std::uint64_t seed;
+  };
+  // Clear (25 / 40 N) with AR(1) noise and a drift; near the limit (8 / 12 N)
+  // with white noise at 1e-5 m; clear at 500 Hz with a drift alone.
+  for (const C c : {C{25, 40, 1000, 2e-5, 0.6, 2e-5, 11}, C{8, 12, 1000, 1e-5, 0.0, 0.0, 17},
+                    C{25, 40, 500, 3e-5, 0.0, 4e-5, 18}}) {
+    SCOPED_TRACE(fmt::format("Fc {} N, Fs {} N, {} Hz, seed {}", c.fc, c.fs, c.rate, c.seed));
+    Record r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.duration = 4.0;
+    r.road_rms = 3e-3;
+    r.noise.sigma = c.sigma;
+    r.noise.ar1 = c.ar1;
+    r.noise.drift = c.drift;
+    r.truth.lugre_fc = c.fc;
+    r.truth.lugre_fs = c.fs;
+    const auto res = diagnose(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+    EXPECT_NE(res.verdict, Verdict::NothingMissing) << res.summary;
+  }
 }
 
 // Class 1, active: open-loop active data with nothing hidden (the class

@@ -164,7 +164,36 @@ std::int64_t reception_ns(const dds::SampleInfo& info) {
 
 namespace {
 std::atomic<std::uint64_t> g_dropped{0};
+std::atomic<std::int64_t> g_teardown_deadline_ns{0};  // steady clock; 0: none
+std::atomic<int> g_teardown_code{0};
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
 }
+}  // namespace
+
+void arm_teardown_deadline(std::chrono::milliseconds after, int exit_code) {
+  static std::once_flag started;
+  std::call_once(started, [] {
+    std::thread([] {
+      for (;;) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        const std::int64_t d = g_teardown_deadline_ns.load();
+        if (d != 0 && steady_ns() > d) {
+          std::fprintf(stderr, "qcar: warning: the DDS teardown did not finish in time (Fast DDS); exiting with %d\n",
+                       g_teardown_code.load());
+          std::fflush(nullptr);
+          _exit(g_teardown_code.load());
+        }
+      }
+    }).detach();
+  });
+  g_teardown_code = exit_code;
+  g_teardown_deadline_ns = steady_ns() + std::chrono::duration_cast<std::chrono::nanoseconds>(after).count();
+}
+
+void disarm_teardown_deadline() { g_teardown_deadline_ns = 0; }
 
 void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
                                             eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
@@ -204,6 +233,7 @@ Participant::Participant(int domain, Transport transport, const std::string& nam
 Participant::~Participant() {
   // Best effort in a destructor: report, never throw.
   if (!participant_) return;
+  arm_teardown_deadline(std::chrono::seconds(5), std::uncaught_exceptions() > 0 ? 1 : (g_stop.load() ? 130 : 0));
   for (auto* w : writers_) publisher_->delete_datawriter(w);
   for (auto* r : readers_) subscriber_->delete_datareader(r);
   participant_->delete_publisher(publisher_);
@@ -212,6 +242,7 @@ Participant::~Participant() {
   const auto rc = dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   if (rc != ReturnCode_t::RETCODE_OK)
     std::fprintf(stderr, "qcar: warning: delete_participant('%s') returned %u\n", name_.c_str(), rc());
+  disarm_teardown_deadline();
 }
 
 dds::Topic* Participant::topic_impl(const std::string& name, dds::TypeSupport type) {

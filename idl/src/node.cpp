@@ -137,9 +137,13 @@ int Node::run(int argc, char** argv, const std::function<void()>& prepare, const
       }
     }
     const int code = body ? body() : kExitOk;
-    return code == kExitOk && g_stop.load() ? kExitStopped : code;
+    const int exit_code = code == kExitOk && g_stop.load() ? kExitStopped : code;
+    arm_teardown_deadline(std::chrono::seconds(5), exit_code);  // what is left: static destructors
+    return exit_code;
   } catch (...) {
-    return report_exception(program_, std::current_exception());
+    const int code = report_exception(program_, std::current_exception());
+    arm_teardown_deadline(std::chrono::seconds(5), code);
+    return code;
   }
 }
 

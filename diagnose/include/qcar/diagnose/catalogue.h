@@ -35,6 +35,10 @@ struct ParamSpec {
   /// presented as a finding (issue 13, class 6).
   double plausible_lo = -std::numeric_limits<double>::infinity();
   double plausible_hi = std::numeric_limits<double>::infinity();
+  /// The upper bound of z is a physical limit the form reaches, not a value
+  /// beyond any rig: a Stribeck speed at it is friction without velocity
+  /// weakening (a Coulomb level), and a fit there is plausible.
+  bool upper_bound_is_a_limit = false;
   double value(double z) const;
   /// value(z) is plausible and z is not at a bound.
   bool plausible(double z) const;

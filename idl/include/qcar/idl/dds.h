@@ -251,6 +251,16 @@ class Participant {
 
 std::string participant_profile(Transport t);
 
+/// A bound on the middleware's teardown. Fast DDS 2.9 now and then does not
+/// return from deleting a participant, or from its own static destructors
+/// at exit (seen about once in 50 runs: the process had written everything
+/// and printed its summary, and hung there). Armed while a Participant is
+/// deleted and once a node's work is done: if the deadline passes, the
+/// process says so on stderr and ends with `exit_code` (_exit: its files
+/// are complete and closed by then). Disarmed when a deletion returns.
+void arm_teardown_deadline(std::chrono::milliseconds after, int exit_code);
+void disarm_teardown_deadline();
+
 /// The participant listener every Participant has: it logs, on stderr, a
 /// remote participant whose lease expired (DROPPED: the process died or
 /// stalled, or the network lost it; a participant that leaves properly is
