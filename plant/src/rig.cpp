@@ -127,6 +127,22 @@ struct Rig::Impl {
     if (code < 0) self->last_error = fmt::format("{}::{}: {}", module, function, msg);
   }
 
+  /// z = sum_j c[j] X[j] (z may be X[0]): N_VLinearCombination for a short state.
+  static int small_linear_combination(int nvec, sunrealtype* c, N_Vector* X, N_Vector z) {
+    const sunindextype len = NV_LENGTH_S(z);
+    sunrealtype* zd = NV_DATA_S(z);
+    sunrealtype* xd[16];
+    if (nvec < 1) return -1;
+    if (nvec > 16) return N_VLinearCombination_Serial(nvec, c, X, z);
+    for (int j = 0; j < nvec; ++j) xd[j] = NV_DATA_S(X[j]);
+    for (sunindextype i = 0; i < len; ++i) {
+      sunrealtype acc = c[0] * xd[0][i];
+      for (int j = 1; j < nvec; ++j) acc += c[j] * xd[j][i];
+      zd[i] = acc;  // element i of every X[j] is read before it is written (z == X[0] allowed)
+    }
+    return 0;
+  }
+
   void setup() {
     SUNContext c = nullptr;
     if (SUNContext_Create(nullptr, &c) != 0 || c == nullptr)
@@ -141,6 +157,11 @@ struct Rig::Impl {
     // the per-call overhead is what a step costs.
     if (N_VEnableFusedOps_Serial(y.get(), SUNTRUE) != 0)
       throw std::runtime_error("Rig(): N_VEnableFusedOps_Serial failed");
+    // ... and the linear combination itself as one loop over the state
+    // with the vectors innermost: SUNDIALS's serial kernel makes a pass over
+    // the state per vector with special cases first, which on 4-7 states
+    // took 30 % of an active run with friction (perf, plant_bench).
+    y->ops->nvlinearcombination = small_linear_combination;
     const auto eq = model.equilibrium(0.0);
     const auto at = model.abs_tolerances();
     std::copy(eq.begin(), eq.end(), ydata());
