@@ -197,11 +197,23 @@ void disarm_teardown_deadline() { g_teardown_deadline_ns = 0; }
 
 void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
                                             eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
-  if (info.status != eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) return;
-  ++g_dropped;
+  using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+  static std::mutex mu;
+  static std::set<std::pair<std::string, std::string>> dropped;  // (local, remote) dropped and not back yet
   const std::string local = participant ? participant->get_qos().name().to_string() : "?";
-  std::fprintf(stderr, "%s: DDS participant '%s' dropped: its lease expired (the process died or stalled, or the "
-               "network lost it)\n", local.c_str(), info.info.m_participantName.to_string().c_str());
+  const std::string remote = info.info.m_participantName.to_string();
+  std::lock_guard<std::mutex> lock(mu);
+  if (info.status == Status::DROPPED_PARTICIPANT) {
+    ++g_dropped;
+    dropped.insert({local, remote});
+    std::fprintf(stderr, "%s: DDS participant '%s' dropped: its lease expired (the process died or stalled, or the "
+                 "network lost it)\n", local.c_str(), remote.c_str());
+  } else if (info.status == Status::DISCOVERED_PARTICIPANT && dropped.erase({local, remote}) > 0) {
+    std::fprintf(stderr, "%s: DDS participant '%s' is back (discovered again after its lease expired)\n",
+                 local.c_str(), remote.c_str());
+  } else {
+    return;
+  }
   std::fflush(stderr);
 }
 
