@@ -190,7 +190,8 @@ struct LockstepResult {
 /// A lockstep run of `duration` s with road, controller, plant and recorder
 /// each on a host; `faults` is called once every process runs.
 LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<void(qh::Network&, Net&)>& faults,
-                            const std::function<void(qh::Network&, qi::Process&)>& during = {}) {
+                            const std::function<void(qh::Network&, qi::Process&)>& during = {},
+                            const std::vector<std::string>& plant_extra = {}) {
   LockstepResult r;
   Net n(dir, {"road", "controller", "plant", "recorder"});
   const auto rec_log = dir / "recorder.log";
@@ -201,8 +202,10 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
   qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"});
   qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + std::vector<std::string>{"--law", "pa"});
   qi::Process plant = n.spawn("plant", "qcar-plant",
-                              n.common() + std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
-                                                                    dir / "sig.csv", "--summary", dir / "sum.json"});
+                              n.common() +
+                                  std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
+                                                           dir / "sig.csv", "--summary", dir / "sum.json"} +
+                                  plant_extra);
   // `during`: faults at wall times while the plant runs, in a thread joined
   // before the hosts go (an exception there fails the test).
   std::string during_error;
@@ -305,6 +308,34 @@ TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
     f.push_back(net.burst_loss("plant", "road", 60ms, 240ms, n.data_ports()));
   });
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
+}
+
+// The controller's own link down for 1 s mid-run and back, with the plant
+// told to ride out up to 4 s without a live controller (--dead-after 4; the
+// default, 1 s, names the controller dead instead - item 5): the plant
+// waits, asks again, and when the link is back the controller is found
+// again and answers; the run still equals the in-process one bit for bit.
+TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
+  TempDir dir("qcar_hosts_test_");
+  std::vector<qh::Fault> f;
+  bool running_at_down = false;
+  const auto r = lockstep_run(
+      dir, 2.0,
+      [&](qh::Network& net, Net& n) {
+        f.push_back(net.loss("plant", "road", 0.05, n.data_ports()));
+        f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
+      },
+      [&](qh::Network& net, qi::Process& plant) {
+        std::this_thread::sleep_for(1000ms);
+        running_at_down = kill(plant.pid(), 0) == 0;
+        auto down = net.link_down_for("controller", 1000ms);
+        std::this_thread::sleep_for(1300ms);
+        down.clear();
+      },
+      {"--dead-after", "4"});
+  EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
+  std::cout << fmt::format("[ figure ] lockstep across hosts, controller link down 1 s: {:.0f} steps/s\n",
+                           r.steps_per_s);
 }
 
 // The recorder's link down for 1 s mid-run and back (the loop goes on; the

@@ -21,6 +21,11 @@ inline void add_rig_options(CLI::App& app, PlantOptions& o, std::string& mode, d
   app.add_option("--fallback-after", o.fallback_after, "Real time: [s] without any answer before ua = 0 (the valve at null)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  app.add_option("--dead-after", o.dead_after,
+                 "Lockstep: [s] without a live controller or road before the run stops and names the dead process "
+                 "(a link down or a partition shorter than this is ridden out)")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
   app.add_option("--progress-every", o.progress_every,
                  "Periods between two qcar/progress samples (the road's flow control); default 30 in lockstep, 1 in "
                  "real time")

@@ -140,6 +140,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       throw std::invalid_argument(fmt::format("{}: duration {} s is shorter than one control period", o.name, o.duration));
     c.budget = o.command_budget;
     c.fallback_after = o.fallback_after;
+    c.dead_after = o.dead_after;
     lp = std::make_unique<loop::Loop>(
         c, backend, *this, *this, [this](const loop::PeriodRecord& r) { on_period(r); },
         [this](std::uint64_t) { publish_progress(lp ? lp->k() : 0, true); });
