@@ -310,6 +310,24 @@ TEST(HostsLockstep, Under5PercentAndBurstLossEqualsSimulate) {
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % + burst loss: {:.0f} steps/s\n", r.steps_per_s);
 }
 
+/// 5 % loss plant <-> road and plant <-> controller: keeps a 2 s lockstep run
+/// going long enough for faults at wall times inside it.
+std::function<void(qh::Network&, Net&)> slowed_by_loss(std::vector<qh::Fault>& f) {
+  return [&f](qh::Network& net, Net& n) {
+    f.push_back(net.loss("plant", "road", 0.05, n.data_ports()));
+    f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
+  };
+}
+
+/// 1 s into the run, `host`'s link down for 1 s, and 0.3 s after it is back;
+/// `running`: the plant still ran when the link went down.
+void link_down_one_second(qh::Network& net, qi::Process& plant, const std::string& host, bool& running) {
+  std::this_thread::sleep_for(1000ms);
+  running = kill(plant.pid(), 0) == 0;  // no waitpid here: the main thread reaps
+  auto down = net.link_down_for(host, 1000ms);
+  std::this_thread::sleep_for(1300ms);
+}
+
 // The controller's own link down for 1 s mid-run and back, with the plant
 // told to ride out up to 4 s without a live controller (--dead-after 4; the
 // default, 1 s, names the controller dead instead - item 5): the plant
@@ -320,18 +338,8 @@ TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
   std::vector<qh::Fault> f;
   bool running_at_down = false;
   const auto r = lockstep_run(
-      dir, 2.0,
-      [&](qh::Network& net, Net& n) {
-        f.push_back(net.loss("plant", "road", 0.05, n.data_ports()));
-        f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
-      },
-      [&](qh::Network& net, qi::Process& plant) {
-        std::this_thread::sleep_for(1000ms);
-        running_at_down = kill(plant.pid(), 0) == 0;
-        auto down = net.link_down_for("controller", 1000ms);
-        std::this_thread::sleep_for(1300ms);
-        down.clear();
-      },
+      dir, 2.0, slowed_by_loss(f),
+      [&](qh::Network& net, qi::Process& plant) { link_down_one_second(net, plant, "controller", running_at_down); },
       {"--dead-after", "4"});
   EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
   std::cout << fmt::format("[ figure ] lockstep across hosts, controller link down 1 s: {:.0f} steps/s\n",
@@ -341,32 +349,22 @@ TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
 // The recorder's link down for 1 s mid-run and back (the loop goes on; the
 // recorder's reliable readers get every sample repaired when it returns),
 // then a 150 ms partition of controller and plant (the loop waits and
-// resumes). A longer partition, or the controller's link down, is a dead
-// controller for a lockstep plant once its 250 ms lease expires (issue 11
-// item 5: the plant stops and names it), so it is not a fault to survive
-// here; real time survives a 1 s one (HostsRealtime). 5 % loss plant <-> road
-// and plant <-> controller keeps the run long enough for both faults to fall inside it. The run
-// equals the in-process one, and the recording holds every period.
+// resumes). A partition longer than the plant's --dead-after (1 s), or the
+// controller's link down that long, is a dead controller for a lockstep
+// plant (issue 11 item 5: the plant stops and names it); with a longer
+// --dead-after it is ridden out (above); real time survives a 1 s one
+// (HostsRealtime). The run equals the in-process one, and the recording
+// holds every period.
 TEST(HostsLockstep, LinkDownOneSecondAndPartitionThenResumesEqualsSimulate) {
   TempDir dir("qcar_hosts_test_");
   std::vector<qh::Fault> f;
   bool running_at_down = false, running_at_cut = false;
-  const auto r = lockstep_run(
-      dir, 2.0,
-      [&](qh::Network& net, Net& n) {
-        f.push_back(net.loss("plant", "road", 0.05, n.data_ports()));
-        f.push_back(net.loss("plant", "controller", 0.05, n.data_ports()));
-      },
-      [&](qh::Network& net, qi::Process& plant) {
-        std::this_thread::sleep_for(1000ms);
-        running_at_down = kill(plant.pid(), 0) == 0;  // no waitpid here: the main thread reaps
-        auto down = net.link_down_for("recorder", 1000ms);
-        std::this_thread::sleep_for(1300ms);
-        down.clear();
-        running_at_cut = kill(plant.pid(), 0) == 0;
-        auto cut = net.partition("controller", "plant");
-        std::this_thread::sleep_for(150ms);
-      });
+  const auto r = lockstep_run(dir, 2.0, slowed_by_loss(f), [&](qh::Network& net, qi::Process& plant) {
+    link_down_one_second(net, plant, "recorder", running_at_down);
+    running_at_cut = kill(plant.pid(), 0) == 0;
+    auto cut = net.partition("controller", "plant");
+    std::this_thread::sleep_for(150ms);
+  });
   EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
   EXPECT_TRUE(running_at_cut) << "the run ended before the partition";
   std::cout << fmt::format("[ figure ] lockstep across hosts, 5 % loss, recorder link down 1 s, partition 150 ms: {:.0f} steps/s\n",
