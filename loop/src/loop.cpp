@@ -240,6 +240,14 @@ void Loop::tick(double now) {
     if (c_.dead_after > 0 && last != 0 && now - sent_ > c_.dead_after && port_.live_controllers() == 0)
       throw PeerLost(fmt::format("{} died: it answered period {} last, none is left to answer period {}",
                                  port_.describe(last), arb_.last_answered(), k_));
+    // Matched but silent for ten times that: its measurements or its answers
+    // no longer get through (a participant of it dropped by the others while
+    // the one that writes its commands is still matched). Named, not waited
+    // for forever.
+    if (c_.dead_after > 0 && last != 0 && now - sent_ > 10 * c_.dead_after)
+      throw PeerLost(fmt::format("{} stopped answering: it answered period {} last, and nothing answered period {} "
+                                 "in {:.1f} s although a controller is still matched",
+                                 port_.describe(last), arb_.last_answered(), k_, now - sent_));
   }
   pump(now);
 }

@@ -295,6 +295,25 @@ TEST(Loop, LockstepWithNoControllerLeftNamesTheDeadOneAndThePeriod) {
   }
 }
 
+// A controller still matched whose answers stop arriving (its measurement
+// reader's participant dropped, its command writer's not): waited for ten
+// times dead_after, then named - never a hang.
+TEST(Loop, LockstepNamesAMatchedControllerThatStoppedAnswering) {
+  Harness h(lockstep(10));
+  ASSERT_TRUE(h.loop.start(0));
+  h.loop.offer(answer(0, 1.0, 4242, 10), 1e-4);
+  h.port.live = 1;
+  EXPECT_NO_THROW(h.loop.tick(5.0));  // matched: a partition shorter than the bound is ridden out
+  try {
+    h.loop.tick(10.5);
+    FAIL() << "no PeerLost";
+  } catch (const ql::PeerLost& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("controller 4242 (fake) stopped answering"), std::string::npos) << m;
+    EXPECT_NE(m.find("period 1"), std::string::npos) << m;
+  }
+}
+
 TEST(Loop, LockstepWaitsForALateRoadSampleAndNamesADeadRoad) {
   Harness h(lockstep(10));
   h.road.available = 3;  // samples 0..2
