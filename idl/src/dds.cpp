@@ -2,7 +2,9 @@
 #include "qcar/idl/dds.h"
 #include "qcar/idl/shm.h"
 
+#include <fcntl.h>
 #include <sched.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -372,18 +374,40 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+namespace {
+/// Reserves `domain` for this process (flock on /tmp/qcar-domains/D.lock,
+/// kept open until the process ends); false if another open file holds it.
+bool reserve_domain(int domain) {
+  static const std::string dir = (std::filesystem::temp_directory_path() / "qcar-domains").string();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  std::filesystem::permissions(dir, std::filesystem::perms::all, std::filesystem::perm_options::add, ec);
+  const std::string path = dir + "/" + std::to_string(domain) + ".lock";
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) return true;  // cannot reserve (read-only /tmp): fall back to the shared-memory check alone
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return false;
+  }
+  return true;  // fd stays open: the reservation lasts as long as the process
+}
+}  // namespace
+
 int private_domain(int offset) {
   // Start where the pid points (parallel tests start apart), then take the
-  // first domain without a live SHM port, clearing what dead runs left there
-  // (see shm.h: a stale port can silently swallow a live peer's messages).
+  // first domain nobody else reserved and without a live SHM port, clearing
+  // what dead runs left there (see shm.h: a stale port can silently swallow a
+  // live peer's messages).
   static std::once_flag swept;
   std::call_once(swept, [] { shm::remove_dead_segments(); });
+  static std::mutex mu;
+  std::lock_guard<std::mutex> lock(mu);
   const int start = static_cast<int>((getpid() + offset) % 200);
   for (int k = 0; k < 200; ++k) {
     const int domain = 1 + (start + k) % 200;
-    if (!shm::domain_has_files(domain)) return domain;
-    shm::clear_domain(domain);  // removes them only when nobody holds the domain
-    if (!shm::domain_has_files(domain)) return domain;
+    if (shm::domain_has_files(domain)) shm::clear_domain(domain);  // removes them only when nobody holds the domain
+    if (shm::domain_has_files(domain)) continue;
+    if (reserve_domain(domain)) return domain;
   }
   return 1 + start;  // every domain busy: share one, as before
 }

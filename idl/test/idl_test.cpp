@@ -3,6 +3,7 @@
 // profile names and bad samples are refused with errors naming them.
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <utime.h>
 
@@ -189,6 +190,28 @@ TEST(Shm, DeadPortFilesAreClearedAndLiveOnesKept) {
   EXPECT_FALSE(fs::exists(seg));
   EXPECT_FALSE(fs::exists(lock));
   EXPECT_FALSE(qi::shm::domain_has_files(domain));
+}
+
+// A domain is reserved for the process that took it, even with no
+// shared-memory file in it (a run over UDP): another process starting its
+// search at the same place gets another domain. (Two parallel tests on one
+// domain over UDP discover each other by multicast.)
+TEST_F(DdsTest, PrivateDomainIsReservedAgainstAnotherProcess) {
+  const int d = qi::private_domain(77);
+  EXPECT_FALSE(qi::shm::domain_has_files(d));  // nothing of it on disk but the reservation
+  const pid_t parent = getpid();
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The same start as the parent's: 1 + (pid + offset) % 200.
+    const int offset = 77 + static_cast<int>(parent) - static_cast<int>(getpid());
+    _exit(qi::private_domain(((offset % 200) + 200) % 200));
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_NE(WEXITSTATUS(status), d) << "the child took the parent's domain";
+  EXPECT_GE(WEXITSTATUS(status), 1);
 }
 
 TEST_F(DdsTest, PrivateDomainSkipsADomainWithALiveParticipant) {

@@ -408,6 +408,8 @@ void run_latency(const LatencyOptions& o) {
   const std::string bench_set = o.reliable() ? "bench_reliable" : "bench_best_effort";
   std::string profiles = idl::find_profiles_file(o.profiles);
   const int domain = o.domain >= 0 ? o.domain : idl::private_domain(7);
+  // The loop's own domain: the next one when --domain is given, else another reserved one.
+  const int loop_domain = o.domain >= 0 ? (domain + 1 > 232 ? 1 : domain + 1) : idl::private_domain(8);
   const double timeout_s = realtime ? period : 1.0;
   const double spin = spin_of(o);
 
@@ -456,9 +458,9 @@ void run_latency(const LatencyOptions& o) {
     kill(dds_echo, SIGTERM);
     if (realtime) {  // the floor runs during the loop, to tell the machine's stalls from the loop's
       with_floor_beside(echo, o.rate, o.payload, timeout_s, floor,
-                        [&] { loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate, hosts.get()); });
+                        [&] { loop = run_loop(o, loop_domain, profiles, dir, o.rate, hosts.get()); });
     } else {
-      loop = run_loop(o, domain + 1 > 232 ? 1 : domain + 1, profiles, dir, o.rate, hosts.get());
+      loop = run_loop(o, loop_domain, profiles, dir, o.rate, hosts.get());
     }
   } catch (...) {
     reap();
@@ -717,7 +719,7 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--profiles", o->profiles, "QoS profiles XML");
   sub->add_option("--hosts", o->hosts, "none | netns: pinger, echo, road, controller, plant each on a host of its own (as root, --transport udp)")
       ->check(CLI::IsMember({"none", "netns"}));
-  sub->add_option("--domain", o->domain, "DDS domain id (default: private; the loop uses the next one)")
+  sub->add_option("--domain", o->domain, "DDS domain id (default: a private one; the loop uses the next one when given, else another private one)")
       ->check(CLI::Range(0, 231));
   sub->add_option("--secure", o->secure,
                   "Keystore DIR: the loop without and with DDS Security side by side, lockstep and real time "

@@ -336,9 +336,14 @@ extern std::atomic<bool> g_stop;
 void install_stop_handlers();
 
 /// A private domain id for tests and `qcar run`, in 1..200: from
-/// 1 + (pid + offset) % 200 on, the first domain where no live process holds a
-/// shared-memory port; the dead files of the chosen domain are removed
-/// (qcar/idl/shm.h).
+/// 1 + (pid + offset) % 200 on, the first domain that no other live process
+/// has reserved and where none holds a shared-memory port; the dead files of
+/// the chosen domain are removed (qcar/idl/shm.h). The domain stays reserved
+/// for this process's lifetime (an flock()ed file under /tmp/qcar-domains):
+/// a run over UDP leaves no shared-memory files, and two parallel tests on
+/// one domain over UDP discover each other's processes by multicast (seen: a
+/// lockstep plant matched another test's controllers and stalled). Each call
+/// reserves another domain.
 int private_domain(int offset = 0);
 
 }  // namespace qcar::idl
