@@ -35,6 +35,7 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 #include "support.h"
+#include "bitwise.h"
 
 using namespace qcar::test;
 
@@ -45,39 +46,6 @@ long first_row_with(const std::vector<double>& ctl, double id, std::size_t from 
   for (std::size_t i = from; i < ctl.size(); ++i)
     if (ctl[i] == id) return static_cast<long>(i);
   return -1;
-}
-
-void compare_bitwise(const qcar::sim::ClosedLoopResult& ref, const qcar::recorder::MeasuredData& d) {
-  ASSERT_EQ(d.rows(), ref.samples.size());
-  struct Col {
-    const char* name;
-    double (*get)(const qcar::sim::LoopSample&);
-  };
-  const Col cols[] = {
-      {"t", [](const qcar::sim::LoopSample& s) { return s.sensors.t; }},
-      {"xr", [](const qcar::sim::LoopSample& s) { return s.sensors.xr; }},
-      {"xb", [](const qcar::sim::LoopSample& s) { return s.sensors.xb; }},
-      {"xw", [](const qcar::sim::LoopSample& s) { return s.sensors.xw; }},
-      {"ab", [](const qcar::sim::LoopSample& s) { return s.sensors.ab; }},
-      {"vb", [](const qcar::sim::LoopSample& s) { return s.sensors.vb; }},
-      {"vw", [](const qcar::sim::LoopSample& s) { return s.sensors.vw; }},
-      {"ua", [](const qcar::sim::LoopSample& s) { return s.ua; }},
-      {"fhyd", [](const qcar::sim::LoopSample& s) { return s.sensors.fhyd; }},
-      {"p1", [](const qcar::sim::LoopSample& s) { return s.sensors.p1; }},
-      {"p2", [](const qcar::sim::LoopSample& s) { return s.sensors.p2; }},
-      {"xs", [](const qcar::sim::LoopSample& s) { return s.sensors.xs; }},
-  };
-  for (const auto& c : cols) {
-    if (!d.has(c.name)) continue;
-    const auto& v = d.col(c.name);
-    std::size_t differ = 0, first = 0;
-    for (std::size_t k = 0; k < v.size(); ++k)
-      if (v[k] != c.get(ref.samples[k])) {  // bit for bit: exact equality of doubles
-        if (differ++ == 0) first = k;
-      }
-    EXPECT_EQ(differ, 0u) << "column " << c.name << " differs at " << differ << " samples, first at k = " << first
-                          << " (" << v[first] << " vs " << c.get(ref.samples[first]) << ")";
-  }
 }
 
 }  // namespace

@@ -40,6 +40,7 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 #include "support.h"
+#include "bitwise.h"
 
 using namespace qcar::test;
 
@@ -123,38 +124,6 @@ bool wait_ready(const std::string& log, qi::Process& rec) {
     std::this_thread::sleep_for(10ms);
   }
   return false;
-}
-
-void compare_bitwise(const qcar::sim::ClosedLoopResult& ref, const qcar::recorder::MeasuredData& d,
-                     const std::string& what) {
-  ASSERT_EQ(d.rows(), ref.samples.size()) << what << ": rows";
-  struct Col {
-    const char* name;
-    double (*get)(const qcar::sim::LoopSample&);
-  };
-  const Col cols[] = {
-      {"t", [](const qcar::sim::LoopSample& s) { return s.sensors.t; }},
-      {"xr", [](const qcar::sim::LoopSample& s) { return s.sensors.xr; }},
-      {"xb", [](const qcar::sim::LoopSample& s) { return s.sensors.xb; }},
-      {"xw", [](const qcar::sim::LoopSample& s) { return s.sensors.xw; }},
-      {"ab", [](const qcar::sim::LoopSample& s) { return s.sensors.ab; }},
-      {"vb", [](const qcar::sim::LoopSample& s) { return s.sensors.vb; }},
-      {"vw", [](const qcar::sim::LoopSample& s) { return s.sensors.vw; }},
-      {"ua", [](const qcar::sim::LoopSample& s) { return s.ua; }},
-      {"fhyd", [](const qcar::sim::LoopSample& s) { return s.sensors.fhyd; }},
-  };
-  std::size_t compared = 0;
-  for (const auto& c : cols) {
-    if (!d.has(c.name)) continue;
-    ++compared;
-    const auto& v = d.col(c.name);
-    std::size_t differ = 0, first = 0;
-    for (std::size_t k = 0; k < v.size(); ++k)
-      if (v[k] != c.get(ref.samples[k]) && differ++ == 0) first = k;
-    EXPECT_EQ(differ, 0u) << what << ": column " << c.name << " differs at " << differ << " samples, first at k = "
-                          << first;
-  }
-  EXPECT_GE(compared, 5u) << what << ": too few columns compared";
 }
 
 qcar::sim::ClosedLoopResult reference(double duration) {

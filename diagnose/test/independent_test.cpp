@@ -336,35 +336,25 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
   return m;
 }
 
-Result diagnose_active(const ActiveRecord& rec) {
-  const auto m = simulate_active(rec);
+// Diagnoses a record against the nominal parameter set. QCAR_INDEPENDENT_DUMP=DIR
+// writes each record as a measured-data CSV (to diagnose it with another
+// build of qcar, for before/after figures); QCAR_DIAGNOSE_VERBOSE prints
+// the diagnosis as it goes.
+Result diagnose_record(const recorder::MeasuredData& m, plant::Mode mode) {
   if (const char* dir = std::getenv("QCAR_INDEPENDENT_DUMP")) {
     static int k = 0;
-    recorder::write_measured_csv(fmt::format("{}/active-{}-{}.csv", dir,
+    recorder::write_measured_csv(fmt::format("{}/{}-{}-{}.csv", dir, plant::to_string(mode),
                                              ::testing::UnitTest::GetInstance()->current_test_info()->name(), k++),
                                  m);
   }
   Options o;
   if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
     o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
-  return run_diagnosis(m, plant::Mode::Active, config::reference_params(), o);
+  return run_diagnosis(m, mode, config::reference_params(), o);
 }
 
-Result diagnose(const Record& rec) {
-  const auto m = simulate(rec);
-  // QCAR_INDEPENDENT_DUMP=DIR writes each record as a measured-data CSV
-  // (to diagnose it with another build of qcar, for before/after figures).
-  if (const char* dir = std::getenv("QCAR_INDEPENDENT_DUMP")) {
-    static int k = 0;
-    recorder::write_measured_csv(fmt::format("{}/{}-{}.csv", dir,
-                                             ::testing::UnitTest::GetInstance()->current_test_info()->name(), k++),
-                                 m);
-  }
-  Options o;
-  if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
-    o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
-  return run_diagnosis(m, plant::Mode::Passive, config::reference_params(), o);
-}
+Result diagnose_active(const ActiveRecord& rec) { return diagnose_record(simulate_active(rec), plant::Mode::Active); }
+Result diagnose(const Record& rec) { return diagnose_record(simulate(rec), plant::Mode::Passive); }
 
 double param(const CandidateReport& c, const std::string& name) {
   for (const auto& p : c.params)
