@@ -200,6 +200,8 @@ void disarm_teardown_deadline() { g_teardown_deadline_ns = 0; }
 void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
                                             eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
   using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+  // Only a drop and a discovery can be logged: nothing else is looked at, on Fast DDS's discovery thread.
+  if (info.status != Status::DROPPED_PARTICIPANT && info.status != Status::DISCOVERED_PARTICIPANT) return;
   static std::mutex mu;
   static std::set<std::pair<std::string, std::string>> dropped;  // (local, remote) dropped and not back yet
   const std::string local = participant ? participant->get_qos().name().to_string() : "?";
@@ -378,10 +380,13 @@ namespace {
 /// Reserves `domain` for this process (flock on /tmp/qcar-domains/D.lock,
 /// kept open until the process ends); false if another open file holds it.
 bool reserve_domain(int domain) {
-  static const std::string dir = (std::filesystem::temp_directory_path() / "qcar-domains").string();
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  std::filesystem::permissions(dir, std::filesystem::perms::all, std::filesystem::perm_options::add, ec);
+  static const std::string dir = [] {
+    const std::string d = (std::filesystem::temp_directory_path() / "qcar-domains").string();
+    std::error_code ec;
+    std::filesystem::create_directories(d, ec);
+    std::filesystem::permissions(d, std::filesystem::perms::all, std::filesystem::perm_options::add, ec);
+    return d;
+  }();
   const std::string path = dir + "/" + std::to_string(domain) + ".lock";
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
   if (fd < 0) return true;  // cannot reserve (read-only /tmp): fall back to the shared-memory check alone
