@@ -23,7 +23,7 @@ namespace {
 std::atomic<std::uint64_t> g_refused{0}, g_authorized{0};
 
 /// Logs the outcome of every remote participant's authentication.
-class AuthLog : public idl::DiscoveryLog {
+class AuthLog : public eprosima::fastdds::dds::DomainParticipantListener {
  public:
   explicit AuthLog(std::string program) : program_(std::move(program)) {}
   void onParticipantAuthentication(eprosima::fastdds::dds::DomainParticipant* participant,
