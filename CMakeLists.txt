@@ -14,6 +14,17 @@ endif()
 
 include(CTest)
 
+# A compiler cache where the machine has one: rebuilds of a fresh clone and of
+# other checkouts (worktrees) of the same sources reuse earlier objects.
+find_program(QCAR_CCACHE ccache)
+if(QCAR_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  # Paths below the source tree are hashed relative to it, so a clone in
+  # another folder hits the same cache entries.
+  set(_qcar_launcher env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1 ${QCAR_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${_qcar_launcher})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${_qcar_launcher})
+endif()
+
 # Every dependency comes from Debian 12's packages (see build.sh).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6 REQUIRED)

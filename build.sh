@@ -15,7 +15,7 @@ PACKAGES=(
   libssl-dev openssl
   iproute2 iptables fastdds-tools
   python3
-  clang
+  clang ccache
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
 # renders the diagnosis report in its test. Installed from Debian only when
