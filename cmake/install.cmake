@@ -1,6 +1,6 @@
-# Installation and packaging (issue 15 item 2):
+# Installation and packaging:
 #   cmake --install build --prefix /opt/qcar
-#     bin/                       qcar, qcar-plant, qcar-road, qcar-controller, qcar-recorder, qcar-replay
+#     bin/                       every executable qcar builds (QCAR_EXECUTABLES)
 #     share/qcar/                qcar_profiles.xml (found by the binaries as <bin>/../share/qcar/), rig-parameters.toml
 #     share/qcar/idl/qcar.idl    the topic types
 #     share/qcar/examples/       controller-plugin/ (out-of-tree plugin project), scenarios/
@@ -13,8 +13,9 @@ include(CMakePackageConfigHelpers)
 set(QCAR_INSTALL_CMAKEDIR lib/cmake/qcar)
 set(QCAR_INSTALL_LAWDIR lib/qcar/laws)  # literal lib/: the loader looks in <bin>/../lib/qcar/laws
 
-install(TARGETS qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay
-        RUNTIME DESTINATION bin COMPONENT runtime)
+# What is built is what is installed: every executable of the tree
+# (QCAR_EXECUTABLES, set in the top-level CMakeLists.txt).
+install(TARGETS ${QCAR_EXECUTABLES} RUNTIME DESTINATION bin COMPONENT runtime)
 install(FILES "${PROJECT_SOURCE_DIR}/idl/qcar_profiles.xml" "${PROJECT_SOURCE_DIR}/config/rig-parameters.toml"
         DESTINATION share/qcar COMPONENT runtime)
 install(FILES "${PROJECT_SOURCE_DIR}/idl/qcar.idl" DESTINATION share/qcar/idl COMPONENT sdk)

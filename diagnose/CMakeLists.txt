@@ -15,7 +15,7 @@ add_library(qcar::diagnose ALIAS qcar_diagnose)
 target_include_directories(qcar_diagnose PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_diagnose
   PUBLIC qcar::config qcar::plant qcar::recorder qcar::road
-  PRIVATE qcar::sim qcar::report Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
+  PRIVATE qcar::cli qcar::report Ceres::ceres nlohmann_json::nlohmann_json fmt::fmt CLI11::CLI11 Threads::Threads)
 set_target_properties(qcar_diagnose PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(BUILD_TESTING)
@@ -25,7 +25,7 @@ if(BUILD_TESTING)
   gtest_discover_tests(diagnose_stats_test PROPERTIES LABELS diagnose)
 
   add_executable(diagnose_pipeline_test test/pipeline_test.cpp)
-  target_link_libraries(diagnose_pipeline_test PRIVATE qcar::diagnose qcar::sim CLI11::CLI11
+  target_link_libraries(diagnose_pipeline_test PRIVATE qcar::diagnose qcar::sim qcar::cli CLI11::CLI11
                         nlohmann_json::nlohmann_json GTest::gtest_main)
   gtest_discover_tests(diagnose_pipeline_test PROPERTIES LABELS diagnose TIMEOUT 300)
 

@@ -37,7 +37,7 @@ set_source_files_properties(${QCAR_IDL_GEN} PROPERTIES COMPILE_OPTIONS "-Wno-unu
 # options, exit codes, stop handlers and profile loading.
 add_library(qcar_node src/node.cpp)
 add_library(qcar::node ALIAS qcar_node)
-target_link_libraries(qcar_node PUBLIC qcar::idl CLI11::CLI11)
+target_link_libraries(qcar_node PUBLIC qcar::idl qcar::cli CLI11::CLI11)
 
 configure_file(qcar_profiles.xml "${QCAR_DATA_DIR}/qcar_profiles.xml" COPYONLY)
 

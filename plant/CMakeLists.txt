@@ -22,5 +22,3 @@ if(BUILD_TESTING)
   gtest_discover_tests(plant_test)
 endif()
 
-# DDS process (owned by the dds helper): qcar-plant
-add_subdirectory(app)

@@ -1,40 +1,18 @@
-# qcar::sim - closed-loop and open-loop runs in one process, the paper's
-# comparisons; and the `qcar` executable (thin main + one file per subcommand).
+# qcar::sim - closed-loop and open-loop runs in one process (through
+# qcar::loop), the paper's comparisons, ISO 2631-1 comfort figures and the
+# comparison of control laws. No DDS, no command line (app/ has the `qcar`
+# command).
 add_library(qcar_sim
   src/closed_loop.cpp
   src/open_loop.cpp
   src/paper.cpp
-  src/paper_report.cpp
-  src/run_report.cpp
-  src/cli_util.cpp
   src/iso2631.cpp
   src/compare_laws.cpp)
 add_library(qcar::sim ALIAS qcar_sim)
 target_include_directories(qcar_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(qcar_sim
   PUBLIC qcar::config qcar::plant qcar::road qcar::controller qcar::recorder qcar::loop nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt Eigen3::Eigen qcar::report)
-
-add_executable(qcar
-  src/main.cpp
-  src/cmd_simulate.cpp
-  src/cmd_paper.cpp
-  src/cmd_design.cpp
-  src/cmd_run.cpp
-  src/cmd_latency.cpp
-  src/scenario.cpp
-  src/cmd_compare_laws.cpp
-  src/run_hosts.cpp)
-target_link_libraries(qcar PRIVATE qcar::sim CLI11::CLI11 fmt::fmt)
-# DDS subcommands (qcar run, qcar latency): launch and measure the DDS processes.
-target_link_libraries(qcar PRIVATE qcar::idl qcar::node toml11::toml11)
-# qcar record ... and qcar diagnose ...
-target_link_libraries(qcar PRIVATE qcar::recorder_cli qcar::diagnose)
-# qcar keys ..., and --secure for qcar run / qcar latency
-target_link_libraries(qcar PRIVATE qcar::security)
-# qcar hosts ... and qcar run --hosts netns (network namespaces, issue 11)
-target_link_libraries(qcar PRIVATE qcar::hosts qcar::hosts_cli)
-set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+  PRIVATE fmt::fmt Eigen3::Eigen)
 
 if(BUILD_TESTING)
   add_executable(sim_test test/sim_test.cpp test/compare_laws_test.cpp)

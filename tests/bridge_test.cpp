@@ -193,7 +193,8 @@ TEST(Bridge, LinkFaultsAreCountedAndTheWatchdogTripsAndRecovers) {
   }
   ASSERT_EQ(wait_ok(bridge, 60s), 0) << slurp(dir / "bridge.log");
   emu.signal(SIGTERM);
-  EXPECT_EQ(wait_ok(emu, 10s), 0) << slurp(dir / "emu.log");
+  // Stopped by a signal: 130, as every executable.
+  EXPECT_EQ(wait_ok(emu, 10s), 130) << slurp(dir / "emu.log");
   EXPECT_TRUE(saw_fallback) << "the bridge's status never said the rig's valve was at null\n" << slurp(dir / "bridge.log");
   EXPECT_TRUE(saw_recovery) << slurp(dir / "bridge.log");
 

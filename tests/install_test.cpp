@@ -1,13 +1,16 @@
-// Issue 15 item 2: `cmake --install` to a temporary prefix gives a working
-// qcar and an SDK that the out-of-tree example (installed with it) builds
-// against; the plugin built there runs in the installed qcar and equals the
-// built-in skyhook bit for bit.
+// `cmake --install` to a temporary prefix gives a working qcar: every
+// executable that is built is installed, every shipped example scenario runs
+// from the installed tree with the build tree out of reach, and the SDK
+// builds the out-of-tree example, whose plugin runs in the installed qcar and
+// equals the built-in skyhook bit for bit.
 #include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -29,12 +32,15 @@ int sh(const std::string& cmd, const std::string& log) {
   return WIFEXITED(r) ? WEXITSTATUS(r) : 128;
 }
 
-std::string q(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
+/// The shell's single-quoted form of s (a quote inside becomes '\'').
+std::string q(const std::string& s) {
+  std::string r(1, '\'');
+  for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  r += '\'';
+  return r;
 }
+std::string q(const fs::path& p) { return q(p.string()); }
+std::string q(const char* s) { return q(std::string(s)); }
 
 TEST(Install, ExamplePluginBuildsAgainstTheInstalledSdkAndRunsInTheInstalledQcar) {
   const fs::path tmp = fs::temp_directory_path() / ("qcar_install_test_" + std::to_string(getpid()));
@@ -98,6 +104,91 @@ TEST(Install, ExamplePluginBuildsAgainstTheInstalledSdkAndRunsInTheInstalledQcar
             0)
       << slurp(log);
   EXPECT_EQ(qcar::recorder::read_measured_csv((tmp / "run/signals.csv").string()).rows(), 301u);
+  if (!::testing::Test::HasFailure()) fs::remove_all(tmp);
+}
+
+/// The installed tree in `prefix`, or "" when the install failed (log in `log`).
+bool install_into(const fs::path& prefix, const fs::path& log) {
+  return sh(q(QCAR_CMAKE_COMMAND) + " --install " + q(QCAR_BUILD_DIR) + " --prefix " + q(prefix), log.string()) == 0;
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> v;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      v.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  if (!cur.empty()) v.push_back(cur);
+  return v;
+}
+
+/// A scenario has a [run] table or a [[controller]] (the examples folder
+/// also ships the parameter and law files the scenarios name).
+bool is_scenario(const fs::path& p) {
+  std::ifstream f(p);
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("[run]", 0) == 0 || line.rfind("[[controller]]", 0) == 0) return true;
+  return false;
+}
+
+TEST(Install, EveryBuiltExecutableIsInstalled) {
+  const fs::path tmp = fs::temp_directory_path() / ("qcar_install_exe_" + std::to_string(getpid()));
+  fs::remove_all(tmp);
+  const fs::path prefix = tmp / "prefix", log = tmp / "log.txt";
+  fs::create_directories(tmp);
+  ASSERT_TRUE(install_into(prefix, log)) << slurp(log);
+  const auto exes = split(QCAR_EXECUTABLES, ',');
+  ASSERT_GE(exes.size(), 8u);
+  for (const auto& e : exes) {
+    EXPECT_TRUE(fs::exists(fs::path(QCAR_BUILD_DIR) / "bin" / e)) << e << " is not built";
+    EXPECT_TRUE(fs::exists(prefix / "bin" / e)) << e << " is built but not installed";
+  }
+  // And nothing is built into bin/ that is not installed.
+  for (const auto& f : fs::directory_iterator(fs::path(QCAR_BUILD_DIR) / "bin"))
+    if (f.is_regular_file() && access(f.path().c_str(), X_OK) == 0)
+      EXPECT_TRUE(fs::exists(prefix / "bin" / f.path().filename())) << f.path().filename() << " is not installed";
+  if (!::testing::Test::HasFailure()) fs::remove_all(tmp);
+}
+
+// Every example scenario shipped in share/qcar/examples/scenarios runs from
+// the installed tree alone: the build tree is hidden behind an empty tmpfs
+// in a mount namespace of the test's own (as root), so a binary or a file
+// found there would fail the run.
+TEST(Install, EveryShippedScenarioRunsFromTheInstalledTreeOnly) {
+  if (geteuid() != 0) GTEST_FAIL() << "needs root (a mount namespace hides the build tree); CTest label install";
+  const fs::path tmp = fs::temp_directory_path() / ("qcar_install_run_" + std::to_string(getpid()));
+  fs::remove_all(tmp);
+  const fs::path prefix = tmp / "prefix", log = tmp / "log.txt";
+  fs::create_directories(tmp);
+  ASSERT_TRUE(install_into(prefix, log)) << slurp(log);
+  std::vector<fs::path> scenarios;
+  for (const auto& f : fs::directory_iterator(prefix / "share/qcar/examples/scenarios"))
+    if (f.path().extension() == ".toml" && is_scenario(f.path())) scenarios.push_back(f.path());
+  std::sort(scenarios.begin(), scenarios.end());
+  ASSERT_GE(scenarios.size(), 5u);
+  for (const auto& sc : scenarios) {
+    const fs::path out = tmp / ("run-" + sc.stem().string());
+    const std::string run = "QCAR_PROFILES= QCAR_BIN_DIR= " + q(prefix / "bin/qcar") + " run " + q(sc) +
+                            " --duration 1.5 --out " + q(out) + " --domain " +
+                            std::to_string(qcar::idl::private_domain(31));
+    const std::string cmd = "unshare --mount --propagation private sh -c " +
+                            q("mount -t tmpfs qcar-hidden '" + std::string(QCAR_BUILD_DIR) + "' && cd / && " + run);
+    const int rc = sh(cmd, log.string());
+    EXPECT_EQ(rc, 0) << sc.filename() << ":\n" << slurp(log);
+    if (rc == 0)
+      EXPECT_EQ(qcar::recorder::read_measured_csv((out / "signals.csv").string()).rows(), 1501u) << sc.filename();
+  }
+  // The hiding is real: the build tree's qcar cannot be reached that way.
+  EXPECT_NE(sh("unshare --mount --propagation private sh -c " +
+                   q("mount -t tmpfs qcar-hidden '" + std::string(QCAR_BUILD_DIR) + "' && test -x '" +
+                     std::string(QCAR_BUILD_DIR) + "/bin/qcar'"),
+               log.string()),
+            0);
   if (!::testing::Test::HasFailure()) fs::remove_all(tmp);
 }
 

@@ -1,86 +1,254 @@
-// qcar-rig-emulator: the rig physics (qcar::plant) in real time as the
-// master of the UDP rig link (docs/rig-link.md) - it stands in for a real
-// rig behind qcar-bridge. Its model need not be the nominal one: --params
-// with [effects] hides effects in it (friction, delays, ...), --noise adds
-// sensor noise, as a real rig's transducers would.
+// qcar-rig-emulator: the simulated rig (qcar::plant) behind the rig side of
+// the UDP rig link (docs/rig-link.md): it stands in for a real rig behind
+// qcar-bridge. Its model need not be the nominal one: --params with
+// [effects] hides effects in it (friction, delays, ...), --noise adds sensor
+// noise, as a real rig's transducers would.
 //
-// Each period k (t_k = k h, the rig's own clock):
-//   measurement frame k out (the sensors at t_k, noise added);
-//   command frame k in, until `budget` of the period has passed (lockstep:
-//   however long, the measurement re-sent every 200 ms);
-//   the rig advanced over [t_k, t_{k+1}] with the command held and the road
-//   through samples k and k+1 (the command frame carries sample k+1; without
-//   one the last slope is continued); a watchdog puts the valve at null when
-//   no valid command came for --watchdog periods, and says so in the
-//   measurement frames' flags until commands come again.
-// Exit codes: 2 bad input, 1 failure, 0 done or stopped by SIGTERM/SIGINT.
+// The period is qcar::loop's, as for every rig: the PC behind the link is
+// the loop's one controller (LinkPort: measurement frame k out, command
+// frame k in), the road comes in the command frames (LinkRoad: sample k+1
+// with command k, else the last slope continued), and the rig's watchdog is
+// the loop's fallback: the command is held while commands come, and after
+// --watchdog periods without one the valve goes to null (the measurement
+// frames' flags say so until commands come again). Real time: the rig's
+// clock, a command late for its period is stale. Lockstep: each command is
+// awaited, the measurement re-sent after a silence.
+// Common options and exit codes: the node skeleton (qcar/idl/node.h).
 #include <sys/prctl.h>
 #include <time.h>
 
-#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
-#include <fstream>
+#include <map>
+#include <memory>
 #include <random>
-#include <thread>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "qcar/bridge/rig_link.h"
-#include "qcar/config/load.h"
+#include "qcar/cli/params.h"
+#include "qcar/convert/convert.h"
+#include "qcar/idl/node.h"
 #include "qcar/loop/loop.h"
 #include "qcar/plant/rig.h"
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop = true; }
-
+namespace qb = qcar::bridge;
+namespace ql = qcar::loop;
+namespace qi = qcar::idl;
 using Clock = std::chrono::steady_clock;
 
-void sleep_until(Clock::time_point tick) {
-  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(tick.time_since_epoch()).count();
-  const timespec ts{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !g_stop) {
-  }
+double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+Clock::time_point at(double s) {
+  return Clock::time_point(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)));
 }
-
 std::int64_t mono_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
+void sleep_until(double s) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(at(s).time_since_epoch()).count();
+  const timespec ts{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !qi::g_stop) {
+  }
+}
 
 struct Options {
-  std::string bind = "0.0.0.0:47400", port_file, params_file, preset = "table", mode = "active", timing = "realtime";
-  std::string summary;
+  std::string bind = "0.0.0.0:47400", port_file, mode = "active", summary;
   std::vector<double> road_start{0.0, 0.0, 0.0};  ///< road sample 0: t, xr, vr
-  double rate = 0, duration = 0, budget = 0.9, noise = 0;
-  std::uint64_t rig = 0, noise_seed = 1;
+  double duration = 0, budget = 0.9, noise = 0;
+  std::uint64_t noise_seed = 1;
   std::uint32_t watchdog = 10;
 };
+
+/// The simulated rig with transducer noise (white, Gaussian) on xr, xb, xw.
+class NoisyRig final : public ql::RigBackend {
+ public:
+  NoisyRig(qcar::plant::Rig& rig, double sd, std::uint64_t seed) : sim_(rig), sd_(sd), gen_(seed), n_(0.0, sd > 0 ? sd : 1.0) {}
+  void reset(const qcar::road::RoadSample& r0) override { sim_.reset(r0); }
+  ql::Sample sample() override {
+    ql::Sample s = sim_.sample();
+    if (sd_ > 0) {
+      s.xr += n_(gen_);
+      s.xb += n_(gen_);
+      s.xw += n_(gen_);
+    }
+    return s;
+  }
+  const qcar::plant::State* truth() const override { return sim_.truth(); }
+  void apply(std::uint64_t k, const ql::Decision& d, const qcar::road::RoadSample& r0,
+             const qcar::road::RoadSample& r1) override {
+    sim_.apply(k, d, r0, r1);
+  }
+
+ private:
+  ql::SimRig sim_;
+  double sd_;
+  std::mt19937_64 gen_;
+  std::normal_distribution<double> n_;
+};
+
+/// The road as the PC sends it: sample k+1 with command k; where command k
+/// brought none (lost, late, or a PC without it yet) the last slope goes on.
+class LinkRoad final : public ql::RoadFeed {
+ public:
+  LinkRoad(const qcar::road::RoadSample& r0, double h) : h_(h) { have_[0] = r0; }
+  void put(const qcar::road::RoadSample& r) { have_.emplace(r.index, r); }
+  std::optional<qcar::road::RoadSample> road(std::uint64_t j) override {
+    if (auto it = have_.find(j); it != have_.end()) return it->second;
+    const auto prev = have_.find(j - 1);
+    if (j == 0 || prev == have_.end()) return std::nullopt;
+    const auto& p = prev->second;
+    ++extrapolated_;
+    const qcar::road::RoadSample r{j, p.t + h_, p.xr + p.vr * h_, p.vr};
+    have_[j] = r;
+    while (have_.size() > 4) have_.erase(have_.begin());
+    return r;
+  }
+  std::uint64_t extrapolated() const { return extrapolated_; }
+
+ private:
+  double h_;
+  std::map<std::uint64_t, qcar::road::RoadSample> have_;
+  std::uint64_t extrapolated_ = 0;
+};
+
+/// The PC behind the link as the loop's controller port.
+class LinkPort final : public ql::ControllerPort {
+ public:
+  LinkPort(qb::RigLink& link, std::uint64_t rig) : link_(link), rig_(rig) {}
+  std::optional<ql::Answer> request(const ql::Sample& m) override {
+    last_ = qcar::convert::to_frame(m, rig_, qb::kFlagEmulator | (tripped ? qb::kFlagWatchdogTripped : 0u), mono_ns());
+    link_.send_measurement(last_);
+    return std::nullopt;
+  }
+  void resend(const ql::Sample&) override { link_.send_measurement(last_); }  // a lost frame, or a PC still starting
+  std::string describe(std::uint64_t) const override { return "the PC behind the rig link"; }
+  bool tripped = false;  ///< the watchdog has the valve at null (the last period fell back)
+
+ private:
+  qb::RigLink& link_;
+  std::uint64_t rig_;
+  qb::MeasurementFrame last_;
+};
+
+/// The rig's account of a run (the summary and the last line).
+struct Account {
+  std::uint64_t trips = 0, recoveries = 0;
+};
+
+void write_port_file(const std::string& file, std::uint16_t port) {
+  if (!file.empty()) qcar::cli::write_file_atomic(file, std::to_string(port) + "\n");
+}
+
+/// Periods until the end (--duration of rig time), or until stopped.
+std::uint64_t periods_of(double duration, double rate) {
+  return duration > 0 ? static_cast<std::uint64_t>(std::llround(duration * rate)) : ~std::uint64_t{0} - 1;
+}
+
+/// Drives the loop: measurement k at each tick (real time) or at once
+/// (lockstep), command frames offered as they come, the loop's deadlines as
+/// the waits' bounds. Returns when measurement K is out, or when stopped.
+void drive(ql::Loop& loop, qb::RigLink& link, LinkRoad& road, bool lockstep, double h, std::uint64_t K) {
+  const double t0 = now_s() + 0.005;
+  if (!loop.start(lockstep ? now_s() : t0)) throw std::logic_error("the road's first sample is missing");
+  while (!qi::g_stop) {
+    const std::uint64_t k = loop.k();
+    if (!lockstep && !loop.awaiting()) {
+      const double tick = t0 + static_cast<double>(k) * h;
+      sleep_until(tick);
+      if (qi::g_stop) break;
+      loop.emit(now_s(), tick);
+    }
+    if (k >= K) break;  // measurement K is the run's last: it answers nothing
+    const double deadline = loop.next_deadline().value_or(now_s() + 0.2);
+    if (auto c = link.wait_command(k, at(std::min(deadline, now_s() + 0.1)))) {
+      const double t_k = road.road(k)->t;
+      if (auto r1 = qcar::convert::road_of(*c, t_k, h)) road.put(*r1);
+      loop.offer(qcar::convert::answer_of(*c), now_s());
+    } else {
+      loop.tick(now_s());
+    }
+  }
+}
+
+nlohmann::json summary_of(const ql::Counters& c, const Account& a, const LinkRoad& road, const qb::LinkCounters& n) {
+  nlohmann::json j;
+  j["periods"] = c.periods;
+  j["commands"] = c.periods - c.missing_commands;
+  j["missed"] = c.missing_commands;
+  j["watchdog_trips"] = a.trips;
+  j["watchdog_recoveries"] = a.recoveries;
+  j["watchdog_periods"] = c.fallback_periods;
+  j["road_extrapolated"] = road.extrapolated();
+  j["resends"] = c.resends;
+  j.update(qcar::convert::to_json(n));
+  return j;
+}
+
+int run(const qi::Node& node, const Options& o, qb::RigLink& link) {
+  const auto& no = node.options();
+  const qcar::config::Params params = qcar::cli::load_params(no.params, no.preset);
+  node.note(fmt::format("listening on port {} (rig {}, {}, {})", link.port(), no.rig, o.mode, no.timing));
+  while (!qi::g_stop && !link.wait_peer(std::chrono::milliseconds(100))) {
+  }
+  if (qi::g_stop) return qi::kExitStopped;
+  double rate = no.rate;
+  if (rate <= 0 && link.requested_period_us() > 0) rate = 1e6 / link.requested_period_us();
+  if (rate <= 0) rate = params.simulation.control_rate;
+  const double h = 1.0 / rate;
+  const bool lockstep = no.timing_mode() == qi::Timing::Lockstep;
+
+  qcar::plant::Rig rig(params, qcar::plant::mode_from_string(o.mode));
+  NoisyRig backend(rig, o.noise, o.noise_seed);
+  LinkRoad road({0, o.road_start[0], o.road_start[1], o.road_start[2]}, h);
+  LinkPort port(link, no.rig);
+  ql::Config c;
+  c.timing = lockstep ? ql::Timing::Lockstep : ql::Timing::Realtime;
+  c.period = h;
+  c.periods = periods_of(o.duration, rate);
+  c.budget = o.budget;
+  c.fallback_after = o.watchdog * h;  // the watchdog: this many periods without a command
+  c.dead_after = 0;                   // a rig waits for its PC; SIGTERM ends it
+  Account acc;
+  ql::Loop loop(c, backend, port, road, [&](const ql::PeriodRecord& r) {
+    if (r.decision.fallback == port.tripped) return;
+    port.tripped = r.decision.fallback;
+    (port.tripped ? acc.trips : acc.recoveries) += 1;
+    node.note(port.tripped ? fmt::format("watchdog: no valid command for {} periods at period {}: valve at null",
+                                         o.watchdog, r.k)
+                           : fmt::format("watchdog: commands again at period {}", r.k));
+  });
+  if (prctl(PR_SET_TIMERSLACK, 1UL) != 0) node.note("warning: PR_SET_TIMERSLACK failed");
+  drive(loop, link, road, lockstep, h, c.periods);
+  const auto& n = loop.counters();
+  const auto j = summary_of(n, acc, road, link.counters());
+  node.note(fmt::format("{} periods, commands {}, missed {}, watchdog trips {} ({} periods at null), link rejected {}",
+                        n.periods, j["commands"].get<std::uint64_t>(), n.missing_commands, acc.trips,
+                        n.fallback_periods, link.counters().rejected()));
+  if (!o.summary.empty()) qcar::cli::write_file_atomic(o.summary, j.dump(2) + "\n");
+  return qi::kExitOk;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  namespace qb = qcar::bridge;
-  CLI::App app{"qcar-rig-emulator - the rig physics in real time as master of the UDP rig link (docs/rig-link.md)"};
+  qi::NodeOptions defaults;
+  defaults.name = "rig-emulator";
+  defaults.timing = "realtime";
+  qi::Node node("qcar-rig-emulator",
+                "qcar-rig-emulator - the simulated rig as the rig side of the UDP rig link (docs/rig-link.md); "
+                "--timing lockstep waits for each command (deterministic, for tests)",
+                qi::kTiming | qi::kParams | qi::kPreset | qi::kRate | qi::kRig | qi::kQuiet, defaults);
   Options o;
+  auto& app = node.app();
   app.add_option("--bind", o.bind, "HOST:PORT to listen on (PORT 0: any free port, see --port-file)")->capture_default_str();
   app.add_option("--port-file", o.port_file, "Write the bound port to this file once listening");
-  app.add_option("--params", o.params_file, "Parameter file; its [effects] are the rig's hidden effects (default: the reference set)");
-  app.add_option("--preset", o.preset, "table | paper-design")->check(CLI::IsMember({"table", "paper-design"}))->capture_default_str();
   app.add_option("--mode", o.mode, "passive | active")->check(CLI::IsMember({"passive", "active"}))->capture_default_str();
-  app.add_option("--timing", o.timing,
-                 "realtime (the rig's clock: a command late for its period is stale) | lockstep (waits for each "
-                 "command: deterministic, for tests)")
-      ->check(CLI::IsMember({"realtime", "lockstep"}))
-      ->capture_default_str();
-  app.add_option("--rate", o.rate, "Rig period rate [Hz] (default: what the PC's HELLO asks, else simulation.control_rate)")
-      ->check(CLI::PositiveNumber);
   app.add_option("--duration", o.duration, "[s] of rig time after the PC's first HELLO (default: until SIGTERM)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--budget", o.budget, "Part of a period the command may take before the period goes on without it")
@@ -93,7 +261,6 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--noise-seed", o.noise_seed, "Seed of the sensor noise")->capture_default_str();
-  app.add_option("--rig", o.rig, "Rig id (frames of another rig are refused)")->capture_default_str();
   app.add_option("--summary", o.summary, "Write the emulator's counters (JSON) at the end");
   app.add_option("--road-start", o.road_start,
                  "Road sample 0 the run starts from: T,XR,VR [s, m, m/s] (the rig's base there, at rest; qcar run "
@@ -101,153 +268,17 @@ int main(int argc, char** argv) {
       ->delimiter(',')
       ->expected(3)
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
-
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  qcar::config::Params params;
-  qcar::plant::Mode mode{};
-  try {
-    params = qcar::config::load_params(o.params_file, o.preset);
-    mode = qcar::plant::mode_from_string(o.mode);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "qcar-rig-emulator: error: %s\n", e.what());
-    return 2;
-  }
   std::unique_ptr<qb::RigLink> link;
-  try {
-    link = std::make_unique<qb::RigLink>(o.bind, o.rig);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "qcar-rig-emulator: error: --bind %s: %s\n", o.bind.c_str(), e.what());
-    return 2;
-  }
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  try {
-    if (!o.port_file.empty()) {
-      const std::string tmp = o.port_file + ".tmp";
-      std::ofstream(tmp) << link->port() << "\n";
-      if (std::rename(tmp.c_str(), o.port_file.c_str()) != 0)
-        throw std::runtime_error("cannot write --port-file " + o.port_file);
-    }
-    std::fprintf(stderr, "qcar-rig-emulator: listening on port %u (rig %llu, %s, %s)\n", link->port(),
-                 static_cast<unsigned long long>(o.rig), o.mode.c_str(), o.timing.c_str());
-    while (!g_stop && !link->wait_peer(std::chrono::milliseconds(100))) {
-    }
-    if (g_stop) return 0;
-    double rate = o.rate;
-    if (rate <= 0 && link->requested_period_us() > 0) rate = 1e6 / link->requested_period_us();
-    if (rate <= 0) rate = params.simulation.control_rate;
-    const double h = 1.0 / rate;
-    const bool lockstep = o.timing == "lockstep";
-    const std::uint64_t periods =
-        o.duration > 0 ? static_cast<std::uint64_t>(std::llround(o.duration * rate)) : ~std::uint64_t{0};
-
-    qcar::plant::Rig rig(params, mode);
-    // At rest in static equilibrium with the base at road sample 0 (as qcar-plant starts).
-    qcar::road::RoadSample r0{0, o.road_start[0], o.road_start[1], o.road_start[2]};
-    rig.reset(r0.t, r0.xr);
-    qb::Watchdog wd(o.watchdog);
-    std::mt19937_64 gen(o.noise_seed);
-    std::normal_distribution<double> noise(0.0, o.noise > 0 ? o.noise : 1.0);
-    double held_ua = 0;
-    std::uint64_t commands = 0, missed = 0, tripped_periods = 0, k = 0;
-    if (prctl(PR_SET_TIMERSLACK, 1UL) != 0) std::fprintf(stderr, "qcar-rig-emulator: warning: PR_SET_TIMERSLACK failed\n");
-    const auto tick0 = Clock::now() + std::chrono::milliseconds(5);
-    const auto period = std::chrono::duration<double>(h);
-    for (;; ++k) {
-      const auto tick = tick0 + std::chrono::duration_cast<Clock::duration>(period * static_cast<double>(k));
-      if (!lockstep) sleep_until(tick);
-      if (g_stop) break;
-      const qcar::plant::Sensors s = rig.sensors();
-      qb::MeasurementFrame m;
-      m.seq = k;
-      m.rig_time_ns = mono_ns();
-      m.flags = qb::kFlagEmulator | (wd.tripped() ? qb::kFlagWatchdogTripped : 0u);
-      m.rig = o.rig;
-      m.t = s.t;
-      m.xr = s.xr;
-      m.xb = s.xb;
-      m.xw = s.xw;
-      if (o.noise > 0) {
-        m.xr += noise(gen);
-        m.xb += noise(gen);
-        m.xw += noise(gen);
-      }
-      m.vb = s.vb;
-      m.vw = s.vw;
-      m.fhyd = s.fhyd;
-      m.p1 = s.p1;
-      m.p2 = s.p2;
-      m.ab = s.ab;
-      m.xs = s.xs;
-      link->send_measurement(m);
-      if (k >= periods) break;
-      std::optional<qb::CommandFrame> cmd;
-      if (lockstep) {
-        while (!cmd && !g_stop) {
-          cmd = link->wait_command(k, Clock::now() + std::chrono::milliseconds(200));
-          if (!cmd) link->send_measurement(m);  // a lost frame, or a PC still starting
+  return node.run(
+      argc, argv,
+      [&] {
+        (void)qcar::cli::load_params(node.options().params, node.options().preset);
+        try {
+          link = std::make_unique<qb::RigLink>(o.bind, node.options().rig);
+        } catch (const std::exception& e) {
+          throw qi::BadInput(fmt::format("--bind {}: {}", o.bind, e.what()));
         }
-        if (g_stop) break;
-      } else {
-        cmd = link->wait_command(k, tick + std::chrono::duration_cast<Clock::duration>(period * o.budget));
-      }
-      const bool tripped_before = wd.tripped();
-      const bool tripped = wd.update(cmd.has_value());
-      if (tripped && !tripped_before)
-        std::fprintf(stderr, "qcar-rig-emulator: watchdog: no valid command for %u periods at period %llu: valve at null\n",
-                     o.watchdog, static_cast<unsigned long long>(k));
-      if (!tripped && tripped_before)
-        std::fprintf(stderr, "qcar-rig-emulator: watchdog: commands again at period %llu\n",
-                     static_cast<unsigned long long>(k));
-      qcar::road::RoadSample r1{k + 1, r0.t + h, r0.xr + r0.vr * h, r0.vr};  // no road news: the last slope
-      if (cmd) {
-        ++commands;
-        held_ua = cmd->ua;
-        // Road sample k+1 only where it is the one for t_{k+1} (a PC that lost
-        // periods may not have it yet): else the last slope goes on.
-        if (cmd->road_valid && std::abs(cmd->road_t - (r0.t + h)) < 0.5 * h)
-          r1 = {k + 1, cmd->road_t, cmd->road_xr, cmd->road_vr};
-      } else {
-        ++missed;
-      }
-      if (tripped) ++tripped_periods;
-      rig.advance(qcar::loop::road_interval(r0, r1), tripped ? 0.0 : held_ua);  // command held (ZOH)
-      r0 = r1;
-    }
-    const auto& n = link->counters();
-    std::fprintf(stderr,
-                 "qcar-rig-emulator: %llu periods, commands %llu, missed %llu, watchdog trips %llu (%llu periods at "
-                 "null), link rejected %llu (stale %llu, duplicate %llu, out of order %llu, crc %llu)\n",
-                 static_cast<unsigned long long>(k), static_cast<unsigned long long>(commands),
-                 static_cast<unsigned long long>(missed), static_cast<unsigned long long>(wd.trips()),
-                 static_cast<unsigned long long>(tripped_periods), static_cast<unsigned long long>(n.rejected()),
-                 static_cast<unsigned long long>(n.stale), static_cast<unsigned long long>(n.duplicate),
-                 static_cast<unsigned long long>(n.out_of_order), static_cast<unsigned long long>(n.crc_failed));
-    if (!o.summary.empty()) {
-      nlohmann::json j;
-      j["periods"] = k;
-      j["commands"] = commands;
-      j["missed"] = missed;
-      j["watchdog_trips"] = wd.trips();
-      j["watchdog_recoveries"] = wd.recoveries();
-      j["watchdog_periods"] = tripped_periods;
-      j["received"] = n.received;
-      j["accepted"] = n.accepted;
-      j["crc_failed"] = n.crc_failed;
-      j["malformed"] = n.malformed;
-      j["duplicate"] = n.duplicate;
-      j["out_of_order"] = n.out_of_order;
-      j["stale"] = n.stale;
-      j["future"] = n.future;
-      j["wrong_rig"] = n.wrong_rig;
-      const std::string tmp = o.summary + ".tmp";
-      std::ofstream(tmp) << j.dump(2) << "\n";
-      if (std::rename(tmp.c_str(), o.summary.c_str()) != 0) throw std::runtime_error("cannot write --summary " + o.summary);
-    }
-    return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "qcar-rig-emulator: error: %s\n", e.what());
-    return 1;
-  }
+        write_port_file(o.port_file, link->port());
+      },
+      [&] { return run(node, o, *link); });
 }

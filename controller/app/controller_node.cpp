@@ -10,6 +10,7 @@
 #include <mutex>
 #include <thread>
 
+#include "qcar/convert/convert.h"
 #include "qcar/idl/validate.h"
 
 namespace qcar::controller_app {
@@ -147,19 +148,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       cmd_w.write(last);
       return;
     }
-    controller::Measurement s;  // the loop's one sample type (plant::Sensors)
-    s.seq = m.seq();
-    s.t = m.t();
-    s.xr = m.xr();
-    s.xb = m.xb();
-    s.xw = m.xw();
-    s.vb = m.vb();
-    s.vw = m.vw();
-    s.fhyd = m.fhyd();
-    s.p1 = m.p1();
-    s.p2 = m.p2();
-    s.ab = m.ab();
-    s.xs = m.xs();
+    const controller::Measurement s = convert::from_measurement(m);  // the loop's one sample type
     const controller::Command u = law->update(s);
     msg::ActuatorCommand cmd;
     cmd.rig(o.rig);

@@ -19,7 +19,7 @@
 #include "qcar/diagnose/report.h"
 #include "qcar/recorder/tools.h"
 #include "qcar/config/provenance.h"
-#include "qcar/sim/cli.h"
+#include "qcar/cli/cli.h"
 
 namespace qcar::diagnose {
 namespace {
@@ -103,7 +103,7 @@ void run_diagnose(const DiagnoseArgs& a) {
       try {
         m = recorder::export_measured(a.input, recorder::ExportOptions{}, log);
       } catch (const std::runtime_error& e) {
-        throw sim::UsageError(e.what());
+        throw cli::UsageError(e.what());
       }
       if (!a.quiet && !log.str().empty()) std::fprintf(stderr, "qcar diagnose: %s", log.str().c_str());
       m.origin = a.input;
@@ -113,11 +113,11 @@ void run_diagnose(const DiagnoseArgs& a) {
     base = baseline_params(a.params, m, a.quiet);
     mode = resolve_mode(m, a.mode.empty() ? std::nullopt : std::optional<std::string>(a.mode));
   } catch (const recorder::FormatError& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   } catch (const config::ConfigError& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   } catch (const InputError& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   }
   Options opt;
   opt.train_fraction = a.train_fraction;
@@ -128,7 +128,7 @@ void run_diagnose(const DiagnoseArgs& a) {
   try {
     r = run_diagnosis(m, mode, base, opt);
   } catch (const InputError& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   }
   std::vector<std::pair<std::string, std::string>> out;
   if (!a.json.empty() && a.json != "-") out.emplace_back(a.json, to_json(r));
@@ -149,9 +149,9 @@ void run_generate(const GenerateArgs& a) {
     s.mode = plant::mode_from_string(a.mode);
     s.truth = a.truth.empty() ? config::reference_params() : config::load_params_file(a.truth);
   } catch (const std::invalid_argument& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   } catch (const config::ConfigError& e) {
-    throw sim::UsageError(e.what());
+    throw cli::UsageError(e.what());
   }
   s.road = a.road;
   s.duration = a.duration;

@@ -19,7 +19,7 @@
 #include "qcar/diagnose/generate.h"
 #include "qcar/diagnose/json.h"
 #include "qcar/diagnose/report.h"
-#include "qcar/sim/cli.h"
+#include "qcar/cli/cli.h"
 #include "qcar/sim/open_loop.h"
 
 namespace qcar::diagnose {
@@ -143,7 +143,7 @@ TEST(BadInput, TooShortToSplitIsRefusedWithoutOutput) {
   try {
     run_cli({"diagnose", csv.string(), "--json", json.string(), "--quiet"});
     FAIL() << "a record too short to split was accepted";
-  } catch (const sim::UsageError& e) {
+  } catch (const cli::UsageError& e) {
     EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists(json));
@@ -153,7 +153,7 @@ TEST(BadInput, BrokenFileIsRefusedWithoutOutput) {
   const auto csv = scratch("broken.csv"), json = scratch("broken.json"), html = scratch("broken.html");
   std::ofstream(csv) << "# format: qcar-measured/1\n# mode: passive\nt,xr,xb\n0,0,0\n0.001,0,abc\n";
   EXPECT_THROW(run_cli({"diagnose", csv.string(), "--json", json.string(), "--report", html.string(), "--quiet"}),
-               sim::UsageError);
+               cli::UsageError);
   EXPECT_FALSE(fs::exists(json));
   EXPECT_FALSE(fs::exists(html));
 }
@@ -162,7 +162,7 @@ TEST(BadInput, ModeMismatchOnTheCommandLineIsRefused) {
   const auto csv = scratch("passive.csv"), json = scratch("mismatch.json");
   recorder::write_measured_csv(csv.string(), friction_record(3.0));
   EXPECT_THROW(run_cli({"diagnose", csv.string(), "--mode", "active", "--json", json.string(), "--quiet"}),
-               sim::UsageError);
+               cli::UsageError);
   EXPECT_FALSE(fs::exists(json));
 }
 

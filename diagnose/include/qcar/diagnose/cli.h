@@ -8,7 +8,7 @@
 //                 [--road step|iso:CLASS:KMH[:SEED]] [--duration S] [--rate HZ] [--seed N]
 //                 [--noise-scale K] [--zoh]
 // Bad input (a broken file, a mode that does not match the columns, data
-// too short to split) throws qcar::sim::UsageError (exit 2); outputs are
+// too short to split) throws qcar::cli::UsageError (exit 2); outputs are
 // written only when the whole diagnosis succeeded, each atomically.
 
 namespace CLI {
