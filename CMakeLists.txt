@@ -71,6 +71,14 @@ add_subdirectory(app)
 add_subdirectory(bench)
 if(BUILD_TESTING)
   add_subdirectory(tests)
+  # Tests that make network namespaces, mount namespaces or raw sockets
+  # (labels netns and install) need root; as root (CI) they run and never skip.
+  execute_process(COMMAND id -u OUTPUT_VARIABLE _qcar_uid OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT _qcar_uid STREQUAL "0")
+    message(WARNING "qcar: not root (uid ${_qcar_uid}): the tests labelled 'netns' (network namespaces, iptables, "
+                    "AF_PACKET) and 'install' (a mount namespace hides the build tree) need root and will fail; "
+                    "run the tests as root, or leave them out: ctest --preset release -LE 'netns|install'")
+  endif()
 endif()
 
 # cmake --install, find_package(qcar), cpack -G DEB (cmake/install.cmake).

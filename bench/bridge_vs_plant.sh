@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark (issue 10 item 8, issue 11 item 4): side by side in one run, N
+# Benchmark: side by side in one run, N
 # alternating real-time runs at 1 kHz of
 #   plant:  the default scenario against qcar-plant (the simulated rig node);
 #   bridge: the same scenario through qcar-bridge + qcar-rig-emulator;

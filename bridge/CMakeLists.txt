@@ -1,4 +1,4 @@
-# qcar::bridge - the rig link (issue 10): frames, CRC-32, the UDP link's two
+# qcar::bridge - the rig link: frames, CRC-32, the UDP link's two
 # ends, the rig-side watchdog and a fault-injecting relay. POSIX UDP sockets
 # only: no DDS, no physics. Protocol: docs/rig-link.md.
 find_package(Threads REQUIRED)
@@ -28,5 +28,3 @@ endif()
 add_executable(rig_link_bench bench/rig_link_bench.cpp)
 target_link_libraries(rig_link_bench PRIVATE qcar::bridge benchmark::benchmark Threads::Threads)
 
-# qcar-bridge and qcar-rig-emulator (the processes on either end of the link).
-add_subdirectory(app)

@@ -23,7 +23,7 @@
   <!-- No intra-process delivery: two participants of one process (qcar-controller's measurement and
        command participants, see docs/dds.md) talk through the transport like two processes. With
        intra-process delivery on, Fast DDS 2.9 delivers one participant's liveliness (WLP) messages
-       inside the other's locks, and the two deadlocked (seen: the controller hung within a minute of
+       inside the other's locks, and the two can deadlock (a controller in
        lockstep). No qcar process talks to itself, so nothing is slower for it. -->
   <library_settings>
     <intraprocess_delivery>OFF</intraprocess_delivery>
@@ -96,7 +96,7 @@
          qcar-replay) refuses what it has no room for and gets it again, in order, instead of having it
          overwritten; VOLATILE (a controller joining late answers only new measurements) except the plant's
          road reader, which takes the road window published before it matched.
-         Cheap per sample: on this machine every thread wake-up is a hypervisor round trip (~20-40 us), and
+         Cheap per sample: on a virtual machine every thread wake-up can be a hypervisor round trip, and
          Fast DDS 2.9 wakes its event thread for timer restarts it could skip. So
          - readers request an infinite liveliness lease (DURATION_INFINITY): a finite one makes every received
            sample assert its writer's liveliness and restart the lease timer. A dead writer still goes when
@@ -326,7 +326,7 @@
     <!-- The real-time road topic is TRANSIENT_LOCAL (writer and reader) like lockstep's: qcar-road writes
          its first window (61 samples) as soon as any reader matches (the recorder, started first, usually),
          and a VOLATILE writer gave nothing to the plant's road reader when it matched a moment later: the
-         plant waited for road sample 0 until it timed out (7 of 11 recorded real-time runs, issue 16). The
+         plant waited for road sample 0 until it timed out. The
          writer's keep-last 64 history holds the whole window (60 ahead of the plant's progress), so a plant
          that matches late gets every sample it needs, in order.
          Real time: best effort, keep-last 1 (only the newest value matters), deadline = control period on the measurement, commands live 2 periods. No deadline on the command: in Fast DDS 2.9 a missed deadline releases the instance's ownership, so one late command would hand the rig to a weaker controller; the plant counts late commands itself. -->

@@ -17,7 +17,7 @@ if(BUILD_TESTING)
   gtest_discover_tests(report_test PROPERTIES LABELS report)
 endif()
 
-# The pages end to end (issue 14): qcar paper --report, qcar run --out DIR
+# The pages end to end: qcar paper --report, qcar run --out DIR
 # (a lockstep failover over DDS) and qcar record report, rendered by headless
 # Chromium. Real processes on a private domain: run alone (RUN_SERIAL).
 if(BUILD_TESTING)

@@ -1,4 +1,4 @@
-# qcar::rig - the DDS side of any rig: the rig node (one rig as a DDS
+# qcar::rig - the rig's processes. The library is the DDS side of any rig: the rig node (one rig as a DDS
 # participant: qcar/road and qcar/command in, qcar/measurement, qcar/state,
 # qcar/status, qcar/progress out) driving qcar::loop with a backend, and the
 # backend for a rig behind the UDP rig link. qcar-plant (the simulated rig)
@@ -17,3 +17,10 @@ set_target_properties(qcar-plant PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BI
 add_executable(qcar-bridge app/bridge_main.cpp)
 target_link_libraries(qcar-bridge PRIVATE qcar::rig qcar::security CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 set_target_properties(qcar-bridge PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+
+# qcar-rig-emulator: the simulated rig behind the rig side of the rig link
+# (the link's master clock), driving qcar::loop like every other rig. No DDS.
+add_executable(qcar-rig-emulator app/emulator_main.cpp)
+target_link_libraries(qcar-rig-emulator PRIVATE qcar::bridge qcar::convert qcar::loop qcar::plant qcar::config qcar::cli
+                                                qcar::node CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+set_target_properties(qcar-rig-emulator PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")

@@ -40,5 +40,5 @@ if(BUILD_TESTING)
     QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
   add_dependencies(eavesdrop_test qcar-plant qcar-road qcar-controller)
-  gtest_discover_tests(eavesdrop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "security;root")
+  gtest_discover_tests(eavesdrop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS "security;netns")
 endif()

@@ -16,7 +16,7 @@ include(GoogleTest)
 # run alone, never beside the CPU-heavy diagnosis tests.
 gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
-# The hardware bridge and the rig emulator end to end (issue 10).
+# The hardware bridge and the rig emulator end to end.
 add_executable(bridge_test bridge_test.cpp)
 target_link_libraries(bridge_test PRIVATE
   qcar::idl qcar::sim qcar::bridge qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
@@ -26,7 +26,7 @@ target_compile_definitions(bridge_test PRIVATE
 add_dependencies(bridge_test qcar qcar-plant qcar-road qcar-controller qcar-bridge qcar-rig-emulator qcar-recorder)
 gtest_discover_tests(bridge_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
-# Failover, dead peers and streamed signals with the real processes (issue 11 items 4-6).
+# Failover, dead peers and streamed signals with the real processes.
 add_executable(failover_test failover_test.cpp)
 target_link_libraries(failover_test PRIVATE
   qcar::idl qcar::sim qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
@@ -36,7 +36,7 @@ target_compile_definitions(failover_test PRIVATE
 add_dependencies(failover_test qcar qcar-plant qcar-road qcar-controller)
 gtest_discover_tests(failover_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
-# Recorded runs (issue 16): real-time recording, exact export, provenance.
+# Recorded runs: real-time recording, exact export, provenance.
 add_executable(recorded_runs_test recorded_runs_test.cpp)
 target_link_libraries(recorded_runs_test PRIVATE qcar::idl qcar::recorder nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(recorded_runs_test PRIVATE
@@ -48,7 +48,7 @@ if(TARGET qcar)
 endif()
 gtest_discover_tests(recorded_runs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
-# Control-law plugins across processes (issue 15): lockstep equality and a live swap.
+# Control-law plugins across processes: lockstep equality and a live swap.
 add_executable(plugin_integration_test plugin_integration_test.cpp)
 target_link_libraries(plugin_integration_test PRIVATE
   qcar::idl qcar::sim qcar::recorder qcar::config qcar::controller nlohmann_json::nlohmann_json GTest::gtest_main)
@@ -60,7 +60,7 @@ add_dependencies(plugin_integration_test qcar qcar-plant qcar-road qcar-controll
 gtest_discover_tests(plugin_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 
 # cmake --install to a temporary prefix, the out-of-tree example plugin built
-# against it, run in the installed qcar (issue 15 item 2). Needs every
+# against it, run in the installed qcar. Needs every
 # installed target built first (the install rules are in cmake/install.cmake).
 add_executable(install_test install_test.cpp)
 target_link_libraries(install_test PRIVATE qcar::idl qcar::recorder GTest::gtest_main)
@@ -70,7 +70,7 @@ add_dependencies(install_test ${QCAR_EXECUTABLES} qcar_law_hook)
 string(REPLACE ";" "," _qcar_exe_list "${QCAR_EXECUTABLES}")
 target_compile_definitions(install_test PRIVATE QCAR_EXECUTABLES="${_qcar_exe_list}")
 gtest_discover_tests(install_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE LABELS install)
-# Across hosts (issue 11): every process in a network namespace of its own,
+# Across hosts: every process in a network namespace of its own,
 # faults by iptables in the namespaces. As root; label netns.
 add_executable(hosts_dds_test hosts_dds_test.cpp)
 target_link_libraries(hosts_dds_test PRIVATE

@@ -1,4 +1,4 @@
-// The hardware bridge end to end (issue 10): the real qcar-bridge,
+// The hardware bridge end to end: the real qcar-bridge,
 // qcar-rig-emulator, qcar-controller and qcar-road binaries, started by
 // `qcar run` or by the test, on a private DDS domain; faults injected on the
 // rig link by a user-space relay in the test process (qcar::bridge::FaultRelay).

@@ -50,7 +50,7 @@ long first_row_with(const std::vector<double>& ctl, double id, std::size_t from 
 
 }  // namespace
 
-// Issue 3 item 4: a lockstep run over DDS equals the in-process run bit for
+// A lockstep run over DDS equals the in-process run bit for
 // bit, on every sample of every signal. Active rig, PA law, step road, over
 // the step at 1 s; and the passive rig on an ISO road.
 TEST(Lockstep, EqualsInProcessClosedLoopBitForBit) {
@@ -165,7 +165,7 @@ TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
   EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
 }
 
-// Issue 3 item 6: swap and failover with real processes in real time.
+// Swap and failover with real processes in real time.
 // Controller A (strength 10) runs from the start; B (strength 20) starts
 // mid-run and takes over with at most one period without a fresh command;
 // B is SIGKILLed and A takes over within the liveliness lease (250 ms) plus
@@ -205,7 +205,7 @@ TEST(Ownership, StrongerControllerTakesOverAndWeakerTakesBackAfterSigkill) {
   // (no gap of more than one control period).
   EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
   // B's death: the last row B drove. The plant follows the strongest
-  // controller whose answer to THIS period came in time (issue 11 item 4),
+  // controller whose answer to THIS period came in time,
   // so A answers the very next periods - no lease to wait for, no fallback.
   long b_last = static_cast<long>(ctl.size()) - 1;
   while (b_last > b0 && ctl[b_last] != 2.0) --b_last;
@@ -461,7 +461,7 @@ void expect_complete_in_order(const std::vector<T>& v, std::uint64_t n, const ch
 
 }  // namespace
 
-// Issue 4 "Done when" and item 1: `qcar run` with a [record] table starts
+// `qcar run` with a [record] table starts
 // qcar-recorder before the others and stops it last; the file holds every
 // measurement, command and plant state of the run (from seq 0, none lost),
 // the measurements equal the plant's signals.csv bit for bit, and the run's
@@ -562,12 +562,12 @@ void run_recorded(int domain, const TempDir& dir, qi::Process& rec, double durat
 
 }  // namespace
 
-// Issue 4 item 3 and issue 11 item 6, lockstep: a recorder slower than the
+// Lockstep: a recorder slower than the
 // loop back-pressures it (KEEP_ALL writers wait for its acknowledgements)
 // instead of losing samples: every measurement and state reaches the file,
 // none lost, and the loop goes at the recorder's pace. At its end the plant
 // waits (bounded, reported) until the recorder has acknowledged the last
-// sample. It used to lose a block now and then (2 of 15 runs under load):
+// sample. It could lose a block:
 // when the recorder's readers matched the plant's writers after their first
 // samples, Fast DDS sent it the writers' history at once, and the part its
 // 16-sample KEEP_ALL reader refused was lost (a recorder started 0.4 s
@@ -630,7 +630,7 @@ TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
   EXPECT_NO_THROW(mc::read_all(mc::ByteSpan(bytes.data(), bytes.size()), dir / "killed.mcap"));
 }
 
-// Issue 4 item 4: replaying the recorded measurements into a fresh,
+// replaying the recorded measurements into a fresh,
 // unchanged qcar-controller reproduces the recorded commands bit for bit.
 // 1. a lockstep run (road, PA controller, active plant over the step at
 //    1 s) recorded by qcar-recorder; 2. qcar-replay of its qcar/measurement
@@ -709,7 +709,7 @@ TEST(Record, UnwritableFileFailsTheRunBeforeTheOthersStart) {
   EXPECT_FALSE(fs::exists(dir / "out/road.log")) << "the road was started";
 }
 
-// Issue 3 item 7: `qcar latency --json` prints every figure the issue names,
+// `qcar latency --json` prints every figure the issue names,
 // in lockstep (back to back) and in real time, with consistent statistics.
 // Small sample counts: this checks the figures are there and sane, not how
 // fast this machine is (the benchmark is `qcar latency` itself).

@@ -1,4 +1,4 @@
-// Failover and peer death with the real processes (issue 11 items 4-6): a hot
+// Failover and peer death with the real processes: a hot
 // standby replaces a SIGKILLed primary in lockstep at the same period, bit for
 // bit; a lockstep run with no controller left stops within a second naming the
 // dead process and the period; a SIGKILLed plant leaves its signals up to its

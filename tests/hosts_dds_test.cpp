@@ -1,4 +1,4 @@
-// Across hosts (issue 11): the real qcar processes, each in a network
+// Across hosts: the real qcar processes, each in a network
 // namespace of its own (qcar::hosts), over UDP, with faults injected by
 // iptables inside the namespaces and link down/up. As root; none skips: a
 // test that cannot make hosts fails and says why.
@@ -74,7 +74,7 @@ struct Net {
   /// The UDP ports of DDS user traffic on every host (unicast, participant
   /// ids 0..3: 7400 + 250 d + 11 + 2 i). Loss on these spares discovery and
   /// liveliness (metatraffic ports): a lockstep plant takes a controller or a
-  /// road it has not matched within 1 s for dead (issue 11 item 5), and Fast
+  /// road it has not matched within 1 s for dead, and Fast
   /// DDS repairs a lost discovery message only at its builtin heartbeat (3 s),
   /// so loss during discovery would be a dead peer, not a lossy link. The
   /// data, its heartbeats and its acknowledgements all go to these ports.
@@ -103,7 +103,7 @@ int wait_ok(qi::Process& p, std::chrono::milliseconds timeout, const std::string
 
 /// After the plant: a controller or road ends by itself when it sees the
 /// plant's FINISHED status. Under loss the plant may exit before that status
-/// is repaired (its exit does not wait for acknowledgements: issue 11 item 6,
+/// is repaired (its exit does not wait for acknowledgements,
 /// the plant's); then SIGTERM ends it, and it must end cleanly (code 0).
 int end_after_plant(qi::Process& p, const std::string& what) {
   if (auto c = p.wait(5s)) return *c;
@@ -320,7 +320,7 @@ TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
 // then a 150 ms partition of controller and plant (the loop waits and
 // resumes). A partition longer than the plant's --dead-after (1 s), or the
 // controller's link down that long, is a dead controller for a lockstep
-// plant (issue 11 item 5: the plant stops and names it); with a longer
+// plant; with a longer
 // --dead-after it is ridden out (above); real time survives a 1 s one
 // (HostsRealtime). The run equals the in-process one, and the recording
 // holds every period.

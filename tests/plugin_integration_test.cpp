@@ -1,4 +1,4 @@
-// Control-law plugins across processes (issue 15): the example plugin drives
+// Control-law plugins across processes: the example plugin drives
 // `qcar run` in lockstep bit for bit equal to the in-process run and to
 // `qcar simulate --controller plugin:...`; a live swap PA -> stronger plugin
 // -> (plugin SIGKILLed) PA, with every period's command recomputed from the
@@ -63,7 +63,7 @@ void expect_same_signals(const qcar::sim::ClosedLoopResult& ref, const qcar::rec
 
 }  // namespace
 
-// Issue 15 "done when": the example plugin, loaded by qcar-controller under
+// The example plugin, loaded by qcar-controller under
 // `qcar run` in lockstep, gives the very signals of the in-process run and
 // of `qcar simulate --controller plugin:...`.
 TEST(PluginLockstep, QcarRunWithThePluginEqualsQcarSimulateBitForBit) {
@@ -117,7 +117,7 @@ TEST(PluginLockstep, ABrokenPluginIsRefusedByEveryEntryPointNamingTheFile) {
   EXPECT_NE(slurp(dir / "c.log").find(missing), std::string::npos) << slurp(dir / "c.log");
 }
 
-// Issue 15 item 4: live swaps between implementations, in lockstep (the plant
+// live swaps between implementations, in lockstep (the plant
 // waits for its owner's command: no period is lost, so the hand-overs are
 // exact). PA (strength 10, id 1) from the start; the example plugin
 // (strength 20, id 2) once the plant is past period 200: it takes over; it is

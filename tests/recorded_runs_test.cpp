@@ -1,4 +1,4 @@
-// Recorded runs are right (issue 16): real-time recording never hangs,
+// Recorded runs are right: real-time recording never hangs,
 // export and re-simulation of a recording are exact, a run says what ran
 // (provenance), parameter files may be partial overlays, `qcar record info`
 // shows per-topic counts, losses and simulated time. Real processes through
@@ -53,7 +53,7 @@ std::map<std::string, std::string> metadata(const std::string& file, const std::
   return {};
 }
 
-/// Keeps one core busy while it lives (the "under load" of issue 16 item 1).
+/// Keeps one core busy while it lives (the load a busy machine puts beside the run).
 struct CpuLoad {
   std::atomic<bool> stop{false};
   std::thread t{[this] {

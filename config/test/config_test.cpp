@@ -105,7 +105,7 @@ TEST(Config, MissingFileNamesPath) {
   }
 }
 
-// Issue 16 item 5: a parameter file may be a partial overlay on the reference set.
+// A parameter file may be a partial overlay on the reference set.
 TEST(Config, PartialFileIsAnOverlayOnTheReferenceSet) {
   const Params p = parse_params_overlay("[passive]\nbody_mass = 260.0\n", "heavier.toml");
   const Params ref = reference_params();

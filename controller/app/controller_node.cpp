@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "qcar/convert/convert.h"
+#include "qcar/idl/topics.h"
 #include "qcar/idl/validate.h"
 
 namespace qcar::controller_app {
@@ -34,7 +35,7 @@ using Clock = std::chrono::steady_clock;
 // another thread, which goes on processing acknowledgements. A keep-last
 // writer (real time) never waits, and stays in the one participant: a second
 // participant per controller also delays the plant's matching of a new,
-// stronger controller's writer (seen: a takeover gap of 5 periods). The listener holds only `mu`, which nothing
+// stronger controller's writer (a takeover gap of several periods). The listener holds only `mu`, which nothing
 // else takes while writing, and the main thread never takes `mu` while a
 // write of its own could wait.
 struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
@@ -68,21 +69,19 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     if (have_writer) return;
     // The ownership strength is the one QoS value set here: it is what makes
     // this process stronger or weaker than the others on the same topic.
-    cmd_w = (cmd_part ? *cmd_part : part)
-                .writer<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(idl::topic::command, cmd_profile(),
-                                                                              o.strength, scale);
+    cmd_w = idl::open_writer<idl::TopicId::Command>(cmd_part ? *cmd_part : part, o.timing, o.strength, scale);
     have_writer = true;
   }
 
   std::string cmd_profile() const {
-    return idl::endpoint_profile(idl::profile_set(o.timing), "command", true, o.transport);
+    return idl::topic_profile(idl::topic_info(idl::TopicId::Command), o.timing, true, o.transport);
   }
 
   /// Whether write() on a writer of this profile can wait for readers
   /// (reliable and KEEP_ALL: a full history waits for acknowledgements).
   bool writer_may_wait(const std::string& profile) const {
     namespace dds = eprosima::fastdds::dds;
-    const dds::DataWriterQos q = part.writer_qos(profile, " for topic " + std::string(idl::topic::command));
+    const dds::DataWriterQos q = part.writer_qos(profile, " for topic " + std::string(idl::topic_info(idl::TopicId::Command).name));
     return q.reliability().kind == dds::RELIABLE_RELIABILITY_QOS && q.history().kind == dds::KEEP_ALL_HISTORY_QOS;
   }
 
@@ -91,14 +90,12 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
         law(controller::make_law(o.law, o.params)),
         part(o.domain, o.transport, o.name) {
     if (writer_may_wait(cmd_profile())) cmd_part = std::make_unique<idl::Participant>(o.domain, o.transport, o.name + "-cmd");
-    const std::string set = idl::profile_set(o.timing);
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
-    meas_r = part.reader<msg::Measurement, msg::MeasurementPubSubType>(
-        idl::topic::measurement, idl::endpoint_profile(set, "measurement", false, o.transport), time_scale);
+    meas_r = idl::open_reader<idl::TopicId::Measurement>(part, o.timing, time_scale);
     scale = time_scale;
-    status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
-    status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
+    status_w = idl::open_writer<idl::TopicId::Status>(part, o.timing);
+    status_r = idl::open_reader<idl::TopicId::Status>(part, o.timing);
   }
 
   ~Impl() override { stop_listening(); }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Side by side in one run (issue 11's closing figures), as root:
+# Side by side in one run, as root:
 #   * lockstep steps/s of the default scenario over shared memory (one host)
 #     and across hosts (qcar run --hosts netns, UDP), alternated N times, medians;
 #   * the real-time round trip across hosts against the bare ping-pong across

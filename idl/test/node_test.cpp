@@ -1,7 +1,7 @@
 // The topic registry and the node skeleton: every registered topic has its
 // writer and reader profile in the shipped profile file for every timing set
 // and transport, and a late-joining real-time road reader gets the window
-// published before it matched (issue 16 item 1); the skeleton's options,
+// Published before it matched; the skeleton's options,
 // --json [FILE] and exit codes (0, 1, 2, 130).
 #include <unistd.h>
 
@@ -77,7 +77,7 @@ TEST(TopicRegistry, EveryProfileExistsInTheShippedFile) {
       }
 }
 
-// Issue 16 item 1: the road writes its window as soon as one reader (the
+// The road writes its window as soon as one reader (the
 // recorder) matches; the plant's road reader, matching later, must still
 // get sample 0 onwards in both real-time sets.
 TEST(TopicRegistry, RealtimeRoadReachesAReaderThatMatchesLate) {

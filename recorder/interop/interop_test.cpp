@@ -671,7 +671,7 @@ std::size_t expect_same_as_qcar(const json& out, const mc::McapFile& own) {
   return compared;
 }
 
-// Issue 4's "Done when": `qcar run --record FILE` of the default scenario
+// `qcar run --record FILE` of the default scenario
 // (no scenario file: active rig, PA, the step road, lockstep), which starts
 // qcar-recorder before the other processes and stops it last: the npm
 // readers decode the whole file, as qcar reads it, and it holds every period.

@@ -152,7 +152,7 @@ TEST(RecordTools, ExportGivesAValidMeasuredFileWithStateUa) {
   EXPECT_FALSE(mp.has("ua"));
 }
 
-// Issue 16 item 2: a measurement sent again (same seq) is the same period,
+// A measurement sent again (same seq) is the same period,
 // not a second row (it used to fail: "time not strictly increasing").
 TEST(RecordTools, ExportKeepsOneRowPerPeriod) {
   TempDir d;

@@ -1,4 +1,4 @@
-// The pages of issue 14 end to end: `qcar paper --report`, `qcar run --out
+// The pages end to end: `qcar paper --report`, `qcar run --out
 // DIR` (a real lockstep run over DDS with two controllers, the owner killed
 // mid-run) and `qcar record report` of that run's recording, each rendered
 // by headless Chromium; the tests read back the figures, their series and

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "qcar/convert/convert.h"
+#include "qcar/idl/topics.h"
 #include "qcar/idl/validate.h"
 #include "qcar/recorder/measured_csv.h"
 
@@ -98,20 +99,16 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       : o(std::move(opt)), backend(b), pusher(dynamic_cast<PushingBackend*>(&b)), part(o.domain, o.transport, o.name) {
     if (o.timing == idl::Timing::Lockstep)
       cmd_part = std::make_unique<idl::Participant>(o.domain, o.transport, o.name + "-cmd");
-    const std::string set = idl::profile_set(o.timing);
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;
-    meas_w = part.writer<msg::Measurement, msg::MeasurementPubSubType>(
-        idl::topic::measurement, idl::endpoint_profile(set, "measurement", true, o.transport), {}, time_scale);
-    state_w = part.writer<msg::PlantState, msg::PlantStatePubSubType>(
-        idl::topic::state, idl::endpoint_profile(set, "state", true, o.transport));
-    status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
-    progress_w = part.writer<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.w");
-    road_r = part.reader<msg::RoadSample, msg::RoadSamplePubSubType>(
-        idl::topic::road, idl::endpoint_profile(set, "road", false, o.transport));
-    cmd_r = (cmd_part ? *cmd_part : part).reader<msg::ActuatorCommand, msg::ActuatorCommandPubSubType>(
-        idl::topic::command, idl::endpoint_profile(set, "command", false, o.transport), time_scale);
-    status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
+    using idl::TopicId;
+    meas_w = idl::open_writer<TopicId::Measurement>(part, o.timing, {}, time_scale);
+    state_w = idl::open_writer<TopicId::State>(part, o.timing);
+    status_w = idl::open_writer<TopicId::Status>(part, o.timing);
+    progress_w = idl::open_writer<TopicId::Progress>(part, o.timing);
+    road_r = idl::open_reader<TopicId::Road>(part, o.timing);
+    cmd_r = idl::open_reader<TopicId::Command>(cmd_part ? *cmd_part : part, o.timing, time_scale);
+    status_r = idl::open_reader<TopicId::Status>(part, o.timing);
     h = 1.0 / o.params.simulation.control_rate;
     if (o.progress_every == 0) o.progress_every = o.timing == idl::Timing::Lockstep ? 30 : 1;
 

@@ -1,6 +1,8 @@
 // qcar-road's DDS adapter (see road_node.h).
 #include "road_node.h"
 
+#include "qcar/idl/topics.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -12,9 +14,9 @@ namespace msg = qcar::msg;
 using Clock = std::chrono::steady_clock;
 
 // The plant's progress arrives every few periods on its own topic, so this
-// process wakes up once per few periods, not once per period (it used to
-// read every measurement: on this 2-core machine its receive thread then
-// took ~15 % of the CPU time of a lockstep run and delayed the
+// process wakes up once per few periods, not once per period (reading
+// every measurement, its receive thread would take a share of a lockstep
+// run's CPU time on a small machine and delay the
 // measurement's delivery to the controller). The main thread does every
 // write: a reliable KEEP_ALL write may wait for acknowledgements, which the
 // receive threads deliver.
@@ -37,12 +39,11 @@ struct RoadNode::Impl {
       : o(std::move(opt)),
         source(road::make_road(o.spec, o.params, o.params.simulation.control_rate)),
         part(o.domain, o.transport, o.name) {
-    const std::string set = idl::profile_set(o.timing);
-    road_w = part.writer<msg::RoadSample, msg::RoadSamplePubSubType>(
-        idl::topic::road, idl::endpoint_profile(set, "road", true, o.transport));
-    progress_r = part.reader<msg::Progress, msg::ProgressPubSubType>(idl::topic::progress, "qcar.progress.r");
-    status_w = part.writer<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.w");
-    status_r = part.reader<msg::Status, msg::StatusPubSubType>(idl::topic::status, "qcar.status.r");
+    using idl::TopicId;
+    road_w = idl::open_writer<TopicId::Road>(part, o.timing);
+    progress_r = idl::open_reader<TopicId::Progress>(part, o.timing);
+    status_w = idl::open_writer<TopicId::Status>(part, o.timing);
+    status_r = idl::open_reader<TopicId::Status>(part, o.timing);
   }
 
   void publish_status(bool force = false) {

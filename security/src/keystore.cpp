@@ -1,6 +1,8 @@
 // The keystore: CAs, identities, signed governance and permissions (OpenSSL 3).
 #include "qcar/security/keystore.h"
 
+#include "qcar/idl/topics.h"
+
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -270,22 +272,21 @@ std::string to_string(Role r) {
 }
 
 RoleRules role_rules(Role r) {
-  const std::string road = "qcar/road", meas = "qcar/measurement", cmd = "qcar/command", state = "qcar/state",
-                    status = "qcar/status", progress = "qcar/progress";
-  switch (r) {
-    // The plant reads qcar/status too: a dead controller is named in its error by its process name.
-    case Role::Plant: return {{meas, state, status, progress}, {road, cmd, status}};
-    // The controller reads qcar/status too: it ends when the plant says FINISHED.
-    case Role::Controller: return {{cmd, status}, {meas, status}};
-    case Role::Road: return {{road, status}, {progress, status}};
-    case Role::Recorder: return {{status}, {road, meas, cmd, state, status, progress}};
-    case Role::Replay: return {{road, meas, cmd, state, status, progress}, {}};
-    // qcar latency runs the plant's and the controller's side and the ping-pong in one process.
-    case Role::Latency:
-      return {{road, meas, cmd, state, status, progress, "qcar/bench/ping", "qcar/bench/pong"},
-              {road, meas, cmd, state, status, progress, "qcar/bench/ping", "qcar/bench/pong"}};
+  // From the topic registry: each topic names the roles that publish and
+  // subscribe it (qcar/idl/topics.h).
+  const std::string role = to_string(r);
+  RoleRules rules;
+  for (const auto& t : idl::topics()) {
+    if (idl::role_in(t.publishers, role)) rules.publish.emplace_back(t.name);
+    if (idl::role_in(t.subscribers, role)) rules.subscribe.emplace_back(t.name);
   }
-  return {};
+  // qcar latency's bare ping-pong beside the loop.
+  if (r == Role::Latency)
+    for (const char* t : {idl::topic::ping, idl::topic::pong}) {
+      rules.publish.emplace_back(t);
+      rules.subscribe.emplace_back(t);
+    }
+  return rules;
 }
 
 std::string governance_xml() {

@@ -1,5 +1,5 @@
 // DDS Security with the real processes and Fast DDS's builtin plugins
-// (issue 12 item 5). Every test asserts that authentication or access control
+// Every test asserts that authentication or access control
 // actually happened (a Fast DDS without security would ignore the dds.sec.*
 // properties silently and "no data" would prove nothing): a control case
 // shows the same thing working without security, or with valid credentials,
@@ -413,7 +413,7 @@ TEST_F(Secured, SecuredDefaultScenarioEqualsSimulateBitForBit) {
   EXPECT_GT(*std::max_element(ua.begin(), ua.end()), 0.5) << "the controller must have acted (the comparison means something)";
 }
 
-// Issue 3 item 6's failover, secured: controller A (strength 10), B (20)
+// The failover, secured: controller A (strength 10), B (20)
 // takes over, B is SIGKILLed and A takes back within the lease, with the same
 // bounds as the unsecured test (tests/dds_integration_test.cpp).
 TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
@@ -453,7 +453,7 @@ TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   const long b0 = first_row_with(ctl, 2, a0);
   ASSERT_GT(b0, a0) << "controller B never took over";
   EXPECT_LE(seq[b0] - seq[b0 - 1], 2.0) << "takeover gap at row " << b0;
-  // The plant follows the strongest answer to THIS period (issue 11): after
+  // The plant follows the strongest answer to THIS period: after
   // B's death A's answers drive from the next period, never a fallback.
   long b_last = static_cast<long>(ctl.size()) - 1;
   while (b_last > b0 && ctl[b_last] != 2.0) --b_last;

@@ -1,4 +1,4 @@
-// Eavesdropping (issue 12 item 5): the plant on one network host, the
+// Eavesdropping: the plant on one network host, the
 // controller and the road on another (two network namespaces joined by a
 // veth pair, UDP transport: shared memory would carry same-host traffic
 // where no capture sees it), and a packet socket (AF_PACKET) on the second

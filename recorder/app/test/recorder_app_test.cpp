@@ -242,7 +242,7 @@ TEST_F(RecorderApp, ReplayRefusesCorruptAndForeignFiles) {
   EXPECT_EQ(b.wait_exit(20s), 2);
 }
 
-// Issue 4 item 3: the recorder keeps up with a 10 kHz total message rate
+// The recorder keeps up with a 10 kHz total message rate
 // in real time (best-effort writers: nothing waits for it) with zero losses.
 // Four topics at 2.5 kHz each for 3 s, written by this process with the
 // real-time writer profiles; the file must hold every message, in order,

@@ -1,4 +1,4 @@
-// qcar::bridge - the rig link (issue 10, item 3): UDP frames between the PC
+// qcar::bridge - the rig link: UDP frames between the PC
 // (qcar-bridge) and a rig (qcar-rig-emulator or a real test rig).
 //
 // No DDS, no physics: POSIX UDP sockets only. The wire format is specified for a

@@ -345,8 +345,8 @@ void install_stop_handlers();
 /// the chosen domain are removed (qcar/idl/shm.h). The domain stays reserved
 /// for this process's lifetime (an flock()ed file under /tmp/qcar-domains):
 /// a run over UDP leaves no shared-memory files, and two parallel tests on
-/// one domain over UDP discover each other's processes by multicast (seen: a
-/// lockstep plant matched another test's controllers and stalled). Each call
+/// one domain over UDP would discover each other's processes by multicast (a
+/// lockstep plant matching another test's controllers stalls). Each call
 /// reserves another domain.
 int private_domain(int offset = 0);
 

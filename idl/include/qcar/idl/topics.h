@@ -4,8 +4,9 @@
 // `qcar run`'s scenario check ([record].topics) and every node take topic
 // names, types and profile names from here, so a new topic is one line.
 //
+//   auto w = idl::open_writer<idl::TopicId::Road>(part, timing);   // name, type and profile from here
+//   auto r = idl::open_reader<idl::TopicId::Status>(part, timing);
 //   const auto& t = idl::topic_info("qcar/road");             // throws std::invalid_argument naming the known ones
-//   part.writer<msg::RoadSample, msg::RoadSamplePubSubType>(t.name, idl::topic_profile(t, timing, true, transport));
 //   idl::visit_topic_type(t, [&]<class T, class PS>() { ... });  // the generated type of a topic
 //
 // Profiles: a per-set topic has "<set>.<key>.<w|r>[.ds]" (set = lockstep |
@@ -28,7 +29,14 @@ struct TopicInfo {
   const char* key;    ///< profile key in each timing set ("road"), or nullptr for a fixed profile
   const char* fixed;  ///< the fixed profile's prefix ("qcar.status"), or nullptr
   const char* writer; ///< which process writes it (docs)
+  /// The DDS Security roles that may publish / subscribe it (space-separated;
+  /// the keystore's permissions are generated from these).
+  const char* publishers;
+  const char* subscribers;
 };
+
+/// Whether `role` is one of the space-separated `roles`.
+bool role_in(const char* roles, std::string_view role);
 
 /// Every qcar data topic, in a fixed order (road, measurement, command,
 /// state, status, progress). The bench's ping/pong are not data topics.
@@ -48,6 +56,63 @@ std::string topic_list();
 /// or "<fixed>.<w|r>".
 std::string topic_profile(const TopicInfo& t, Timing timing, bool writer, Transport transport);
 std::string topic_profile(const TopicInfo& t, const std::string& set, bool writer, Transport transport);
+
+/// The topic `id`'s registry entry.
+const TopicInfo& topic_info(TopicId id);
+
+/// The generated types of topic `Id` (TopicTypes<Id>::T, ::PS).
+template <TopicId Id>
+struct TopicTypes;
+template <>
+struct TopicTypes<TopicId::Road> {
+  using T = qcar::msg::RoadSample;
+  using PS = qcar::msg::RoadSamplePubSubType;
+};
+template <>
+struct TopicTypes<TopicId::Measurement> {
+  using T = qcar::msg::Measurement;
+  using PS = qcar::msg::MeasurementPubSubType;
+};
+template <>
+struct TopicTypes<TopicId::Command> {
+  using T = qcar::msg::ActuatorCommand;
+  using PS = qcar::msg::ActuatorCommandPubSubType;
+};
+template <>
+struct TopicTypes<TopicId::State> {
+  using T = qcar::msg::PlantState;
+  using PS = qcar::msg::PlantStatePubSubType;
+};
+template <>
+struct TopicTypes<TopicId::Status> {
+  using T = qcar::msg::Status;
+  using PS = qcar::msg::StatusPubSubType;
+};
+template <>
+struct TopicTypes<TopicId::Progress> {
+  using T = qcar::msg::Progress;
+  using PS = qcar::msg::ProgressPubSubType;
+};
+
+/// The writer of topic `Id` on `p`, with the topic's profile in the timing
+/// set (and the transport's variant). `strength`: the ownership strength of
+/// an exclusive topic's writer; `time_scale`: see Participant::writer.
+template <TopicId Id>
+Writer<typename TopicTypes<Id>::T> open_writer(Participant& p, Timing timing,
+                                               std::optional<std::uint32_t> strength = {},
+                                               std::optional<double> time_scale = {}) {
+  const TopicInfo& t = topic_info(Id);
+  return p.writer<typename TopicTypes<Id>::T, typename TopicTypes<Id>::PS>(
+      t.name, topic_profile(t, timing, true, p.transport()), strength, time_scale);
+}
+
+/// The reader of topic `Id` on `p`, with the topic's profile in the timing set.
+template <TopicId Id>
+Reader<typename TopicTypes<Id>::T> open_reader(Participant& p, Timing timing, std::optional<double> time_scale = {}) {
+  const TopicInfo& t = topic_info(Id);
+  return p.reader<typename TopicTypes<Id>::T, typename TopicTypes<Id>::PS>(
+      t.name, topic_profile(t, timing, false, p.transport()), time_scale);
+}
 
 /// Calls f.template operator()<T, PubSubType>() with the topic's generated
 /// types (a C++20 templated lambda: [&]<class T, class PS>() { ... }).

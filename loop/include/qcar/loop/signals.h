@@ -33,8 +33,7 @@ inline LoopSample to_sample(const PeriodRecord& r) {
 recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant::Mode mode, double control_rate,
                                    const std::string& controller, const std::string& source, bool road_velocity = true);
 
-/// A run's signals written as it runs (issue 11: nothing recorded is lost
-/// when a process dies): the measured-data header, then one complete row per
+/// A run's signals written as it runs: the measured-data header, then one complete row per
 /// period, flushed at least every `flush_every` of wall time, into
 /// PATH.partial; finish() renames it to PATH (atomic on a normal end). A
 /// process killed mid-run leaves PATH.partial with every period up to its

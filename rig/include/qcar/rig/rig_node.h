@@ -47,7 +47,7 @@ struct PlantOptions {
   double fallback_after = 0.1;  ///< real time: [s] without any answer -> fallback
   /// Lockstep: [s] without a live controller (or road) before the run stops
   /// and names the dead peer (loop::PeerLost); a link down or a partition
-  /// shorter than this is ridden out (issue 11 items 3 and 5).
+  /// shorter than this is ridden out.
   double dead_after = 1.0;
   /// Periods between two qcar/progress samples (the road's flow control; the
   /// node also writes one whenever it waits for a road sample). 0: by mode -

@@ -1,5 +1,5 @@
 #pragma once
-// qcar::security - the keystore of a rig's DDS Security (issue 12).
+// qcar::security - the keystore of a rig's DDS Security.
 //
 // A keystore is a directory:
 //
@@ -39,8 +39,7 @@ enum class Role { Plant, Controller, Road, Recorder, Replay, Latency };
 Role role_from_string(const std::string& s);  ///< throws SecurityError listing the roles
 std::string to_string(Role r);
 
-/// What a role may publish and subscribe (issue 12 item 3; everything else
-/// is denied). A hardware bridge takes the plant's role.
+/// What a role may publish and subscribe. A hardware bridge takes the plant's role.
 struct RoleRules {
   std::vector<std::string> publish, subscribe;
 };
