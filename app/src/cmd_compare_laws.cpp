@@ -21,11 +21,10 @@ namespace qcar::app {
 using namespace qcar::sim;  // the in-process runs and figures
 namespace {
 
-struct CompareOptions {
+struct CompareOptions : cli::CommonOptions {  // --params, --preset; --law is a list here
   std::vector<std::string> laws{"passive", "pa", "lqr", "skyhook", "groundhook"};
   std::string road = "step";
   double duration = 0;
-  std::string params, preset = "table";
   std::string json;
   bool json_given = false;
 };
@@ -114,8 +113,7 @@ void add_compare_laws_command(CLI::App& app) {
       ->take_all();
   sub->add_option("--road", o->road, "step | iso:CLASS:KMH[:SEED] (e.g. iso:D:100:7)");
   sub->add_option("--duration", o->duration, "simulated time [s] (default: the road's own)");
-  sub->add_option("--params", o->params, "parameter file (default: the built-in reference set)");
-  sub->add_option("--preset", o->preset, "table | paper-design")->check(CLI::IsMember({"table", "paper-design"}));
+  cli::add_common_options(*sub, *o, cli::kParams | cli::kPreset);
   sub->add_option("--json", o->json, "JSON to FILE, or to stdout without FILE")->expected(0, 1);
   sub->callback([o, sub] {
     CompareOptions opt = *o;

@@ -40,9 +40,7 @@ struct PaperAppendix {
   std::array<double, 5> K1{-0.0035, 0.0098, 0.21, 785.33, 2608.34};
 };
 
-struct DesignOptions {
-  std::string preset = "table";
-  std::string params;
+struct DesignOptions : cli::CommonOptions {  // --params, --preset
   idl::JsonOutput json;  ///< --json [FILE]
 };
 
@@ -224,9 +222,7 @@ void add_design_command(CLI::App& app) {
   auto opt = std::make_shared<DesignOptions>();
   CLI::App* sub = app.add_subcommand(
       "design", "Pole-assignment design of the paper's appendix: every intermediate (eqs. 40-54)");
-  // Checked by the loader (UsageError, exit 2), like --params.
-  sub->add_option("--preset", opt->preset, "table | paper-design (default: table)");
-  sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
+  cli::add_common_options(*sub, *opt, cli::kParams | cli::kPreset);
   idl::add_json_option(*sub, opt->json, "the design");
   sub->callback([opt] { run_design(*opt); });
 }

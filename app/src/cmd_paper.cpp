@@ -17,9 +17,8 @@ namespace qcar::app {
 using namespace qcar::sim;  // the in-process runs and figures
 
 void add_paper_command(CLI::App& app) {
-  struct Options {
+  struct Options : cli::CommonOptions {  // --params
     idl::JsonOutput json;  ///< --json [FILE]
-    std::string params;
     std::string iso_class = "E";
     std::uint64_t seed = 1;
     std::string report;
@@ -27,7 +26,7 @@ void add_paper_command(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("paper", "Reproduce the paper's appendix, Tables III-IV and section 9");
   idl::add_json_option(*sub, opt->json, "the comparison");
-  sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
+  cli::add_common_options(*sub, *opt, cli::kParams);
   sub->add_option("--iso-class", opt->iso_class, "ISO 8608 class of section 9's road (default E, 'very poor')")
       ->check(CLI::IsMember({"A", "B", "C", "D", "E"}));
   sub->add_option("--seed", opt->seed, "random-road seed");

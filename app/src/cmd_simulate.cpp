@@ -25,16 +25,14 @@ namespace qcar::app {
 using namespace qcar::sim;  // the in-process runs and figures
 namespace {
 
-struct SimulateOptions {
+/// The common options (--law, --params, --preset) and simulate's own.
+struct SimulateOptions : cli::CommonOptions {
   std::string mode = "active";
   std::string road = "step";
-  std::string controller;
   std::string law_config;
   double duration = 0;
   std::string out;
   idl::JsonOutput json;  ///< --json [FILE]
-  std::string params;
-  std::string preset = "table";
   std::string friction;
   std::string inputs;
 };
@@ -91,8 +89,8 @@ void run_simulate(const SimulateOptions& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(fmt::format("--road: {}", e.what()));
   }
-  sc.controller = !o.controller.empty() ? o.controller : (mode == plant::Mode::Active ? "pa" : "passive");
-  if (auto why = controller::law_name_error(sc.controller); !why.empty()) throw UsageError("--controller: " + why);
+  sc.controller = !o.law.empty() ? o.law : (mode == plant::Mode::Active ? "pa" : "passive");
+  if (auto why = controller::law_name_error(sc.controller); !why.empty()) throw UsageError("--law: " + why);
   try {  // a plugin that does not load, a bad law config: bad input, before the run
     controller::make_law(sc.controller, params, o.law_config);
   } catch (const std::invalid_argument& e) {
@@ -153,14 +151,12 @@ void add_simulate_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("simulate", "Simulate the rig in one process (closed loop, or open loop from measured inputs)");
   sub->add_option("--mode", opt->mode, "passive | active")->check(CLI::IsMember({"passive", "active"}));
   sub->add_option("--road", opt->road, "step | iso:CLASS:KMH[:SEED] (e.g. iso:D:100:7)");
-  sub->add_option("--controller", opt->controller,
-                  "pa | passive | lqr | skyhook | groundhook | plugin:PATH.so (default: pa when active)");
+  opt->law.clear();  // default: pa when active, passive when passive
+  cli::add_common_options(*sub, *opt, cli::kLaw | cli::kParams | cli::kPreset);
   sub->add_option("--law-config", opt->law_config, "the law's config file (TOML numbers; docs/laws.md)");
   sub->add_option("--duration", opt->duration, "simulated time [s] (default: the road's own)");
   sub->add_option("--out", opt->out, "write the signals as a measured-data CSV");
   idl::add_json_option(*sub, opt->json, "the summary");
-  sub->add_option("--params", opt->params, "parameter file (default: the built-in reference set)");
-  sub->add_option("--preset", opt->preset, "table | paper-design");
   sub->add_option("--friction", opt->friction, "override [friction] model: none | simple | general | stribeck");
   sub->add_option("--inputs", opt->inputs, "measured-data CSV whose xr (and ua) drive the model open loop");
   sub->callback([opt] { run_simulate(*opt); });

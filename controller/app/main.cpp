@@ -18,15 +18,14 @@ int main(int argc, char** argv) {
   defaults.name = o.name;
   qi::Node node("qcar-controller", "qcar-controller - a control law over Fast DDS (reads qcar/measurement, writes "
                                    "qcar/command)",
-                qi::kDds | qi::kParams | qi::kPreset | qi::kRate | qi::kRig | qi::kName | qi::kQuiet, defaults);
+                qi::kDds | qi::kParams | qi::kPreset | qi::kRate | qi::kRig | qi::kName | qi::kQuiet | qi::kLaw, defaults);
   bool stay = false;
   auto& app = node.app();
   qcar::security::SecureOptions sec;  // --secure DIR --identity NAME (docs/security.md)
   qcar::security::add_secure_options(app, sec);
   std::string law_config;
-  app.add_option("--law", o.law, "Control law: pa (pole assignment) | passive (ua = 0) | lqr | skyhook | groundhook | plugin:PATH.so")
-      ->check([](const std::string& s) { return qcar::controller::law_name_error(s); })
-      ->capture_default_str();
+  // --law (and its alias --controller) as every tool spells it; the law's name is checked at once.
+  app.get_option("--law")->check([](const std::string& s) { return qcar::controller::law_name_error(s); });
   app.add_option("--law-config", law_config, "The law's config file (TOML numbers; docs/laws.md)");
   app.add_option("--strength", o.strength, "Strength carried by every command: the plant applies the strongest answer in time")
       ->capture_default_str();
@@ -45,6 +44,7 @@ int main(int argc, char** argv) {
         o.rig = c.rig;
         o.name = c.name;
         o.exit_when_plant_finishes = !stay;
+        o.law = c.law;
         // The law is built once here so that a plugin that does not load or a
         // bad law config is bad input (exit 2), named before any DDS starts.
         qcar::controller::make_law(o.law, o.params, law_config);
