@@ -140,6 +140,9 @@ void Loop::emit(double now, double tick) {
 
 void Loop::on_sample(const Sample& s, double now) {
   if (done_ || !started_) return;
+  last_sample_ = now;
+  have_sample_ = true;
+  rig_dark_ = false;
   if (s.seq < k_) return;  // an old measurement (the rig link filters these already)
   if (phase_ == Phase::Awaiting) decide(now);  // the rig moved on: period k's time is over
   if (phase_ != Phase::Idle) return;           // still logging / waiting for the road
@@ -160,6 +163,20 @@ void Loop::on_sample(const Sample& s, double now) {
   tick_ = now;
   send(s, now);
   pump(now);
+}
+
+void Loop::rig_silent(double now) {
+  // Only a rig that has said something can go silent (a rig still starting
+  // is waited for).
+  if (!started_ || done_ || !have_sample_) return;
+  const double quiet = now - last_sample_;
+  if (c_.rig_dead_after > 0 && quiet > c_.rig_dead_after)
+    throw PeerLost(fmt::format("the rig is silent: no measurement for {:.0f} s after period {} ({})", c_.rig_dead_after,
+                               k_, rig_.describe()));
+  if (!rig_dark_ && quiet > c_.rig_dark_after) {
+    rig_dark_ = true;
+    ++arb_.counters().rig_dark_spells;
+  }
 }
 
 void Loop::send(const Sample& s, double now) {

@@ -377,3 +377,80 @@ TEST(Loop, PlainRunWithTheSimulatedRigEqualsTheHandWrittenPeriodSequence) {
                 qcar::plant::Hermite::hold(road[k].t, road[k + 1].t, ua));
   }
 }
+
+namespace {
+
+/// A rig that is its own master clock (a real rig behind the rig link): the
+/// test hands its samples in with on_sample.
+class FakePushingRig final : public ql::RigBackend {
+ public:
+  void reset(const RoadSample&) override {}
+  bool pushes_samples() const override { return true; }
+  ql::Sample sample() override { return {}; }
+  void apply(std::uint64_t, const ql::Decision&, const RoadSample&, const RoadSample&) override {}
+  std::string describe() const override { return "rig link 10.0.0.9:47400"; }
+};
+
+ql::Sample pushed(std::uint64_t k) {
+  ql::Sample s;
+  s.seq = k;
+  s.t = k * 1e-3;
+  return s;
+}
+
+}  // namespace
+
+TEST(Loop, ASilentPushingRigGoesDarkThenDeadNamingTheRig) {
+  ql::Config c = realtime(100000);
+  c.rig_dark_after = 0.1;
+  c.rig_dead_after = 5.0;
+  FakePushingRig rig;
+  FakePort port;
+  FakeRoad road;
+  ql::Loop loop(c, rig, port, road, [](const ql::PeriodRecord&) {});
+  ASSERT_TRUE(loop.start(0.0));
+  // A rig still starting is waited for, however long.
+  loop.rig_silent(60.0);
+  EXPECT_FALSE(loop.rig_dark());
+  // Samples 0..9 on its clock, one per ms from t = 60 s.
+  for (std::uint64_t k = 0; k < 10; ++k) {
+    loop.on_sample(pushed(k), 60.0 + k * 1e-3);
+    loop.offer(answer(k, 0.5, 1, 10), 60.0 + k * 1e-3 + 1e-4);
+  }
+  const double last = 60.009;
+  loop.rig_silent(last + 0.099);
+  EXPECT_FALSE(loop.rig_dark()) << "dark before rig_dark_after";
+  loop.rig_silent(last + 0.101);
+  EXPECT_TRUE(loop.rig_dark());
+  loop.rig_silent(last + 1.0);
+  EXPECT_EQ(loop.counters().rig_dark_spells, 1u) << "one spell, counted once";
+  // Back: the next sample ends the spell.
+  loop.on_sample(pushed(500), last + 1.0);
+  EXPECT_FALSE(loop.rig_dark());
+  loop.rig_silent(last + 1.0 + 4.9);
+  EXPECT_TRUE(loop.rig_dark());
+  EXPECT_EQ(loop.counters().rig_dark_spells, 2u);
+  // Silent past rig_dead_after: the run fails naming the rig and the period.
+  try {
+    loop.rig_silent(last + 1.0 + 5.01);
+    FAIL() << "no PeerLost after 5 s of silence";
+  } catch (const ql::PeerLost& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("rig is silent"), std::string::npos) << what;
+    EXPECT_NE(what.find("rig link 10.0.0.9:47400"), std::string::npos) << what;
+    EXPECT_NE(what.find("period 500"), std::string::npos) << what;
+  }
+}
+
+TEST(Loop, RigDeadAfterZeroNeverEndsTheRun) {
+  ql::Config c = realtime(100000);
+  c.rig_dead_after = 0;
+  FakePushingRig rig;
+  FakePort port;
+  FakeRoad road;
+  ql::Loop loop(c, rig, port, road, [](const ql::PeriodRecord&) {});
+  ASSERT_TRUE(loop.start(0.0));
+  loop.on_sample(pushed(0), 1.0);
+  EXPECT_NO_THROW(loop.rig_silent(1000.0));
+  EXPECT_TRUE(loop.rig_dark());
+}

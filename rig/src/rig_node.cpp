@@ -121,6 +121,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     c.budget = o.command_budget;
     c.fallback_after = o.fallback_after;
     c.dead_after = o.dead_after;
+    c.rig_dark_after = o.fallback_after;  // the rig's watchdog trips about as soon as ours would
     lp = std::make_unique<loop::Loop>(
         c, backend, *this, *this, [this](const loop::PeriodRecord& r) { on_period(r); },
         [this](std::uint64_t) { publish_progress(lp ? lp->k() : 0, true); });
@@ -469,14 +470,15 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       }
       const auto s = pusher->wait_sample(std::chrono::milliseconds(50));
       if (!s) {
-        // A rig that said something and then nothing for 5 s is gone (a real
-        // rig sends every period): the run fails naming it.
-        if (lp->k() > 0 && Clock::now() - last_sample > std::chrono::seconds(5))
-          throw loop::PeerLost(fmt::format("the rig is silent: no measurement for 5 s after period {} ({})", lp->k(),
-                                           pusher->describe()));
-        if (lp->k() > 0 && !link_dark && Clock::now() - last_sample > std::chrono::duration<double>(o.fallback_after)) {
-          // No answer can reach the rig either: its watchdog puts the valve at null. Say so now.
-          link_dark = true;
+        // The loop's rig-silence rules: dark (the rig's watchdog has the
+        // valve at null) and dead (PeerLost, naming the rig).
+        const bool was_dark = lp->rig_dark();
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          lp->rig_silent(now_s());
+        }
+        link_dark = lp->rig_dark();
+        if (link_dark && !was_dark) {
           std::fprintf(stderr, "%s: no measurement from the rig for %.0f ms after period %llu: the rig's watchdog has the valve at null\n",
                        o.name.c_str(), 1e3 * o.fallback_after, static_cast<unsigned long long>(lp->k()));
           if (pstate == msg::ProcessState::FALLBACK) publish_status(true);
@@ -492,12 +494,12 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
         continue;
       }
       last_sample = Clock::now();
-      link_dark = false;
       {
         std::lock_guard<std::mutex> lock(mu);
         drain_commands();
         lp->on_sample(*s, now_s());
       }
+      link_dark = lp->rig_dark();
       await_answers();
       drain_status();
       publish_status();

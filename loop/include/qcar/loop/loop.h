@@ -67,6 +67,7 @@ struct Counters {
   std::uint64_t controller_switches = 0;
   std::uint64_t takeovers = 0;         ///< a weaker controller's answer applied because the stronger one missed
   std::uint64_t rejected_commands = 0; ///< answers the driver refused (not finite, out of range)
+  std::uint64_t rig_dark_spells = 0;   ///< a rig that pushes its samples went quiet for rig_dark_after
 };
 
 enum class Timing { Lockstep, Realtime };
@@ -90,6 +91,13 @@ struct Config {
   /// Lockstep: [s] without any answer, and no live controller left: the run
   /// fails naming the controller and the period (PeerLost). <= 0: never.
   double dead_after = 1.0;
+  /// A rig that pushes its samples (it is the master clock), silent for this
+  /// long [s] after its first sample: no command can reach it either, so its
+  /// watchdog has the valve at null - the loop says so (Loop::rig_dark()).
+  double rig_dark_after = 0.1;
+  /// ... and silent for this long [s]: the rig is gone, the run fails naming
+  /// it (PeerLost). A real rig sends every period. <= 0: never.
+  double rig_dead_after = 5.0;
 };
 
 /// A dead or missing peer ended the run (names it and the period).
@@ -112,6 +120,8 @@ class RigBackend {
   virtual Sample sample() = 0;
   /// Ground truth at t_k, where the backend has one (the simulation).
   virtual const plant::State* truth() const { return nullptr; }
+  /// A one-line account of the rig for messages (a link, an address).
+  virtual std::string describe() const { return {}; }
   /// Command k over [t_k, t_{k+1}], road samples k and k+1.
   virtual void apply(std::uint64_t k, const Decision& d, const road::RoadSample& r0, const road::RoadSample& r1) = 0;
 };
@@ -274,6 +284,11 @@ class Loop {
   void on_sample(const Sample& s, double now);
   /// An answer arrived.
   void offer(const Answer& a, double now);
+  /// A pushing backend's wait for its next sample ended without one: the
+  /// rig-silence rules (Config::rig_dark_after, rig_dead_after; PeerLost).
+  void rig_silent(double now);
+  /// The pushing rig has been silent for rig_dark_after (until its next sample).
+  bool rig_dark() const { return rig_dark_; }
   /// Time passed: budget ends, the lockstep grace, a road sample that came, resends.
   void tick(double now);
 
@@ -319,6 +334,9 @@ class Loop {
   double last_resend_ = 0;
   double first_answer_ = 0;  ///< when the first answer to period k arrived
   double road_wait_ = 0;     ///< lockstep: since when road sample k+1 is awaited
+  double last_sample_ = 0;   ///< a pushing rig's last sample arrived (driver clock)
+  bool rig_dark_ = false;
+  bool have_sample_ = false; ///< the pushing rig has sent a sample
   PeriodRecord rec_;         ///< period k, decided, not yet logged
   std::optional<Answer> immediate_;  ///< an in-process answer, handled by pump()
 };

@@ -97,8 +97,6 @@ class PushingBackend : public loop::RigBackend {
   virtual bool rig_fallback() const { return false; }
   /// Extra summary fields (link counters, round trip), as JSON text of an object ("{}" if none).
   virtual std::string summary_json() const { return "{}"; }
-  /// A one-line account for the status log.
-  virtual std::string describe() const { return {}; }
 
  protected:
   loop::Sample last_;
