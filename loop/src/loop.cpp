@@ -32,6 +32,7 @@ std::optional<road::RoadSample> GeneratedRoad::road(std::uint64_t j) {
 void Arbiter::begin(std::uint64_t k, double now) {
   k_ = k;
   begun_ = now;
+  if (first_begun_ < 0) first_begun_ = now;
   best_.reset();
   decided_ = false;
   answers_ = 0;
@@ -86,12 +87,15 @@ Decision Arbiter::decide(double now, int live) {
     last_on_time_ = best_->seq;
   } else {
     ++n_.missing_commands;
-    const bool silent = !have_held_ || now - last_answer_time_ > c_.fallback_after;
+    const bool silent = have_held_ ? now - last_answer_time_ > c_.fallback_after
+                                   : c_.fallback_from_start || now - first_begun_ > c_.fallback_after;
     if (live == 0 || silent) {
       d = {0.0, 0, 0, false, true};  // the valve at null
       ++n_.fallback_periods;
-    } else {
+    } else if (have_held_) {
       d = {held_.ua, held_.cmd_seq, held_.controller, false, false};  // the last command held
+    } else {
+      d = {0.0, 0, 0, false, false};  // no command yet: the valve at null, not yet a fallback
     }
   }
   if (d.controller != following_) {

@@ -454,3 +454,26 @@ TEST(Loop, RigDeadAfterZeroNeverEndsTheRun) {
   EXPECT_NO_THROW(loop.rig_silent(1000.0));
   EXPECT_TRUE(loop.rig_dark());
 }
+
+TEST(Loop, WithoutFallbackFromStartTheValveIsAtNullButNotFallenBackUntilFallbackAfter) {
+  ql::Config c = realtime(20);
+  c.fallback_from_start = false;  // a rig's watchdog: counts periods without a command from the first
+  Harness h(c);
+  ASSERT_TRUE(h.loop.start(0.0));
+  for (int k = 0; k < 6; ++k) rt_period(h, {});
+  ASSERT_EQ(h.rig.applied.size(), 6u);
+  // fallback_after = 3.5 periods: periods 0-2 are at null without a fallback, from period 3 on it is one.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(h.rig.applied[k].ua, 0.0) << k;
+    EXPECT_FALSE(h.rig.applied[k].fallback) << k;
+  }
+  for (int k = 3; k < 6; ++k) EXPECT_TRUE(h.rig.applied[k].fallback) << k;
+  // A command ends it; the default (a plant) falls back at period 0 at once.
+  rt_period(h, {answer(6, 1.25, 1, 10)});
+  EXPECT_FALSE(h.rig.applied[6].fallback);
+  EXPECT_EQ(h.rig.applied[6].ua, 1.25);
+  Harness plant(realtime(5));
+  ASSERT_TRUE(plant.loop.start(0.0));
+  rt_period(plant, {});
+  EXPECT_TRUE(plant.rig.applied[0].fallback);
+}

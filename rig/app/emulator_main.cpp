@@ -212,7 +212,8 @@ int run(const qi::Node& node, const Options& o, qb::RigLink& link) {
   c.period = h;
   c.periods = periods_of(o.duration, rate);
   c.budget = o.budget;
-  c.fallback_after = o.watchdog * h;  // the watchdog: this many periods without a command
+  c.fallback_after = o.watchdog * h;  // the watchdog: this many periods without a command,
+  c.fallback_from_start = false;      // counted from the rig's first period
   c.dead_after = 0;                   // a rig waits for its PC; SIGTERM ends it
   Account acc;
   ql::Loop loop(c, backend, port, road, [&](const ql::PeriodRecord& r) {

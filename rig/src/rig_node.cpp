@@ -273,12 +273,15 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     road_samples.erase(road_samples.begin(), road_samples.lower_bound(r.k));
     publish_state(r);
     publish_progress(r.k + 1);
-    if (d.fallback && pstate != msg::ProcessState::FALLBACK)
+    // Said once per change of the loop's own fallback (not of the state: a
+    // rig whose watchdog holds the valve keeps the state FALLBACK).
+    if (d.fallback && !fallback_said)
       std::fprintf(stderr, "%s: no live controller at period %llu: fallback ua = 0\n", o.name.c_str(),
                    static_cast<unsigned long long>(r.k));
-    if (!d.fallback && pstate == msg::ProcessState::FALLBACK)
+    if (!d.fallback && fallback_said)
       std::fprintf(stderr, "%s: controller %llu live again at period %llu\n", o.name.c_str(),
                    static_cast<unsigned long long>(d.controller), static_cast<unsigned long long>(r.k));
+    fallback_said = d.fallback;
     if (d.controller != following && d.controller != 0) {
       std::fprintf(stderr, "%s: following controller %llu from period %llu\n", o.name.c_str(),
                    static_cast<unsigned long long>(d.controller), static_cast<unsigned long long>(r.k));
@@ -306,6 +309,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
   }
   double next_progress_s = 1.0;
   bool rig_null_said = false;
+  bool fallback_said = false;  // the last period fell back (the loop's own fallback)
   bool link_dark = false;  // bridge: no measurement for fallback_after - the rig's watchdog nulls the valve
   std::uint64_t following = 0;
   std::map<std::uint64_t, std::int64_t> meas_tx;  // k -> write time (timing CSV only)

@@ -81,6 +81,11 @@ struct Config {
   double budget = 0.5;
   /// Real time: [s] without any answer before the valve goes to null.
   double fallback_after = 0.1;
+  /// Real time, before the first answer: true, the valve at null is a
+  /// fallback at once (a plant with no controller yet); false, the valve is
+  /// at null and fallback_after counts from the start, as a rig's watchdog
+  /// counts periods without a command from its first.
+  bool fallback_from_start = true;
   /// Lockstep: [s] an answer from a weaker controller waits for a stronger
   /// one that answered the previous period, before it is applied (a hot
   /// standby replacing a dead primary). Same law, same answer: the run stays
@@ -251,6 +256,7 @@ class Arbiter {
   Config c_;
   std::uint64_t k_ = 0;
   double begun_ = 0;
+  double first_begun_ = -1;  ///< when period 0 (the first) began
   std::optional<Answer> best_;
   std::map<std::uint64_t, Known> known_;  ///< controllers seen, by id
   // What is held between periods (real time).
