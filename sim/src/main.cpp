@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "qcar/sim/cli.h"
+#include "qcar/campaign/cli.h"
 #include "qcar/diagnose/cli.h"
 #include "qcar/hosts/cli.h"
 #include "qcar/recorder/cli.h"
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   qcar::diagnose::add_diagnose_command(app);
   qcar::security::add_keys_command(app);
   qcar::hosts::add_hosts_command(app);
+  qcar::campaign::add_campaign_command(app);
   // Commands of the other libraries register here (one line each).
 
   try {

@@ -1,0 +1,141 @@
+// The Slurm engine (engine.h): one `sbatch --array` per round, each array
+// task a `qcar campaign worker` over its share of the round's job ids.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "qcar/campaign/engine.h"
+#include "qcar/campaign/runner.h"
+
+namespace qcar::campaign {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Captured {
+  int status = 0;
+  std::string out;
+};
+
+Captured capture(const std::string& cmd) {
+  Captured c;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) throw std::runtime_error(fmt::format("cannot run: {}", cmd));
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) c.out.append(buf, n);
+  const int st = pclose(p);
+  c.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  return c;
+}
+
+std::size_t count_results(const Campaign& c, const std::vector<Job>& jobs, std::size_t* failed) {
+  std::size_t n = 0;
+  if (failed) *failed = 0;
+  for (const auto& j : jobs)
+    if (auto r = read_result(c, j.id)) {
+      ++n;
+      if (failed && r->value("status", "") != "ok") ++*failed;
+    }
+  return n;
+}
+
+}  // namespace
+
+RunSummary run_slurm(const Campaign& c, const std::vector<Job>& jobs, const RunOptions& o) {
+  make_folders(c);
+  const std::string dir = c.out + "/slurm";
+  fs::create_directories(dir);
+  RunSummary s;
+  s.total = jobs.size();
+  const auto t0 = Clock::now();
+  const int max_attempts = 1 + std::max(0, o.retries);
+  const int per_task = std::max(1, o.per_task);
+  s.batch = per_task;
+  s.skipped = count_results(c, jobs, nullptr);
+
+  for (int round = 1; round <= max_attempts; ++round) {
+    std::vector<std::string> pending;
+    for (const auto& j : jobs)
+      if (!read_result(c, j.id)) pending.push_back(j.id);
+    if (pending.empty()) break;
+    const std::string ids_file = fmt::format("{}/round-{}.ids", dir, round);
+    std::string ids;
+    for (const auto& id : pending) ids += id + "\n";
+    write_atomic(ids_file, ids);
+    const std::size_t tasks = (pending.size() + static_cast<std::size_t>(per_task) - 1) / static_cast<std::size_t>(per_task);
+    const std::string script = fmt::format("{}/task-{}.sh", dir, round);
+    write_atomic(script,
+                 fmt::format("#!/bin/sh\n"
+                             "# qcar campaign {}: Slurm array task of round {}: jobs ${{SLURM_ARRAY_TASK_ID}} * {} ... of {}\n"
+                             "exec {} campaign worker {} --out {} --ids-file {} --task \"${{SLURM_ARRAY_TASK_ID}}\" --per-task {} "
+                             "--attempt {} --max-attempts {} --engine slurm\n",
+                             c.name, round, per_task, ids_file, shell_join({self_executable()}), shell_join({c.file}),
+                             shell_join({c.out}), shell_join({ids_file}), per_task, round, max_attempts));
+    fs::permissions(script, fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
+    std::vector<std::string> argv{o.sbatch, "--parsable", fmt::format("--array=0-{}", tasks - 1),
+                                  "--job-name=qcar-" + c.name, "--output=" + dir + "/task-%A_%a.out",
+                                  "--chdir=" + c.out};
+    if (!o.partition.empty()) argv.push_back("--partition=" + o.partition);
+    if (!o.time.empty()) argv.push_back("--time=" + o.time);
+    if (!o.mem.empty()) argv.push_back("--mem=" + o.mem);
+    argv.push_back(script);
+    const auto sub = capture(shell_join(argv));
+    if (sub.status != 0) throw std::runtime_error(fmt::format("sbatch failed (status {}): {}", sub.status, sub.out));
+    std::string id = sub.out.substr(0, sub.out.find_first_of(";\n"));
+    s.slurm_job = id;
+    s.workers = static_cast<int>(tasks);
+    if (!o.quiet)
+      std::fprintf(stderr, "campaign %s: round %d: submitted Slurm array %s (%zu tasks, %zu jobs)\n", c.name.c_str(),
+                   round, id.c_str(), tasks, pending.size());
+    if (!o.wait) break;
+    // Until the array leaves the queue (squeue lists pending and running tasks).
+    std::string last;
+    auto last_print = Clock::now() - std::chrono::hours(1);
+    for (;;) {
+      const auto q = capture(shell_join({o.squeue, "-h", "-j", id, "-o", "%i %T"}));
+      const bool gone = (q.status != 0 && q.out.find("Invalid job id") != std::string::npos) ||
+                        (q.status == 0 && q.out.find_first_not_of(" \n") == std::string::npos);
+      if (q.status != 0 && !gone) throw std::runtime_error(fmt::format("squeue failed: {}", q.out));
+      std::size_t failed = 0;
+      const std::size_t done = count_results(c, jobs, &failed);
+      std::size_t running = 0;
+      for (std::size_t p = 0; (p = q.out.find("RUNNING", p)) != std::string::npos; ++p) ++running;
+      const double el = std::chrono::duration<double>(Clock::now() - t0).count();
+      const std::size_t now_done = done - s.skipped;
+      const double eta = now_done ? el / static_cast<double>(now_done) * static_cast<double>(s.total - done) : -1;
+      const std::string line = fmt::format("campaign {}: {}/{} done, {} failed, {} running, {} left", c.name, done,
+                                           s.total, failed, running,
+                                           eta < 0 ? std::string("?") : fmt::format("{:.0f} s", eta));
+      if (!o.quiet && line != last && Clock::now() - last_print > std::chrono::seconds(2)) {
+        std::fprintf(stderr, "%s\n", line.c_str());
+        last = line;
+        last_print = Clock::now();
+      }
+      if (gone) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    if (round == max_attempts) {
+      for (const auto& j : jobs)
+        if (!read_result(c, j.id))
+          record_lost(c, j, round, 1, fmt::format("no result after Slurm array {} (the task was killed or crashed; see {}/task-{}_*.out)", id, dir, id), "slurm");
+    }
+  }
+  std::size_t failed = 0;
+  const std::size_t done = count_results(c, jobs, &failed);
+  s.ok = done - failed;
+  s.failed = failed;
+  s.ran = done - s.skipped;
+  s.complete = done == s.total;
+  s.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return s;
+}
+
+}  // namespace qcar::campaign
