@@ -16,3 +16,19 @@ target_link_libraries(qcar_campaign
           toml11::toml11 fmt::fmt CLI11::CLI11 Eigen3::Eigen)
 # The `qcar` executable is defined in sim/; its campaign subcommand is here.
 target_link_libraries(qcar PRIVATE qcar::campaign)
+
+if(BUILD_TESTING)
+  include(GoogleTest)
+  add_executable(campaign_test test/campaign_test.cpp)
+  target_link_libraries(campaign_test PRIVATE qcar::campaign qcar::config GTest::gtest_main)
+  target_compile_definitions(campaign_test PRIVATE QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(campaign_test PROPERTIES LABELS campaign)
+
+  # The real executable end to end (and the report in headless Chromium).
+  add_executable(campaign_cli_test test/campaign_cli_test.cpp)
+  target_include_directories(campaign_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/report/test)
+  target_link_libraries(campaign_cli_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(campaign_cli_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_dependencies(campaign_cli_test qcar)
+  gtest_discover_tests(campaign_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS campaign TIMEOUT 300)
+endif()

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -33,11 +34,12 @@ struct Options {
 };
 
 // The campaign and its jobs, or UsageError (exit 2) before anything is written.
-std::pair<Campaign, std::vector<Job>> load(const Options& o, bool check_laws = true) {
+std::pair<Campaign, std::vector<Job>> load(const Options& o, bool check_laws = true,
+                                           const std::set<std::string>* resolve_only = nullptr) {
   try {
     Campaign c = load_campaign(o.file);
     if (!o.out.empty()) c.out = fs::absolute(o.out).lexically_normal().string();
-    auto jobs = make_jobs(c, check_laws);
+    auto jobs = make_jobs(c, check_laws, resolve_only);
     return {std::move(c), std::move(jobs)};
   } catch (const CampaignError& e) {
     throw sim::UsageError(e.what());
@@ -108,7 +110,8 @@ void run(const Options& o) {
 }
 
 void show_status(const Options& o) {
-  const auto [c, jobs] = load(o, false);
+  const std::set<std::string> none;
+  const auto [c, jobs] = load(o, false, &none);
   const Status s = status(c, jobs);
   if (o.json) {
     std::cout << ordered_json{{"campaign", c.name}, {"out", c.out},       {"jobs", s.total}, {"ok", s.ok},
@@ -123,7 +126,8 @@ void show_status(const Options& o) {
 }
 
 void report(const Options& o) {
-  const auto [c, jobs] = load(o, false);
+  const std::set<std::string> none;
+  const auto [c, jobs] = load(o, false, &none);
   make_folders(c);
   write_aggregate(c, jobs);
   const Status s = status(c, jobs);
@@ -140,7 +144,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
 }
 
 void worker(const Options& o) {
-  const auto [c, jobs] = load(o, false);
   std::vector<std::string> ids = split(o.ids, ',');
   if (!o.ids_file.empty()) {
     std::ifstream in(o.ids_file);
@@ -152,6 +155,9 @@ void worker(const Options& o) {
     const std::size_t b = static_cast<std::size_t>(o.task) * static_cast<std::size_t>(std::max(1, o.per_task));
     for (std::size_t i = b; i < all.size() && i < b + static_cast<std::size_t>(std::max(1, o.per_task)); ++i) ids.push_back(all[i]);
   }
+  // Only this worker's jobs get their parameter sets built.
+  const std::set<std::string> mine(ids.begin(), ids.end());
+  const auto [c, jobs] = load(o, false, &mine);
   try {
     run_worker(c, jobs, ids, o.attempt, o.max_attempts, o.engine);
   } catch (const CampaignError& e) {
@@ -160,7 +166,8 @@ void worker(const Options& o) {
 }
 
 void one_job(const Options& o) {
-  const auto [c, jobs] = load(o, false);
+  const std::set<std::string> mine{o.job};
+  const auto [c, jobs] = load(o, false, &mine);
   try {
     run_worker(c, jobs, {o.job}, 1, 1, "job");
   } catch (const CampaignError& e) {

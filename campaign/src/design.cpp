@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -187,7 +188,7 @@ void set_param(std::string& text, const std::string& key, const std::string& val
 
 }  // namespace
 
-std::vector<Job> make_jobs(const Campaign& c, bool check_laws) {
+std::vector<Job> make_jobs(const Campaign& c, bool check_laws, const std::set<std::string>* resolve_only) {
   config::Params base;
   try {
     base = c.params.empty() ? config::reference_params() : config::load_params_file(c.params);
@@ -222,7 +223,7 @@ std::vector<Job> make_jobs(const Campaign& c, bool check_laws) {
       if (f.target == Target::RoadSeed) v = std::round(std::get<double>(v));
       j.factors.emplace_back(f.key, v);
       switch (f.target) {
-        case Target::Param: set_param(text, f.key, toml_value(v)); break;
+        case Target::Param: set_param(text, f.param_key(), toml_value(v)); break;
         case Target::Road:
           try {
             road = road::RoadSpec::parse(std::get<std::string>(v));
@@ -267,6 +268,11 @@ std::vector<Job> make_jobs(const Campaign& c, bool check_laws) {
         throw CampaignError(fmt::format("{}: no such file '{}'", where(f), j.recording));
     }
     j.road = road.to_string();
+    if (c.command == Command::Simulate && j.law.empty()) j.law = j.mode == "active" ? "pa" : "passive";
+    if (resolve_only && !resolve_only->count(j.id)) {
+      jobs.push_back(std::move(j));
+      continue;
+    }
     config::Params params;
     try {
       params = config::apply_preset(config::parse_params_overlay(text, j.id + " parameters"), config::preset_from_string(c.preset));
@@ -275,8 +281,9 @@ std::vector<Job> make_jobs(const Campaign& c, bool check_laws) {
       std::string msg = e.what();
       for (const auto& f : c.factors)
         if (f.target == Target::Param) {
-          const auto dot = f.key.rfind('.');
-          if (msg.find("[" + f.key.substr(0, dot) + "] " + f.key.substr(dot + 1) + ":") != std::string::npos)
+          const std::string pk = f.param_key();
+          const auto dot = pk.rfind('.');
+          if (msg.find("[" + pk.substr(0, dot) + "] " + pk.substr(dot + 1) + ":") != std::string::npos)
             throw CampaignError(fmt::format("{}: {}", where(f), msg));
         }
       throw CampaignError(fmt::format("{}: job {}: {}", c.file, j.id, msg));
@@ -285,19 +292,22 @@ std::vector<Job> make_jobs(const Campaign& c, bool check_laws) {
     j.params_hash = config::params_hash(params);
     if (c.command == Command::Diagnose && !fs::is_regular_file(j.recording))
       throw CampaignError(fmt::format("{}: base.recording: no such file '{}'", c.file, j.recording));
-    if (c.command == Command::Simulate && j.law.empty()) j.law = j.mode == "active" ? "pa" : "passive";
     if (check_laws && (c.command == Command::Simulate || c.command == Command::CompareLaws)) {
       std::vector<std::string> laws;
       if (c.command == Command::CompareLaws) laws = c.laws;
       else laws = {controller::law_spec(j.law, j.law_config)};
+      // Named at the law factor's line when a factor chose it.
+      std::string at = fmt::format("{}: job {}", c.file, j.id);
+      for (const auto& f : c.factors)
+        if (f.target == Target::Law || f.target == Target::LawConfig) at = where(f);
       for (const auto& l : laws) {  // every law builds before any job runs
         const auto [name, cfg] = controller::split_law_spec(l);
         if (auto why = controller::law_name_error(name); !why.empty())
-          throw CampaignError(fmt::format("{}: job {}: law '{}': {}", c.file, j.id, l, why));
+          throw CampaignError(fmt::format("{}: law '{}': {}", at, l, why));
         try {
           controller::make_law(name, params, cfg);
         } catch (const std::exception& e) {
-          throw CampaignError(fmt::format("{}: job {}: law '{}': {}", c.file, j.id, l, e.what()));
+          throw CampaignError(fmt::format("{}: law '{}': {}", at, l, e.what()));
         }
       }
     }

@@ -138,7 +138,7 @@ Target target_of(const std::string& key) {
   if (key == "mode") return Target::Mode;
   if (key == "duration") return Target::Duration;
   if (key == "recording") return Target::Recording;
-  return Target::Param;
+  return Target::Param;  // "rate" too: simulation.control_rate
 }
 
 bool is_factor_spec(const toml::value& v) {
@@ -228,7 +228,7 @@ void collect_factors(const Where& w, const toml::value& table, const std::string
       f.key = key;
       f.target = target_of(key);
       f.line = static_cast<int>(v.location().line());
-      f.dist = parse_distribution(w, v, key, design);
+      f.dist = parse_distribution(w, v, "factors." + key, design);
       out.push_back(std::move(f));
     } else if (v.is_table()) {
       collect_factors(w, v, key, design, out);
@@ -253,7 +253,7 @@ void check_factor(const Where& w, const toml::value& at, const Campaign& c, cons
   switch (f.target) {
     case Target::Param: {
       const auto& layout = reference_layout();
-      if (!layout.keys.count(f.key)) {
+      if (f.key != "rate" && !layout.keys.count(f.key)) {
         // Keys beyond the written layout still reach the loader, which refuses unknown ones.
         const auto dot = f.key.rfind('.');
         if (dot == std::string::npos)

@@ -8,6 +8,7 @@
 // make_jobs() expands the design into jobs, each with its complete
 // parameter set validated by qcar's own loader before anything runs.
 #include <cstdint>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -58,10 +59,12 @@ enum class Target {
 };
 
 struct Factor {
-  std::string key;  ///< as written: "passive.body_mass", "road.class", "law"
+  std::string key;  ///< as written: "passive.body_mass", "road.class", "law", "rate"
   Target target = Target::Param;
   Distribution dist;
   int line = 0;     ///< where the campaign file defines it
+  /// The parameter key a Param factor sets ("rate" is simulation.control_rate).
+  std::string param_key() const { return key == "rate" ? "simulation.control_rate" : key; }
 };
 
 struct Campaign {
@@ -115,8 +118,10 @@ struct Job {
 /// The design's jobs (deterministic for a given file), each validated: its
 /// parameter set through qcar's loader, its road, law and mode. Throws
 /// CampaignError naming the factor, its line and the job. `check_laws`
-/// false skips building each job's law (a worker, after the plan checked them).
-std::vector<Job> make_jobs(const Campaign& c, bool check_laws = true);
+/// false skips building each job's law (a worker, after the plan checked
+/// them); with `resolve_only`, the other jobs keep their id and factors only
+/// (no parameter set: what status, report and a worker need of them).
+std::vector<Job> make_jobs(const Campaign& c, bool check_laws = true, const std::set<std::string>* resolve_only = nullptr);
 
 /// The folder layout under c.out.
 std::string result_path(const Campaign& c, const std::string& id);   ///< jobs/ID.json

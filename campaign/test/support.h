@@ -1,0 +1,64 @@
+#pragma once
+// Helpers of the campaign tests: run the real qcar executable, read files.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace qcar::campaign::test {
+
+inline std::string qcar() { return QCAR_BIN_DIR "/qcar"; }
+
+inline std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+inline void spit(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+/// Runs a shell command line; its exit status, stdout and stderr.
+inline Result sh(const std::string& cmd) {
+  static int n = 0;
+  const std::string err = std::filesystem::temp_directory_path() / ("qcar-campaign-test-" + std::to_string(getpid()) + "-" + std::to_string(++n) + ".err");
+  Result r;
+  FILE* p = popen((cmd + " 2>" + err).c_str(), "r");
+  char buf[4096];
+  for (std::size_t k; (k = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, k);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.err = slurp(err);
+  std::filesystem::remove(err);
+  return r;
+}
+
+/// A fresh folder for one test.
+inline std::string scratch(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / ("qcar-campaign-" + name + "-" + std::to_string(getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d.string();
+}
+
+/// Result files (jobs/*.json) in an output folder.
+inline std::size_t result_count(const std::string& out) {
+  std::size_t n = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(out + "/jobs", ec))
+    if (e.path().extension() == ".json") ++n;
+  return n;
+}
+
+}  // namespace qcar::campaign::test
