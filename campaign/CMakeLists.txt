@@ -32,3 +32,23 @@ if(BUILD_TESTING)
   add_dependencies(campaign_cli_test qcar)
   gtest_discover_tests(campaign_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS campaign TIMEOUT 300)
 endif()
+
+# A real Slurm: a one-node cluster on this machine (as root), started and
+# stopped by a CTest fixture around the slurm-labelled tests.
+if(BUILD_TESTING)
+  set(QCAR_SLURM_DIR "${CMAKE_CURRENT_BINARY_DIR}/slurm-cluster")
+  add_test(NAME campaign_slurm_cluster_start
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/slurm_cluster.sh start ${QCAR_SLURM_DIR})
+  add_test(NAME campaign_slurm_cluster_stop
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test/slurm_cluster.sh stop ${QCAR_SLURM_DIR})
+  set_tests_properties(campaign_slurm_cluster_start PROPERTIES FIXTURES_SETUP campaign_slurm LABELS slurm TIMEOUT 120)
+  set_tests_properties(campaign_slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP campaign_slurm LABELS slurm TIMEOUT 60)
+
+  add_executable(campaign_slurm_test test/slurm_test.cpp)
+  target_link_libraries(campaign_slurm_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(campaign_slurm_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  add_dependencies(campaign_slurm_test qcar)
+  gtest_discover_tests(campaign_slurm_test DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS slurm FIXTURES_REQUIRED campaign_slurm TIMEOUT 300 RUN_SERIAL TRUE
+                                  ENVIRONMENT "SLURM_CONF=${QCAR_SLURM_DIR}/slurm.conf")
+endif()

@@ -44,6 +44,13 @@ inline Result sh(const std::string& cmd) {
   return r;
 }
 
+/// "job-0007" for 7 (designs of up to 9999 jobs).
+inline std::string fmt_id(int i) {
+  char b[32];
+  std::snprintf(b, sizeof b, "job-%04d", i);
+  return b;
+}
+
 /// A fresh folder for one test.
 inline std::string scratch(const std::string& name) {
   const auto d = std::filesystem::temp_directory_path() / ("qcar-campaign-" + name + "-" + std::to_string(getpid()));
