@@ -373,7 +373,8 @@ std::vector<std::string> job_command(const Campaign& c, const Job& j, const std:
         for (const auto& s : c.only) o += (o.empty() ? "" : ",") + s;
         a.insert(a.end(), {"--only", o});
       }
-      a.push_back("--json");
+      // To a file: `qcar diagnose --json` without one prints its text summary instead (CLI11 passes an empty value).
+      a.insert(a.end(), {"--json", c.out + "/logs/" + j.id + ".json"});
       break;
   }
   return a;

@@ -198,8 +198,10 @@ Outcome execute_job(const Campaign& c, const Job& j, const std::string& qcar) {
       r.command = o.command;
       return r;
     }
-    const std::string out = c.out + "/logs/" + j.id + ".stdout.json";
-    o.exit_status = spawn_wait(argv, out, log);
+    const std::string stdout_file = c.out + "/logs/" + j.id + ".stdout";
+    const std::string out = c.command == Command::Diagnose ? c.out + "/logs/" + j.id + ".json" : stdout_file;
+    std::remove(out.c_str());
+    o.exit_status = spawn_wait(argv, stdout_file, log);
     if (o.exit_status != 0) {
       o.error = fmt::format("{} exited with status {}", argv[1], o.exit_status);
       append_log(log, o.error);

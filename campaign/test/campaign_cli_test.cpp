@@ -189,6 +189,60 @@ simulation.atol_position = [1e-9, 1e-300]
   EXPECT_EQ(json::parse(st.out)["failed_ids"], json::array({"job-0002"}));
 }
 
+TEST(CampaignRun, RunJobsOverDdsEqualInProcessSimulateJobs) {
+  const std::string dir = scratch("dds");
+  const std::string body = R"(
+figures = ["ab_rms", "travel_max", "travel_rms"]
+[base]
+road = "iso:C:60:1"
+duration = 1.0
+[factors]
+passive.body_mass = [220.0, 260.0]
+)";
+  spit(dir + "/run.toml", "[campaign]\nname = \"run\"\ncommand = \"run\"" + body);
+  spit(dir + "/sim.toml", "[campaign]\nname = \"sim\"\ncommand = \"simulate\"" + body);
+  // qcar run: road, plant and controller as DDS processes in lockstep, each job on a private domain.
+  const auto r = sh(qcar() + " campaign run " + dir + "/run.toml --jobs 2 --quiet --json");
+  ASSERT_EQ(r.status, 0) << r.err << slurp(dir + "/run.out/logs/job-0001.log");
+  const auto s = sh(qcar() + " campaign run " + dir + "/sim.toml --jobs 2 --quiet");
+  ASSERT_EQ(s.status, 0) << s.err;
+  for (const char* id : {"job-0001", "job-0002"}) {
+    const auto a = json::parse(slurp(dir + "/run.out/jobs/" + id + ".json"));
+    const auto b = json::parse(slurp(dir + "/sim.out/jobs/" + id + ".json"));
+    ASSERT_EQ(a["status"], "ok") << a.dump(2);
+    EXPECT_NE(a["command"].get<std::string>().find(" run "), std::string::npos);
+    EXPECT_EQ(a["figures"].dump(), b["figures"].dump()) << id;  // lockstep DDS = in-process, bit for bit
+  }
+  const auto heavy = json::parse(slurp(dir + "/run.out/jobs/job-0002.json"));
+  const auto light = json::parse(slurp(dir + "/run.out/jobs/job-0001.json"));
+  EXPECT_LT(heavy["figures"]["ab_rms"].get<double>(), light["figures"]["ab_rms"].get<double>());
+}
+
+TEST(CampaignRun, DiagnoseJobsFindFrictionOnlyInTheRecordingThatHasIt) {
+  const std::string dir = scratch("diagnose");
+  spit(dir + "/truth.toml", "[friction]\nmodel = \"stribeck\"\n");
+  for (const auto& [name, truth] : {std::pair<std::string, std::string>{"clean", ""}, {"friction", " --truth " + dir + "/truth.toml"}}) {
+    const auto g = sh(qcar() + " diagnose-generate --mode passive --duration 4 --out " + dir + "/" + name + ".csv" + truth);
+    ASSERT_EQ(g.status, 0) << g.err;
+  }
+  spit(dir + "/c.toml", R"([campaign]
+name = "diag"
+command = "diagnose"
+[base]
+only = ["body_friction"]
+[factors]
+recording = ["clean.csv", "friction.csv"]
+)");
+  const auto r = sh(qcar() + " campaign run " + dir + "/c.toml --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string csv = slurp(dir + "/diag.out/results.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "job,status,recording,verdict,causes,gain_pct,rms_over_noise_max");
+  EXPECT_NE(csv.find("\njob-0001,ok,clean.csv,nothing_missing,none,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\njob-0002,ok,friction.csv,explained,body_friction,"), std::string::npos) << csv;
+  const auto fric = json::parse(slurp(dir + "/diag.out/jobs/job-0002.json"));
+  EXPECT_GT(fric["figures"]["gain_pct"].get<double>(), 50.0);
+}
+
 TEST(CampaignCli, BadCampaignExitsTwoNamingKeyAndLineAndWritesNothing) {
   const std::string dir = scratch("bad");
   spit(dir + "/c.toml", "[campaign]\nname = \"bad\"\n[factors]\npassive.body_mass = [200.0, 240.0]\npassive.bodymass = [1.0]\n");
