@@ -202,7 +202,7 @@ void add_campaign_command(CLI::App& app) {
   r->add_option("--partition", o->run.partition, "slurm: partition");
   r->add_option("--time", o->run.time, "slurm: time limit per array task (e.g. 00:10:00)");
   r->add_option("--mem", o->run.mem, "slurm: memory per array task (e.g. 1G)");
-  r->add_option("--per-task", o->run.per_task, "slurm: jobs per array task (default 1)")->check(CLI::PositiveNumber);
+  r->add_option("--per-task", o->run.per_task, "slurm: jobs per array task (default: 10 for simulate and compare-laws, 1 for run and diagnose)")->check(CLI::PositiveNumber);
   r->add_flag("!--no-wait", o->run.wait, "slurm: submit one round and return (status shows progress; run again resumes)");
   r->add_flag("--quiet", o->run.quiet, "no progress line on stderr");
   r->add_flag("--json", o->json, "the summary as JSON on stdout (jobs/s, wall time)");

@@ -57,7 +57,9 @@ RunSummary run_slurm(const Campaign& c, const std::vector<Job>& jobs, const RunO
   s.total = jobs.size();
   const auto t0 = Clock::now();
   const int max_attempts = 1 + std::max(0, o.retries);
-  const int per_task = std::max(1, o.per_task);
+  // A task's scheduling and start-up cost about a second on Slurm (docs/campaign.md): short in-process jobs share it.
+  const bool in_proc = c.command == Command::Simulate || c.command == Command::CompareLaws;
+  const int per_task = o.per_task > 0 ? o.per_task : (in_proc ? 10 : 1);
   s.batch = per_task;
   s.skipped = count_results(c, jobs, nullptr);
 

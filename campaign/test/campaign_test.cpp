@@ -33,8 +33,8 @@ TEST(CampaignSpec, TheExampleIsAGridOfFiftyFourJobsInFileOrder) {
   const Campaign c = load_campaign(QCAR_SOURCE_DIR "/examples/campaigns/mass-and-road.toml");
   ASSERT_EQ(c.factors.size(), 4u);
   EXPECT_EQ(c.factors[0].key, "passive.body_mass");
-  EXPECT_EQ(c.factors[3].key, "law");
-  EXPECT_EQ(c.factors[3].target, Target::Law);
+  EXPECT_EQ(c.factors[3].key, "mode");
+  EXPECT_EQ(c.factors[3].target, Target::Mode);
   const auto jobs = make_jobs(c);
   ASSERT_EQ(jobs.size(), 54u);
   EXPECT_EQ(jobs.front().id, "job-0001");
@@ -42,7 +42,9 @@ TEST(CampaignSpec, TheExampleIsAGridOfFiftyFourJobsInFileOrder) {
   // The first factor varies slowest, the last fastest.
   EXPECT_EQ(num(jobs[0], 0), 192.0);
   EXPECT_EQ(num(jobs[53], 0), 288.0);
-  EXPECT_EQ(jobs[0].law, "pa");
+  EXPECT_EQ(jobs[0].mode, "active");
+  EXPECT_EQ(jobs[0].law, "pa");  // each mode's default law
+  EXPECT_EQ(jobs[1].mode, "passive");
   EXPECT_EQ(jobs[1].law, "passive");
   EXPECT_EQ(jobs[0].road, "iso:B:30:1");
   EXPECT_EQ(jobs[53].road, "iso:D:130:1");

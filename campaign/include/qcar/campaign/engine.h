@@ -24,7 +24,7 @@ struct RunOptions {
   bool quiet = false;
   // slurm
   std::string partition, time, mem;
-  int per_task = 1;  ///< jobs per array task
+  int per_task = 0;  ///< jobs per array task; 0: 10 for in-process jobs (simulate, compare-laws), else 1
   bool wait = true;  ///< wait for the array (and further rounds); else submit one round and return
   std::string sbatch = "sbatch", squeue = "squeue";
 };
