@@ -104,23 +104,31 @@ void run_worker(const Campaign& c, const std::vector<Job>& jobs, const std::vect
                 int max_attempts, const std::string& engine) {
   make_folders(c);
   const std::string qcar = self_executable();
+  // The protocol keeps the original stdout; whatever a job prints (a plugin
+  // law, a library) goes to stderr, so it cannot be taken for a protocol line.
+  std::fflush(stdout);
+  const int proto_fd = dup(1);
+  FILE* proto = proto_fd >= 0 ? fdopen(proto_fd, "w") : nullptr;
+  if (!proto) throw std::runtime_error(fmt::format("worker: cannot duplicate stdout: {}", std::strerror(errno)));
+  dup2(2, 1);
+  const auto say = [&](const std::string& line) {
+    std::fprintf(proto, "%s\n", line.c_str());
+    std::fflush(proto);
+  };
   for (const auto& id : ids) {
     const Job& j = find_job(jobs, id);
     if (read_result(c, id)) {  // another runner finished it meanwhile
-      std::printf("ok %s\n", id.c_str());
-      std::fflush(stdout);
+      say("ok " + id);
       continue;
     }
-    std::printf("start %s\n", id.c_str());
-    std::fflush(stdout);
+    say("start " + id);
     const auto t0 = Clock::now();
     const Outcome o = execute_job(c, j, qcar);
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
     if (o.ok || attempt >= max_attempts) write_result(c, j, result_json(c, j, o, wall, attempt, engine));
-    if (o.ok) std::printf("ok %s\n", id.c_str());
-    else std::printf("fail %s %d\n", id.c_str(), o.exit_status);
-    std::fflush(stdout);
+    say(o.ok ? "ok " + id : fmt::format("fail {} {}", id, o.exit_status));
   }
+  std::fclose(proto);
 }
 
 RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunOptions& o) {

@@ -150,6 +150,50 @@ law = ["pa", "passive"]
   EXPECT_EQ(json::parse(again.out)["ran"], 0);
 }
 
+TEST(CampaignRun, AWorkerKilledMidJobIsRetriedAndTheCampaignCompletes) {
+  const std::string dir = scratch("worker-kill");
+  spit(dir + "/c.toml", R"([campaign]
+name = "wk"
+figures = ["aw_rms"]
+[base]
+road = "iso:C:60:1"
+duration = 20.0
+[factors]
+passive.body_mass = [200.0, 220.0, 240.0, 260.0]
+)");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string exe = qcar(), file = dir + "/c.toml";
+    execl(exe.c_str(), exe.c_str(), "campaign", "run", file.c_str(), "--jobs", "1", "--batch", "1", "--retries", "1",
+          "--quiet", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // job-0002 has begun (its log exists) and has no result: kill its worker, the campaign's only child.
+  const std::string out = dir + "/wk.out";
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(out + "/logs/job-0002.log") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ASSERT_FALSE(fs::exists(out + "/jobs/job-0002.json")) << "job-0002 ended before the kill";
+  const std::string children = slurp("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
+  ASSERT_FALSE(children.empty());
+  const pid_t worker = std::stoi(children);
+  ASSERT_EQ(kill(worker, SIGKILL), 0);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 0);
+  const auto r = json::parse(slurp(out + "/jobs/job-0002.json"));
+  EXPECT_EQ(r["status"], "ok");
+  EXPECT_EQ(r["attempts"], 2);
+  EXPECT_EQ(json::parse(slurp(out + "/jobs/job-0003.json"))["attempts"], 1);
+  const std::string log = slurp(out + "/logs/job-0002.log");
+  std::size_t headers = 0;
+  for (std::size_t p = 0; (p = log.find("== job-0002", p)) != std::string::npos; ++p) ++headers;
+  EXPECT_EQ(headers, 2u) << log;
+  EXPECT_EQ(result_count(out), 4u);
+}
+
 TEST(CampaignRun, AFailingJobIsRetriedThenRecordedAsFailedWithItsLogTail) {
   const std::string dir = scratch("retry");
   // atol 1e-300 m: ARKODE gives up (ARK_TOO_MUCH_WORK) at the first step, every time.
