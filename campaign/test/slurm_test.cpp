@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <thread>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -76,7 +78,8 @@ TEST_F(CampaignSlurm, FortyTaskArrayEqualsTheLocalEngineJobByJobAndByteForByte) 
   EXPECT_EQ(slurp(dir + "/slurm/results.csv"), slurp(dir + "/local/results.csv"));
   EXPECT_EQ(slurp(dir + "/slurm/report.html"), slurp(dir + "/local/report.html"));
 
-  // Resume on Slurm: with five results gone, one array of five tasks, and the same aggregate.
+  // Resume on Slurm: with five results gone, one array for the five (one task: in-process jobs go ten to a
+  // task by default), and the same aggregate.
   for (int i : {3, 11, 17, 28, 40}) fs::remove(dir + "/slurm/jobs/" + fmt_id(i) + ".json");
   fs::remove(dir + "/slurm/results.csv");
   const auto again = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/slurm --engine slurm --quiet --json");
@@ -84,7 +87,37 @@ TEST_F(CampaignSlurm, FortyTaskArrayEqualsTheLocalEngineJobByJobAndByteForByte) 
   const auto r = json::parse(again.out);
   EXPECT_EQ(r["skipped"], 35);
   EXPECT_EQ(r["ran"], 5);
-  EXPECT_EQ(r["workers"], 5);
+  EXPECT_EQ(r["workers"], 1);
+  EXPECT_EQ(slurp(dir + "/slurm/results.csv"), slurp(dir + "/local/results.csv"));
+}
+
+TEST_F(CampaignSlurm, ACancelledArrayIsResumedToTheSameAggregate) {
+  const std::string dir = scratch("slurm-cancel");
+  spit(dir + "/forty.toml", kForty);
+  const auto local = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/local --quiet");
+  ASSERT_EQ(local.status, 0) << local.err;
+  // Submit and return, cancel the array once a few tasks have finished.
+  const auto sub = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/slurm --engine slurm --per-task 1 "
+                      "--no-wait --quiet --json");
+  ASSERT_EQ(sub.status, 0) << sub.err;
+  const std::string job = json::parse(sub.out)["slurm_job"];
+  const auto t0 = std::chrono::steady_clock::now();
+  while (result_count(dir + "/slurm") < 4 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(90))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(sh("scancel " + job).status, 0);
+  while (!sh("squeue -h -j " + job).out.empty() && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const std::size_t kept = result_count(dir + "/slurm");
+  ASSERT_GE(kept, 4u);
+  ASSERT_LT(kept, 40u) << "the array ended before the cancel";
+  const auto st = json::parse(sh(qcar() + " campaign status " + dir + "/forty.toml --out " + dir + "/slurm --json").out);
+  EXPECT_EQ(st["missing"].get<std::size_t>(), 40 - kept);
+
+  const auto again = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/slurm --engine slurm --quiet --json");
+  ASSERT_EQ(again.status, 0) << again.err;
+  const auto r = json::parse(again.out);
+  EXPECT_EQ(r["skipped"].get<std::size_t>(), kept);
+  EXPECT_EQ(r["ok"], 40);
   EXPECT_EQ(slurp(dir + "/slurm/results.csv"), slurp(dir + "/local/results.csv"));
 }
 
