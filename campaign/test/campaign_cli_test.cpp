@@ -32,7 +32,8 @@ law = ["pa", "skyhook"]
 )";
 
 TEST(CampaignRun, EachJobsFiguresEqualQcarCompareLawsOnItsParameterFile) {
-  const std::string dir = scratch("figures");
+  const Scratch tmp("figures");
+  const std::string& dir = tmp.path;
   spit(dir + "/small.toml", kSmall);
   const auto r = sh(qcar() + " campaign run " + dir + "/small.toml --jobs 2 --json");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -91,7 +92,8 @@ TEST(CampaignRun, EachJobsFiguresEqualQcarCompareLawsOnItsParameterFile) {
 }
 
 TEST(CampaignRun, ResumeAfterSigkillRunsOnlyTheMissingJobsAndGivesTheSameAggregate) {
-  const std::string dir = scratch("resume");
+  const Scratch tmp("resume");
+  const std::string& dir = tmp.path;
   spit(dir + "/c.toml", R"([campaign]
 name = "resume"
 figures = ["aw_rms", "vdv", "travel_max", "tyre_load_rms"]
@@ -151,7 +153,8 @@ law = ["pa", "passive"]
 }
 
 TEST(CampaignRun, AWorkerKilledMidJobIsRetriedAndTheCampaignCompletes) {
-  const std::string dir = scratch("worker-kill");
+  const Scratch tmp("worker-kill");
+  const std::string& dir = tmp.path;
   spit(dir + "/c.toml", R"([campaign]
 name = "wk"
 figures = ["aw_rms"]
@@ -195,7 +198,8 @@ passive.body_mass = [200.0, 220.0, 240.0, 260.0]
 }
 
 TEST(CampaignRun, AFailingJobIsRetriedThenRecordedAsFailedWithItsLogTail) {
-  const std::string dir = scratch("retry");
+  const Scratch tmp("retry");
+  const std::string& dir = tmp.path;
   // atol 1e-300 m: ARKODE gives up (ARK_TOO_MUCH_WORK) at the first step, every time.
   spit(dir + "/c.toml", R"([campaign]
 name = "retry"
@@ -234,7 +238,8 @@ simulation.atol_position = [1e-9, 1e-300]
 }
 
 TEST(CampaignRun, RunJobsOverDdsEqualInProcessSimulateJobs) {
-  const std::string dir = scratch("dds");
+  const Scratch tmp("dds");
+  const std::string& dir = tmp.path;
   const std::string body = R"(
 figures = ["ab_rms", "travel_max", "travel_rms"]
 [base]
@@ -263,7 +268,8 @@ passive.body_mass = [220.0, 260.0]
 }
 
 TEST(CampaignRun, DiagnoseJobsFindFrictionOnlyInTheRecordingThatHasIt) {
-  const std::string dir = scratch("diagnose");
+  const Scratch tmp("diagnose");
+  const std::string& dir = tmp.path;
   spit(dir + "/truth.toml", "[friction]\nmodel = \"stribeck\"\n");
   for (const auto& [name, truth] : {std::pair<std::string, std::string>{"clean", ""}, {"friction", " --truth " + dir + "/truth.toml"}}) {
     const auto g = sh(qcar() + " diagnose-generate --mode passive --duration 4 --out " + dir + "/" + name + ".csv" + truth);
@@ -288,7 +294,8 @@ recording = ["clean.csv", "friction.csv"]
 }
 
 TEST(CampaignCli, BadCampaignExitsTwoNamingKeyAndLineAndWritesNothing) {
-  const std::string dir = scratch("bad");
+  const Scratch tmp("bad");
+  const std::string& dir = tmp.path;
   spit(dir + "/c.toml", "[campaign]\nname = \"bad\"\n[factors]\npassive.body_mass = [200.0, 240.0]\npassive.bodymass = [1.0]\n");
   for (const char* sub : {"plan", "run"}) {
     const auto r = sh(qcar() + " campaign " + sub + " " + dir + "/c.toml");
@@ -303,7 +310,8 @@ TEST(CampaignCli, BadCampaignExitsTwoNamingKeyAndLineAndWritesNothing) {
 }
 
 TEST(CampaignReport, MonteCarloReportRendersInChromium) {
-  const std::string dir = scratch("report");
+  const Scratch tmp("report");
+  const std::string& dir = tmp.path;
   spit(dir + "/c.toml", R"([campaign]
 name = "mc"
 design = "monte-carlo"

@@ -47,7 +47,8 @@ class CampaignSlurm : public ::testing::Test {
 };
 
 TEST_F(CampaignSlurm, FortyTaskArrayEqualsTheLocalEngineJobByJobAndByteForByte) {
-  const std::string dir = scratch("slurm");
+  const Scratch tmp("slurm");
+  const std::string& dir = tmp.path;
   spit(dir + "/forty.toml", kForty);
   const auto local = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/local --jobs 2 --quiet --json");
   ASSERT_EQ(local.status, 0) << local.err;
@@ -92,7 +93,8 @@ TEST_F(CampaignSlurm, FortyTaskArrayEqualsTheLocalEngineJobByJobAndByteForByte) 
 }
 
 TEST_F(CampaignSlurm, ACancelledArrayIsResumedToTheSameAggregate) {
-  const std::string dir = scratch("slurm-cancel");
+  const Scratch tmp("slurm-cancel");
+  const std::string& dir = tmp.path;
   spit(dir + "/forty.toml", kForty);
   const auto local = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/local --quiet");
   ASSERT_EQ(local.status, 0) << local.err;

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,13 +53,23 @@ inline std::string fmt_id(int i) {
   return b;
 }
 
-/// A fresh folder for one test.
-inline std::string scratch(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("qcar-campaign-" + name + "-" + std::to_string(getpid()));
-  std::filesystem::remove_all(d);
-  std::filesystem::create_directories(d);
-  return d.string();
-}
+/// A fresh folder for one test, removed afterwards unless the test failed (to look into).
+struct Scratch {
+  explicit Scratch(const std::string& name)
+      : path((std::filesystem::temp_directory_path() / ("qcar-campaign-" + name + "-" + std::to_string(getpid()))).string()) {
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~Scratch() {
+    if (!::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    }
+  }
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+  std::string path;
+};
 
 /// Result files (jobs/*.json) in an output folder.
 inline std::size_t result_count(const std::string& out) {
