@@ -103,7 +103,14 @@ void run(const Options& o) {
   if (o.run.engine != "local" && o.run.engine != "slurm") throw sim::UsageError("--engine: expected local | slurm");
   if (o.run.retries < 0) throw sim::UsageError("--retries must be >= 0");
   const auto [c, jobs] = load(o);
-  const RunSummary s = o.run.engine == "slurm" ? run_slurm(c, jobs, o.run) : run_local(c, jobs, o.run);
+  RunSummary s;
+  try {
+    s = o.run.engine == "slurm" ? run_slurm(c, jobs, o.run) : run_local(c, jobs, o.run);
+  } catch (const Interrupted& e) {
+    fmt::print(stderr, "qcar campaign {}: {}\n", c.name, e.what());
+    sim::set_exit_code(130);
+    return;
+  }
   if (s.complete) write_aggregate(c, jobs);
   print_summary(o, c, s);
   if (s.failed) sim::set_exit_code(1);

@@ -293,7 +293,7 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
   progress(true);
-  if (g_stop) throw std::runtime_error("interrupted: run again to resume (jobs with a result are kept)");
+  if (g_stop) throw Interrupted("interrupted: run again to resume (jobs with a result are kept)");
   s.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   s.complete = s.ok + s.failed == s.total;
   return s;

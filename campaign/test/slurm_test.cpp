@@ -103,6 +103,11 @@ TEST_F(CampaignSlurm, ACancelledArrayIsResumedToTheSameAggregate) {
                       "--no-wait --quiet --json");
   ASSERT_EQ(sub.status, 0) << sub.err;
   const std::string job = json::parse(sub.out)["slurm_job"];
+  // A second run while the array is queued waits for it (here: returns) instead of submitting the jobs again.
+  const auto dup = sh(qcar() + " campaign run " + dir + "/forty.toml --out " + dir + "/slurm --engine slurm --no-wait --json");
+  ASSERT_EQ(dup.status, 0) << dup.err;
+  EXPECT_EQ(json::parse(dup.out)["slurm_job"], job);
+  EXPECT_NE(dup.err.find("still queued"), std::string::npos) << dup.err;
   const auto t0 = std::chrono::steady_clock::now();
   while (result_count(dir + "/slurm") < 4 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(90))
     std::this_thread::sleep_for(std::chrono::milliseconds(50));

@@ -9,12 +9,19 @@
 //          results land in the (shared) output folder; jobs without a result
 //          after a round go to the next round, up to --retries.
 // Both skip jobs that already have a result file (resume).
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "qcar/campaign/campaign.h"
 
 namespace qcar::campaign {
+
+/// SIGINT/SIGTERM stopped the run (exit 130); the results so far are kept.
+class Interrupted : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 struct RunOptions {
   std::string engine = "local";
