@@ -48,6 +48,7 @@ struct Worker {
   std::set<std::string> started, counted;  ///< counted: its result is in the summary
   std::map<std::string, int> failed_status;
   bool busy = false;  ///< inside a job
+  bool early_exit = false;  ///< exited before beginning a job
 };
 
 std::string join(const std::vector<std::string>& v, const char* sep) {
@@ -64,6 +65,9 @@ pid_t spawn_worker(const Campaign& c, const Batch& b, int max_attempts, int& fd_
                                       "--attempt", std::to_string(b.attempt), "--max-attempts",
                                       std::to_string(max_attempts), "--engine", "local"};
   const std::string err_log = c.out + "/logs/workers.log";
+  std::vector<char*> args;  // built before fork: the child only calls async-signal-safe functions
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(fmt::format("fork: {}", std::strerror(errno)));
   if (pid == 0) {
@@ -71,9 +75,6 @@ pid_t spawn_worker(const Campaign& c, const Batch& b, int max_attempts, int& fd_
     dup2(p[1], 1);
     const int err = open(err_log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (err >= 0) dup2(err, 2);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     execv(args[0], args.data());
     _exit(127);
   }
@@ -198,6 +199,13 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
 
   const auto settle = [&](Worker& w, int wstatus) {
     const int status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + (WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0);
+    // A worker that failed before beginning any job (it could not start, or refused its input): the
+    // batch's first job pays the attempt, so that a worker that never works cannot loop for ever.
+    if (w.started.empty() && status != 0 && !w.batch.ids.empty()) {
+      w.started.insert(w.batch.ids.front());
+      w.failed_status[w.batch.ids.front()] = status;
+      w.early_exit = true;
+    }
     for (const auto& id : w.batch.ids) {
       if (w.counted.count(id)) continue;
       if (auto r = read_result(c, id)) {
@@ -215,7 +223,8 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
         queue.push_front({{id}, w.batch.attempt + 1});
       } else {
         record_lost(c, find_job(jobs, id), w.batch.attempt, st,
-                    w.failed_status.count(id) ? "failed" : fmt::format("worker exited with status {} during the job", st),
+                    w.early_exit ? fmt::format("its worker exited with status {} before beginning (see {}/logs/workers.log)", st, c.out)
+                                 : fmt::format("its worker exited with status {} during the job", st),
                     "local");
         ++s.ran;
         ++finished_now;
