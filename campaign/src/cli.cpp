@@ -62,7 +62,11 @@ void plan(const Options& o) {
     ordered_json a = ordered_json::array();
     for (const auto& j : jobs) {
       ordered_json f = ordered_json::object();
-      for (const auto& [k, v] : j.factors) f[k] = format_value(v);
+      for (const auto& [k, v] : j.factors) {
+        if (const auto* d = std::get_if<double>(&v)) f[k] = *d;
+        else if (const auto* t = std::get_if<std::string>(&v)) f[k] = *t;
+        else f[k] = std::get<bool>(v);
+      }
       a.push_back({{"id", j.id},
                    {"factors", f},
                    {"command", shell_join(campaign_job_argv(c, j))},
