@@ -28,7 +28,8 @@ if(BUILD_TESTING)
   add_executable(campaign_cli_test test/campaign_cli_test.cpp)
   target_include_directories(campaign_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/report/test)
   target_link_libraries(campaign_cli_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
-  target_compile_definitions(campaign_cli_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(campaign_cli_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+                             QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # run campaigns start the DDS processes.
   add_dependencies(campaign_cli_test qcar qcar-plant qcar-road qcar-controller qcar-recorder)
   gtest_discover_tests(campaign_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS campaign TIMEOUT 300)

@@ -348,5 +348,49 @@ law = ["pa", "passive"]
   EXPECT_NE(dom.find(">law &gt; "), std::string::npos);
 }
 
+TEST(CampaignReport, TheExampleGridWritesItsTableAndReport) {
+  const Scratch tmp("example");
+  const std::string& dir = tmp.path;
+  const auto r = sh(qcar() + " campaign run " QCAR_SOURCE_DIR "/examples/campaigns/mass-and-road.toml --out " + dir +
+                    "/out --quiet --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(json::parse(r.out)["ok"], 54);
+  const std::string csv = slurp(dir + "/out/results.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 55);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "job,status,passive.body_mass,road.class,road.speed_kmh,mode,aw_rms,vdv,travel_max,travel_rms,tyre_load_rms,ua_max");
+  // The passive rig has no valve: its ua_max is 0 in every row; the active rig's is not.
+  std::stringstream ss(csv);
+  std::string line;
+  std::getline(ss, line);
+  int passive = 0, active = 0;
+  while (std::getline(ss, line)) {
+    const std::string ua = line.substr(line.rfind(',') + 1);
+    if (line.find(",passive,") != std::string::npos) {
+      EXPECT_EQ(ua, "0") << line;
+      ++passive;
+    } else {
+      EXPECT_NE(ua, "0") << line;
+      ++active;
+    }
+  }
+  EXPECT_EQ(passive, 27);
+  EXPECT_EQ(active, 27);
+  const std::string dom = report::test::chromium_dom(dir + "/out/report.html");
+  // 6 figures x 4 factors; no histograms for a grid.
+  EXPECT_EQ(report::test::attr(dom, dom.find("<body"), "data-rendered-plots"), "24");
+  const auto by_class = report::test::svg_by_id(dom, "fig-aw-rms-vs-road-class");
+  ASSERT_TRUE(by_class.found);
+  for (const char* s : {"mode = active", "mode = passive", "mode = active: mean per level", "mode = passive: mean per level"}) {
+    ASSERT_TRUE(by_class.series.count(s)) << s;
+    EXPECT_TRUE(by_class.series.at(s).drawn) << s;
+  }
+  EXPECT_EQ(by_class.series.at("mode = active").samples, 27);
+  EXPECT_EQ(by_class.series.at("mode = active: mean per level").samples, 3);
+  EXPECT_NE(dom.find("id=\"sensitivity-main-effects\""), std::string::npos);
+  EXPECT_EQ(dom.find("id=\"hist-"), std::string::npos);
+  EXPECT_EQ(dom.find("id=\"failed-jobs\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace qcar::campaign::test
