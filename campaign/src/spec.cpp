@@ -46,7 +46,9 @@ namespace {
 struct Where {
   std::string origin;
   [[noreturn]] void fail(const toml::value& at, const std::string& key, const std::string& what) const {
-    const auto line = at.location().line();
+    fail_at(static_cast<int>(at.location().line()), key, what);
+  }
+  [[noreturn]] void fail_at(int line, const std::string& key, const std::string& what) const {
     if (line > 0) throw CampaignError(fmt::format("{}:{}: {}: {}", origin, line, key, what));
     throw CampaignError(fmt::format("{}: {}: {}", origin, key, what));
   }
@@ -238,9 +240,9 @@ void collect_factors(const Where& w, const toml::value& table, const std::string
   }
 }
 
-void check_factor(const Where& w, const toml::value& at, const Campaign& c, const Factor& f) {
+void check_factor(const Where& w, const Campaign& c, const Factor& f) {
   const std::string key = "factors." + f.key;
-  const auto fail = [&](const std::string& what) { w.fail(at, key, what); };
+  const auto fail = [&](const std::string& what) { w.fail_at(f.line, key, what); };
   const auto strings_only = [&] {
     for (const auto& v : f.dist.values)
       if (!std::holds_alternative<std::string>(v)) fail("expected strings");
@@ -435,31 +437,7 @@ Campaign parse_campaign(const std::string& text, const std::string& origin, cons
     std::sort(c.factors.begin(), c.factors.end(), [](const Factor& a, const Factor& b) {
       return a.line != b.line ? a.line < b.line : a.key < b.key;
     });
-    // The values' locations for messages about a whole factor.
-    for (const auto& factor : c.factors) {
-      const toml::value* at = &f;
-      std::string rest = factor.key;
-      // Walk the dotted key as the file nests it (a quoted key with dots is one name).
-      if (f.contains(rest)) at = &f.at(rest);
-      else {
-        std::size_t pos = 0;
-        while (at->is_table() && pos < rest.size()) {
-          bool moved = false;
-          for (std::size_t dot = rest.size(); dot != std::string::npos && dot > pos; dot = rest.rfind('.', dot - 1)) {
-            const std::string part = rest.substr(pos, dot - pos);
-            if (at->contains(part)) {
-              at = &at->at(part);
-              pos = dot + 1;
-              moved = true;
-              break;
-            }
-            if (dot == 0) break;
-          }
-          if (!moved) break;
-        }
-      }
-      check_factor(w, *at, c, factor);
-    }
+    for (const auto& factor : c.factors) check_factor(w, c, factor);
     std::set<std::string> seen;
     std::set<Target> road_parts;
     for (const auto& factor : c.factors) {
@@ -468,7 +446,7 @@ Campaign parse_campaign(const std::string& text, const std::string& origin, cons
           throw CampaignError(fmt::format("{}:{}: factors.{}: given twice", origin, factor.line, factor.key));
         road_parts.insert(factor.target);
       }
-      if (!seen.insert(factor.target == Target::Param ? factor.key : "#" + factor.key).second)
+      if (!seen.insert(factor.target == Target::Param ? factor.param_key() : "#" + factor.key).second)
         throw CampaignError(fmt::format("{}:{}: factors.{}: given twice", origin, factor.line, factor.key));
     }
     if (road_parts.count(Target::Road) &&
