@@ -159,12 +159,17 @@ Status status(const Campaign& c, const std::vector<Job>& jobs) {
 
 std::string results_csv(const Campaign& c, const std::vector<Job>& jobs) {
   std::string out = "job,status";
-  for (const auto& f : c.factors) out += "," + csv_field(f.key);
-  for (const auto& f : c.figures) out += "," + csv_field(f);
+  const auto field = [&](const std::string& text) {
+    out += ',';
+    out += csv_field(text);
+  };
+  for (const auto& f : c.factors) field(f.key);
+  for (const auto& f : c.figures) field(f);
   out += "\n";
   for (const auto& row : rows_of(c, jobs)) {
-    out += row.job->id + "," + (row.result ? row.result->value("status", "?") : std::string("missing"));
-    for (const auto& [k, v] : row.job->factors) out += "," + csv_field(format_value(v));
+    out += row.job->id;
+    field(row.result ? row.result->value("status", "?") : std::string("missing"));
+    for (const auto& [k, v] : row.job->factors) field(format_value(v));
     for (const auto& f : c.figures) {
       out += ",";
       if (row.ok() && (*row.result)["figures"].contains(f)) out += csv_field(json_text((*row.result)["figures"][f]));
@@ -177,8 +182,8 @@ std::string results_csv(const Campaign& c, const std::vector<Job>& jobs) {
 std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
   const auto rows = rows_of(c, jobs);
   const Status st = status(c, jobs);
-  report::Page page("qcar campaign " + c.name);
-  page.heading("Campaign " + c.name, 1);
+  report::Page page(fmt::format("qcar campaign {}", c.name));
+  page.heading(fmt::format("Campaign {}", c.name), 1);
   std::vector<std::string> factor_names;
   for (const auto& f : c.factors) factor_names.push_back(f.key);
   page.facts({{"campaign file", c.file},
@@ -214,12 +219,12 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
       const Axis& a = axes[k];
       const bool split = group && *group != k;
       const std::size_t ng = split ? axes[*group].levels.size() : 1;
-      report::Plot p("fig-" + plot_id(fig) + "-vs-" + plot_id(a.key), fig + " against " + a.key);
+      report::Plot p(fmt::format("fig-{}-vs-{}", plot_id(fig), plot_id(a.key)), fmt::format("{} against {}", fig, a.key));
       std::string xlabel = a.key;
       if (a.categorical) {
         std::vector<std::string> l;
         for (std::size_t i = 0; i < a.levels.size(); ++i) l.push_back(fmt::format("{} = {}", i, a.levels[i]));
-        xlabel += " (" + fmt::format("{}", fmt::join(l, ", ")) + ")";
+        xlabel += fmt::format(" ({})", fmt::join(l, ", "));
       }
       std::size_t shown = 0;
       double lo = INFINITY, hi = -INFINITY;
@@ -254,7 +259,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
           mx.push_back(x);
           my.push_back(v.first / v.second);
         }
-        const std::string name = split ? axes[*group].key + " = " + axes[*group].levels[g] : "jobs";
+        const std::string name = split ? fmt::format("{} = {}", axes[*group].key, axes[*group].levels[g]) : std::string("jobs");
         const std::string& colour = pal[g % pal.size()];
         report::Series pts;
         pts.name = name;
@@ -265,7 +270,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
         pts.width = 2.5;
         p.add(pts);
         report::Series mean;
-        mean.name = (split ? name + ": mean" : "mean") + (levels ? " per level" : " per bin");
+        mean.name = fmt::format("{}{}", split ? name + ": mean" : std::string("mean"), levels ? " per level" : " per bin");
         mean.x = mx;
         mean.y = my;
         mean.color = colour;
@@ -293,7 +298,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
       std::vector<double> sorted = ys;
       std::sort(sorted.begin(), sorted.end());
       const auto q = [&](double p) { return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(p * static_cast<double>(sorted.size())))]; };
-      report::Plot p("hist-" + plot_id(fig), "distribution of " + fig);
+      report::Plot p(fmt::format("hist-{}", plot_id(fig)), fmt::format("distribution of {}", fig));
       p.x(report::Axis(fig, unit_of(fig)));
       p.y(report::Axis("jobs", ""));
       p.size(620, 240);
@@ -309,7 +314,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
                    "(levels of a text factor by their index), each coefficient times the factor's standard deviation over "
                    "the figure's. |SRC| ranks the factors; R^2 says how much of the spread the linear fit explains.");
     std::vector<std::string> header{"figure"};
-    for (const auto& a : axes) header.push_back("SRC " + a.key);
+    for (const auto& a : axes) header.push_back(fmt::format("SRC {}", a.key));
     header.push_back("R^2");
     header.push_back("ranking");
     std::vector<std::vector<std::string>> table;
@@ -347,7 +352,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
       page.paragraph("Main effects of the grid: for each factor, the range (largest minus smallest) of the figure's mean "
                      "over the factor's levels, all other factors averaged.");
       std::vector<std::string> h{"figure"};
-      for (const auto& a : axes) h.push_back("range over " + a.key);
+      for (const auto& a : axes) h.push_back(fmt::format("range over {}", a.key));
       std::vector<std::vector<std::string>> t;
       for (const auto& fig : numeric) {
         std::vector<std::string> r{fig};
@@ -376,7 +381,7 @@ std::string report_html(const Campaign& c, const std::vector<Job>& jobs) {
   for (const auto& r : rows) {
     if (!r.result || r.ok()) continue;
     std::vector<std::string> fv;
-    for (const auto& [k, v] : r.job->factors) fv.push_back(k + "=" + format_value(v));
+    for (const auto& [k, v] : r.job->factors) fv.push_back(fmt::format("{}={}", k, format_value(v)));
     std::string tail;
     if (r.result->contains("log_tail"))
       for (const auto& l : (*r.result)["log_tail"]) tail += l.get<std::string>() + "\n";

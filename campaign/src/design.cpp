@@ -359,7 +359,10 @@ std::vector<std::string> job_command(const Campaign& c, const Job& j, const std:
     case Command::Run:
       a.push_back("run");
       if (!c.scenario.empty()) a.push_back(c.scenario);
-      a.insert(a.end(), {"--params", params, "--preset", c.preset, "--mode", j.mode, "--road", j.road, "--timing", c.timing});
+      a.insert(a.end(), {"--params", params, "--preset", c.preset});
+      if (c.mode_set) a.insert(a.end(), {"--mode", j.mode});
+      if (c.road_set) a.insert(a.end(), {"--road", j.road});
+      if (c.timing_set) a.insert(a.end(), {"--timing", c.timing});
       dur();
       a.insert(a.end(), {"--quiet", "--json"});
       break;

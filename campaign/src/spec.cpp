@@ -397,6 +397,9 @@ Campaign parse_campaign(const std::string& text, const std::string& origin, cons
     str("scenario", c.scenario);
     str("timing", c.timing);
     str("recording", c.recording);
+    c.mode_set = b.contains("mode");
+    c.road_set = b.contains("road");
+    c.timing_set = b.contains("timing");
     if (b.contains("laws")) c.laws = get_strings(w, b.at("laws"), "base.laws");
     if (b.contains("only")) c.only = get_strings(w, b.at("only"), "base.only");
     if (b.contains("duration")) {
@@ -437,7 +440,13 @@ Campaign parse_campaign(const std::string& text, const std::string& origin, cons
     std::sort(c.factors.begin(), c.factors.end(), [](const Factor& a, const Factor& b) {
       return a.line != b.line ? a.line < b.line : a.key < b.key;
     });
-    for (const auto& factor : c.factors) check_factor(w, c, factor);
+    for (const auto& factor : c.factors) {
+      check_factor(w, c, factor);
+      if (factor.target == Target::Mode) c.mode_set = true;
+      if (factor.target == Target::Road || factor.target == Target::RoadClass || factor.target == Target::RoadSpeed ||
+          factor.target == Target::RoadSeed)
+        c.road_set = true;
+    }
     std::set<std::string> seen;
     std::set<Target> road_parts;
     for (const auto& factor : c.factors) {

@@ -93,6 +93,9 @@ struct Campaign {
   std::vector<std::string> only;  ///< diagnose --only
 
   std::vector<Factor> factors;    ///< in file order
+  /// Which of mode, road, timing the file sets ([base] or a factor): a run
+  /// job passes only those, so that its scenario's own stand otherwise.
+  bool mode_set = false, road_set = false, timing_set = false;
 };
 
 /// Reads and validates a campaign file; throws CampaignError.
