@@ -245,6 +245,8 @@ ordered_json result_json(const Campaign& c, const Job& j, const Outcome& o, doub
   for (const auto& name : c.figures) figs[name] = o.figures.contains(name) ? o.figures[name] : ordered_json(nullptr);
   r["figures"] = figs;
   r["command"] = o.command;
+  // simulate and compare-laws jobs run in the worker (the command is their one-case equivalent).
+  r["ran_as"] = c.command == Command::Simulate || c.command == Command::CompareLaws ? "in-process" : "child process";
   r["attempts"] = attempts;
   r["exit_status"] = o.exit_status;
   if (!o.ok) {
