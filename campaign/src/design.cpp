@@ -132,7 +132,15 @@ std::vector<std::vector<Value>> design_points(const Campaign& c) {
   return pts;
 }
 
-// TOML text of a factor's value for a key whose reference value is `ref`.
+// A path of the campaign file: relative to its folder ("" stays "").
+std::string in_dir(const Campaign& c, const std::string& p) {
+  if (p.empty()) return p;
+  fs::path path(p);
+  if (path.is_relative()) path = fs::path(c.dir) / path;
+  return path.lexically_normal().string();
+}
+
+// TOML text of a factor's value.
 std::string toml_value(const Value& v) {
   if (const auto* d = std::get_if<double>(&v)) {
     std::string s = fmt::format("{}", *d);
@@ -250,15 +258,10 @@ std::vector<Job> make_jobs(const Campaign& c, bool check_laws, const std::set<st
           break;
         }
         case Target::Law: j.law = std::get<std::string>(v); break;
-        case Target::LawConfig: j.law_config = std::get<std::string>(v).empty() ? "" : (fs::path(std::get<std::string>(v)).is_relative() ? (fs::path(c.dir) / std::get<std::string>(v)).lexically_normal().string() : std::get<std::string>(v)); break;
+        case Target::LawConfig: j.law_config = in_dir(c, std::get<std::string>(v)); break;
         case Target::Mode: j.mode = std::get<std::string>(v); break;
         case Target::Duration: j.duration = std::get<double>(v); break;
-        case Target::Recording: {
-          fs::path p(std::get<std::string>(v));
-          if (p.is_relative()) p = fs::path(c.dir) / p;
-          j.recording = p.lexically_normal().string();
-          break;
-        }
+        case Target::Recording: j.recording = in_dir(c, std::get<std::string>(v)); break;
       }
       if (f.target == Target::Mode && j.mode != "active" && j.mode != "passive")
         throw CampaignError(fmt::format("{}: '{}': expected passive | active", where(f), j.mode));
