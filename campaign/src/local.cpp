@@ -206,6 +206,7 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
       w.failed_status[w.batch.ids.front()] = status;
       w.early_exit = true;
     }
+    Batch unbegun{{}, w.batch.attempt};  // the rest of a batch its worker did not reach: one batch again
     for (const auto& id : w.batch.ids) {
       if (w.counted.count(id)) continue;
       if (auto r = read_result(c, id)) {
@@ -214,8 +215,8 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
         (r->value("status", "") == "ok" ? s.ok : s.failed) += 1;
         continue;
       }
-      if (!w.started.count(id)) {  // never began: same attempt again
-        queue.push_front({{id}, w.batch.attempt});
+      if (!w.started.count(id)) {
+        unbegun.ids.push_back(id);
         continue;
       }
       const int st = w.failed_status.count(id) ? w.failed_status[id] : status;
@@ -231,6 +232,7 @@ RunSummary run_local(const Campaign& c, const std::vector<Job>& jobs, const RunO
         ++s.failed;
       }
     }
+    if (!unbegun.ids.empty()) queue.push_front(std::move(unbegun));
   };
 
   while ((!queue.empty() || !workers.empty()) && !g_stop) {

@@ -168,7 +168,8 @@ passive.body_mass = [200.0, 220.0, 240.0, 260.0]
   ASSERT_GE(pid, 0);
   if (pid == 0) {
     const std::string exe = qcar(), file = dir + "/c.toml";
-    execl(exe.c_str(), exe.c_str(), "campaign", "run", file.c_str(), "--jobs", "1", "--batch", "1", "--retries", "1",
+    // One worker with all four jobs: the kill hits job-0002 and leaves job-0003 and job-0004 unbegun.
+    execl(exe.c_str(), exe.c_str(), "campaign", "run", file.c_str(), "--jobs", "1", "--batch", "4", "--retries", "1",
           "--quiet", static_cast<char*>(nullptr));
     _exit(127);
   }
@@ -189,7 +190,8 @@ passive.body_mass = [200.0, 220.0, 240.0, 260.0]
   const auto r = json::parse(slurp(out + "/jobs/job-0002.json"));
   EXPECT_EQ(r["status"], "ok");
   EXPECT_EQ(r["attempts"], 2);
-  EXPECT_EQ(json::parse(slurp(out + "/jobs/job-0003.json"))["attempts"], 1);
+  for (const char* id : {"job-0001", "job-0003", "job-0004"})  // done before, or not begun: one attempt each
+    EXPECT_EQ(json::parse(slurp(out + "/jobs/" + id + ".json"))["attempts"], 1) << id;
   const std::string log = slurp(out + "/logs/job-0002.log");
   std::size_t headers = 0;
   for (std::size_t p = 0; (p = log.find("== job-0002", p)) != std::string::npos; ++p) ++headers;
