@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -89,6 +90,43 @@ TEST(CampaignRun, EachJobsFiguresEqualQcarCompareLawsOnItsParameterFile) {
   ASSERT_EQ(one.status, 0) << one.err;
   EXPECT_EQ(json::parse(slurp(dir + "/other.out/jobs/job-0003.json"))["figures"],
             json::parse(slurp(out + "/jobs/job-0003.json"))["figures"]);
+}
+
+TEST(CampaignRun, CompareLawsJobsOfALatinHypercubeGiveEachLawsFigures) {
+  const Scratch tmp("compare");
+  const std::string& dir = tmp.path;
+  spit(dir + "/c.toml", R"([campaign]
+name = "cl"
+command = "compare-laws"
+design = "lhs"
+samples = 6
+seed = 9
+figures = ["pa.aw_rms", "skyhook.aw_rms", "pa.travel_max", "skyhook.tyre_load_rms"]
+[base]
+laws = ["pa", "skyhook"]
+road = "iso:D:80:1"
+duration = 1.0
+[factors]
+passive.body_mass = { distribution = "uniform", min = 200.0, max = 280.0 }
+)");
+  const auto r = sh(qcar() + " campaign run " + dir + "/c.toml --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::set<int> strata;  // one sample in each sixth of [200, 280)
+  for (int i = 1; i <= 6; ++i) {
+    const auto res = json::parse(slurp(dir + "/cl.out/jobs/" + fmt_id(i) + ".json"));
+    ASSERT_EQ(res["status"], "ok");
+    strata.insert(static_cast<int>((res["factors"]["passive.body_mass"].get<double>() - 200) / 80 * 6));
+    if (i != 4) continue;
+    const auto cl = sh(qcar() + " compare-laws --law pa --law skyhook --road iso:D:80:1 --duration 1 --params " + dir +
+                       "/cl.out/params/" + fmt_id(i) + ".toml --json");
+    ASSERT_EQ(cl.status, 0) << cl.err;
+    const auto laws = json::parse(cl.out)["laws"];
+    EXPECT_EQ(res["figures"]["pa.aw_rms"].get<double>(), laws[0]["iso2631_wk"]["aw_rms"].get<double>());
+    EXPECT_EQ(res["figures"]["skyhook.aw_rms"].get<double>(), laws[1]["iso2631_wk"]["aw_rms"].get<double>());
+    EXPECT_EQ(res["figures"]["pa.travel_max"].get<double>(), laws[0]["susp_max_abs_m"].get<double>());
+    EXPECT_EQ(res["figures"]["skyhook.tyre_load_rms"].get<double>(), laws[1]["tyre_load_rms_n"].get<double>());
+  }
+  EXPECT_EQ(strata.size(), 6u);
 }
 
 TEST(CampaignRun, ResumeAfterSigkillRunsOnlyTheMissingJobsAndGivesTheSameAggregate) {
