@@ -22,6 +22,6 @@ target_link_libraries(qcar_app
           CLI11::CLI11 fmt::fmt toml11::toml11 Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 add_executable(qcar src/main.cpp)
-target_link_libraries(qcar PRIVATE qcar::app qcar::cli qcar::recorder_cli qcar::diagnose qcar::security qcar::hosts_cli
+target_link_libraries(qcar PRIVATE qcar::app qcar::campaign qcar::cli qcar::recorder_cli qcar::diagnose qcar::security qcar::hosts_cli
                                    CLI11::CLI11 fmt::fmt)
 set_target_properties(qcar PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
