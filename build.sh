@@ -16,6 +16,7 @@ PACKAGES=(
   iproute2 iptables fastdds-tools
   python3
   clang ccache
+  libboost1.81-dev
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
 # renders the diagnosis report in its test. Installed from Debian only when

@@ -17,6 +17,7 @@
   Endpoint profiles: <set>.<topic>.<w|r>[.ds]
     set    lockstep | realtime | realtime_reliable | bench_best_effort | bench_reliable
     topic  road | measurement | command | state   (status: qcar.status.w/r, progress: qcar.progress.w/r, any set)
+    qcar-live   qcar.live.r (one best-effort reader profile for every topic, any set; docs/live.md)
     .ds    the same QoS with data-sharing delivery (transport "datasharing")
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -894,6 +895,26 @@
         <reliability><kind>RELIABLE</kind><max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration></liveliness>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+    <!-- qcar-live (docs/live.md): one reader profile for every topic it shows. BEST_EFFORT: a reliable
+         writer (every lockstep writer) neither waits for its acknowledgements nor keeps history for it, so
+         qcar-live is never part of lockstep's acknowledgement set and cannot hold a writer back, however
+         slow it or its clients are. VOLATILE (a best-effort reader gets no history anyway), SHARED ownership
+         (as every writer), no deadline, an infinite liveliness lease (no timer restart per sample).
+         KEEP_LAST 1024 per instance: 1 s of a 1 kHz topic rides out the 5 ms poll being held off; what is
+         overwritten shows as a gap in the writer's sequence numbers ("lost before qcar-live"). -->
+    <data_reader profile_name="qcar.live.r">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
+        <resourceLimitsQos><max_samples>32768</max_samples><max_instances>32</max_instances><max_samples_per_instance>1024</max_samples_per_instance><allocated_samples>256</allocated_samples></resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <liveliness><kind>AUTOMATIC</kind><lease_duration><sec>DURATION_INFINITY</sec><nanosec>DURATION_INFINITY</nanosec></lease_duration></liveliness>
+        <ownership><kind>SHARED</kind></ownership>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>
