@@ -6,8 +6,9 @@
 // as one JSON object when the server closes the connection (qcar-live's
 // final status comes first) or --timeout passes.
 //
-//   node live_client.mjs --url ws://127.0.0.1:PORT [--timeout S] [--ready FILE]
+//   node live_client.mjs --url ws://127.0.0.1:PORT [--timeout S] [--ready FILE] [--out FILE]
 //
+// The JSON goes to --out FILE (written whole at the end) or stdout.
 // --ready FILE is written once every channel is subscribed (the C++ test
 // starts the run then). Strict: a channel that is not cdr/omgidl, a schema
 // that does not parse, a message that does not decode or decodes to the
@@ -23,7 +24,7 @@ import FoxgloveClientModule from "@foxglove/ws-protocol";
 import { parseIDL } from "@foxglove/omgidl-parser";
 import { MessageReader } from "@foxglove/omgidl-serialization";
 import WebSocket from "ws";
-import { writeFileSync } from "node:fs";
+import { renameSync, writeFileSync } from "node:fs";
 import process from "node:process";
 
 const FoxgloveClient = FoxgloveClientModule.FoxgloveClient ?? FoxgloveClientModule.default ?? FoxgloveClientModule;
@@ -35,6 +36,7 @@ function arg(name, dflt) {
 const url = arg("--url");
 const timeout = Number(arg("--timeout", "120"));
 const readyFile = arg("--ready");
+const outFile = arg("--out");
 if (!url) {
   console.error("usage: node live_client.mjs --url ws://HOST:PORT [--timeout S] [--ready FILE]");
   process.exit(2);
@@ -108,6 +110,11 @@ function finish() {
   const span_s = out.first_ms !== null ? (out.last_ms - out.first_ms) / 1e3 : 0;
   out.messages = total;
   out.rate_per_s = span_s > 0 ? total / span_s : 0;
+  if (outFile) {
+    writeFileSync(outFile + ".tmp", JSON.stringify(out) + "\n");
+    renameSync(outFile + ".tmp", outFile);
+    process.exit(0);
+  }
   process.stdout.write(JSON.stringify(out) + "\n", () => process.exit(0));
 }
 client.on("close", (ev) => {
