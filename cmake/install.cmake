@@ -1,6 +1,6 @@
 # Installation and packaging (issue 15 item 2):
 #   cmake --install build --prefix /opt/qcar
-#     bin/                       qcar, qcar-plant, qcar-road, qcar-controller, qcar-recorder, qcar-replay
+#     bin/                       qcar, qcar-plant, qcar-road, qcar-controller, qcar-recorder, qcar-replay, qcar-live
 #     share/qcar/                qcar_profiles.xml (found by the binaries as <bin>/../share/qcar/), rig-parameters.toml
 #     share/qcar/idl/qcar.idl    the topic types
 #     share/qcar/examples/       controller-plugin/ (out-of-tree plugin project), scenarios/
@@ -13,7 +13,7 @@ include(CMakePackageConfigHelpers)
 set(QCAR_INSTALL_CMAKEDIR lib/cmake/qcar)
 set(QCAR_INSTALL_LAWDIR lib/qcar/laws)  # literal lib/: the loader looks in <bin>/../lib/qcar/laws
 
-install(TARGETS qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay
+install(TARGETS qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay qcar-live
         RUNTIME DESTINATION bin COMPONENT runtime)
 install(FILES "${PROJECT_SOURCE_DIR}/idl/qcar_profiles.xml" "${PROJECT_SOURCE_DIR}/config/rig-parameters.toml"
         DESTINATION share/qcar COMPONENT runtime)

@@ -66,7 +66,7 @@ add_executable(install_test install_test.cpp)
 target_link_libraries(install_test PRIVATE qcar::idl qcar::recorder GTest::gtest_main)
 target_compile_definitions(install_test PRIVATE
   QCAR_CMAKE_COMMAND="${CMAKE_COMMAND}" QCAR_BUILD_DIR="${CMAKE_BINARY_DIR}")
-add_dependencies(install_test qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay qcar_law_hook)
+add_dependencies(install_test qcar qcar-plant qcar-road qcar-controller qcar-recorder qcar-replay qcar-live qcar_law_hook)
 gtest_discover_tests(install_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS install)
 # Across hosts (issue 11): every process in a network namespace of its own,
 # faults by iptables in the namespaces. As root; label netns.

@@ -45,7 +45,7 @@ TEST(Install, ExamplePluginBuildsAgainstTheInstalledSdkAndRunsInTheInstalledQcar
 
   ASSERT_EQ(sh(q(cmake) + " --install " + q(QCAR_BUILD_DIR) + " --prefix " + q(prefix), log.string()), 0) << slurp(log);
   for (const char* f : {"bin/qcar", "bin/qcar-plant", "bin/qcar-road", "bin/qcar-controller", "bin/qcar-recorder",
-                        "bin/qcar-replay", "share/qcar/qcar_profiles.xml", "share/qcar/rig-parameters.toml",
+                        "bin/qcar-replay", "bin/qcar-live", "share/qcar/qcar_profiles.xml", "share/qcar/rig-parameters.toml",
                         "share/qcar/idl/qcar.idl", "include/qcar/sdk/law.h", "include/qcar/sdk/law.hpp",
                         "include/qcar/sdk/hook.hpp", "lib/cmake/qcar/qcarConfig.cmake",
                         "lib/cmake/qcar/qcarConfigVersion.cmake", "lib/cmake/qcar/qcarTargets.cmake",

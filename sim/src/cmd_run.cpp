@@ -64,6 +64,7 @@ struct RunOptions {
   std::string transport;
   std::string profiles;
   std::string record;  ///< --record FILE.mcap
+  int live = -1;       ///< --live PORT (qcar-live beside the run)
   idl::JsonOutput json;  ///< --json [FILE]
   // Overrides of the scenario's [run] and [road] keys (empty / <= 0: the scenario's).
   std::string params, preset, mode, road, timing;
@@ -318,6 +319,53 @@ void run_scenario(const RunOptions& ro) {
     for (const auto& [k, v] : prov) rec.args.insert(rec.args.end(), {"--meta", k + "=" + v});
   }
 
+  // The live view (--live PORT or [run] live; docs/live.md): qcar-live, a
+  // best-effort reader no writer waits for, started before the others (after
+  // the recorder) and stopped last. Its end during the run is only reported:
+  // the run does not depend on it.
+  if (ro.live >= 0) sc.live = ro.live;
+  Child live;
+  bool live_bad_input = false;
+  if (sc.live >= 0) {
+    if (sc.hosts == "netns") throw UsageError("--live: not with --hosts netns (qcar-live runs on the local host)");
+    if (!(ro.secure.empty() ? sc.security : ro.secure).empty())
+      throw UsageError("--live: not in a secured run (qcar-live has no DDS Security identity)");
+    live.role = "live";
+    live.binary = idl::find_binary("qcar-live");
+    live.log = (dir / "live.log").string();
+    live.args = {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", sc.transport,
+                 "--port", std::to_string(sc.live), "--name", "live"};
+  }
+  auto start_live = [&]() -> std::string {
+    live.proc = idl::Process(live.binary, live.args, live.log);
+    live.started = true;
+    const auto end = Clock::now() + std::chrono::seconds(30);
+    for (;;) {
+      {
+        std::ifstream f(live.log);
+        for (std::string l; std::getline(f, l);)
+          if (l.rfind("qcar-live: ready: ", 0) == 0) {
+            fmt::print(stderr, "qcar run: live view at {}\n", l.substr(std::strlen("qcar-live: ready: ")));
+            return {};
+          }
+      }
+      if (!live.proc.running()) {
+        live_bad_input = live.proc.exit_code() == idl::kExitBadInput;  // its port in use: bad input of this run too
+        return fmt::format("qcar-live exited with code {} before it was ready: {}", live.proc.exit_code().value_or(-1),
+                           last_error_line(live.log));
+      }
+      if (idl::g_stop) return "interrupted";
+      if (Clock::now() > end) return "qcar-live not ready within 30 s";
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  auto stop_live = [&] {
+    if (!live.started || !live.proc.running()) return;
+    live.proc.signal(SIGTERM);
+    if (!live.proc.wait(std::chrono::seconds(5))) live.proc.stop(std::chrono::milliseconds(0));
+  };
+  bool live_gone_reported = false;
+
   // The rig emulator (bridge to "emulator"): like the recorder, started first
   // and stopped last; the bridge is told its port once it listens.
   Child emu;
@@ -446,6 +494,7 @@ void run_scenario(const RunOptions& ro) {
       start(rec);
       failure = wait_recorder_ready();
     }
+    if (failure.empty() && live.role == "live") failure = start_live();
     if (failure.empty() && emulated) failure = start_emulator();
     if (failure.empty())
       for (auto& c : children)
@@ -486,6 +535,11 @@ void run_scenario(const RunOptions& ro) {
           break;
         }
       if (!failure.empty()) break;
+      if (live.started && !live.proc.running() && !live_gone_reported) {
+        live_gone_reported = true;
+        fmt::print(stderr, "qcar run: qcar-live exited with code {} during the run (the run goes on; {})\n",
+                   live.proc.exit_code().value_or(-1), live.log);
+      }
       if (rec.started && !rec.proc.running()) {
         failure = fmt::format("qcar-recorder exited with code {} during the run", rec.proc.exit_code().value_or(-1));
         break;
@@ -517,10 +571,12 @@ void run_scenario(const RunOptions& ro) {
     stop_all();
     stop_emulator();
     stop_recorder();
+    stop_live();
   } catch (...) {
     stop_all();
     stop_emulator();
     stop_recorder();
+    stop_live();
     throw;
   }
   const double wall = elapsed();
@@ -542,6 +598,7 @@ void run_scenario(const RunOptions& ro) {
       set_exit_code(130);
       return;
     }
+    if (live_bad_input) throw UsageError(failure);
     if (fs::exists(signals + ".partial"))
       fmt::print(stderr, "qcar run: the signals up to the plant's last period are in {}.partial\n", signals);
     throw std::runtime_error("qcar run: " + failure + (temp_dir ? fmt::format(" (logs kept in {})", dir.string()) : ""));
@@ -679,6 +736,10 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--transport", opt->transport, "shm | udp | datasharing (overrides run.transport)")
       ->check(CLI::IsMember({"shm", "udp", "datasharing"}));
   sub->add_option("--profiles", opt->profiles, "QoS profiles XML (default: $QCAR_PROFILES or the shipped file)");
+  sub->add_option("--live", opt->live,
+                  "Serve the run live on PORT with qcar-live: the Foxglove WebSocket protocol and a page at "
+                  "http://127.0.0.1:PORT/ (0: any free port; docs/live.md; turns [run] live on)")
+      ->check(CLI::Range(0, 65535));
   sub->add_option("--record", opt->record,
                   "Record every qcar topic (or [record].topics) to FILE.mcap with qcar-recorder (turns [record] on)");
   idl::add_json_option(*sub, opt->json, "the run's summary");

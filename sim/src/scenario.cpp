@@ -117,7 +117,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
     const auto& run = root.at("run");
     if (!run.is_table()) fail(origin, "run", "must be a table");
     check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout",
-                     "security", "hosts", "discovery"}, "run.",
+                     "security", "hosts", "discovery", "live"}, "run.",
                origin);
     for (const auto& [k, v] : run.as_table()) {
       const std::string key = "run." + k;
@@ -133,6 +133,10 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       else if (k == "security") sc.security = string(v, key, origin);  // a keystore DIR (docs/security.md)
       else if (k == "hosts") sc.hosts = one_of(v, key, origin, {"none", "netns"});
       else if (k == "discovery") sc.discovery = one_of(v, key, origin, {"multicast", "peers", "server"});
+      else if (k == "live") {
+        if (!v.is_integer() || v.as_integer() < 0 || v.as_integer() > 65535) fail(origin, key, "must be a port in [0, 65535]");
+        sc.live = static_cast<int>(v.as_integer());
+      }
     }
   }
   if (root.contains("road")) {

@@ -4,7 +4,8 @@
 //   [run]    name, mode = "active"|"passive", timing = "lockstep"|"realtime"|"realtime_reliable",
 //            duration [s] (default: the road's), rate [Hz], transport = "shm"|"udp"|"datasharing",
 //            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s],
-//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server"
+//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server",
+//            live = PORT (qcar-live beside the run: the Foxglove protocol and the live page; 0: any free port)
 //   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
 //   [[controller]]  law = "pa"|"passive"|"lqr"|"skyhook"|"groundhook"|"plugin:PATH.so", law_config, strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
 //   [plant]  backend = "sim" | "bridge"
@@ -74,6 +75,7 @@ struct Scenario {
   std::string security;  ///< DDS Security keystore DIR; "" = unsecured (docs/security.md)
   std::string hosts = "none";           ///< "none" | "netns": every process on a host of its own (run_hosts.h)
   std::string discovery = "multicast";  ///< "multicast" | "peers" | "server" (with hosts = "netns")
+  int live = -1;  ///< qcar-live's port beside the run (docs/live.md); < 0: none, 0: any free port
   road::RoadSpec road;
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;
