@@ -4,8 +4,12 @@
 // qcar topics (docs/live.md). Runs until SIGINT/SIGTERM or --duration.
 // Common options and exit codes: the node skeleton (qcar/idl/node.h): 0 ok,
 // 1 failure, 2 bad input (a port in use among them), 130 stopped.
+#include <sys/resource.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -73,8 +77,19 @@ int main(int argc, char** argv) {
   app.add_option("--queue-kb", queue_kb, "Per-client send queue bound [KiB]; what does not fit is dropped and counted")
       ->check(CLI::Range(16, 1 << 20))
       ->capture_default_str();
+  int socket_kb = so.socket_buffer / 1024;
+  app.add_option("--socket-kb", socket_kb,
+                 "Per-client kernel send buffer [KiB] (SO_SNDBUF): what waits beyond it waits in the queue, by priority")
+      ->check(CLI::Range(4, 1 << 16))
+      ->capture_default_str();
   app.add_option("--poll-ms", src.poll_ms, "Drain the DDS readers every MS milliseconds")
       ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  int nice = 10;
+  app.add_option("--nice", nice,
+                 "Scheduling niceness of every qcar-live thread (0..19): on a busy machine the loop's processes get the "
+                 "CPU first")
+      ->check(CLI::Range(0, 19))
       ->capture_default_str();
   app.add_option("--duration", duration, "Serve for S seconds (default: until SIGINT/SIGTERM)");
   qi::add_json_option(app, json, "the summary (per topic and per client: sent, dropped, lost)");
@@ -99,6 +114,7 @@ int main(int argc, char** argv) {
           prio[t] = static_cast<int>(p);
         }
         so.queue_bytes = queue_kb * 1024;
+        so.socket_buffer = socket_kb * 1024;
         so.page = ql::live_page();
         so.metadata = {{"domain", std::to_string(c.domain)}, {"transport", c.transport}};
         src.domain = c.domain;
@@ -107,6 +123,9 @@ int main(int argc, char** argv) {
         channels = ql::make_channels(topics, prio);
       },
       [&] {
+        // Before any thread exists: Linux threads inherit their creator's niceness (Fast DDS's and the server's).
+        if (nice > 0 && setpriority(PRIO_PROCESS, 0, nice) != 0)
+          node.note(fmt::format("warning: --nice {}: {}", nice, std::strerror(errno)));
         // Bound before any DDS entity exists: a port in use is bad input (exit 2), said at once.
         ql::Server server(so, channels);
         ql::DdsSource source(src, server);

@@ -112,6 +112,8 @@ struct Session : std::enable_shared_from_this<Session> {
       : srv(s), ws(std::move(sock)), req(std::move(r)), q(s.o.queue_bytes) {
     st.id = id;
     boost::system::error_code ec;
+    if (s.o.socket_buffer > 0)
+      beast::get_lowest_layer(ws).socket().set_option(net::socket_base::send_buffer_size(s.o.socket_buffer), ec);
     const auto ep = beast::get_lowest_layer(ws).socket().remote_endpoint(ec);
     st.peer = ec ? std::string("?") : fmt::format("{}:{}", ep.address().to_string(), ep.port());
   }

@@ -40,6 +40,10 @@ struct ServerOptions {
   std::string name = "qcar-live";   ///< serverInfo's name
   std::map<std::string, std::string> metadata;  ///< serverInfo's metadata
   std::size_t queue_bytes = 4u << 20;  ///< per client: message frames waiting to be sent
+  /// Per client: the kernel's send buffer (SO_SNDBUF). Bounded so that what
+  /// waits for a slow client waits in its queue, where the priorities apply and
+  /// drops are counted, not in megabytes of socket buffer ahead of a status.
+  int socket_buffer = 128 << 10;
   std::size_t max_text = 64u << 10;    ///< a client text message over this: error status
   std::size_t max_frame = 1u << 20;    ///< a client frame over this: connection closed (1009)
   double time_hz = 10;                 ///< time frames per second (the newest sample time)
