@@ -33,3 +33,6 @@ set_target_properties(qcar-live PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BIN
 if(BUILD_TESTING)
   add_subdirectory(test)
 endif()
+if(BUILD_TESTING)
+  add_subdirectory(interop)
+endif()

@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   qi::Node node("qcar-live",
                 "qcar-live - a running rig live: Foxglove WebSocket protocol and a live page on one port (best-effort "
                 "DDS reader of the qcar topics)",
-                qi::kDomain | qi::kTransport | qi::kProfiles | qi::kName | qi::kQuiet, defaults);
+                qi::kDds | qi::kName | qi::kQuiet, defaults);
   ql::ServerOptions so;
   ql::SourceOptions src;
   std::vector<std::string> topics, rates, priorities;
@@ -87,8 +87,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   int nice = 10;
   app.add_option("--nice", nice,
-                 "Scheduling niceness of every qcar-live thread (0..19): on a busy machine the loop's processes get the "
-                 "CPU first")
+                 "Scheduling niceness of qcar-live's own threads (the reader poll and the WebSocket server; 0..19): on a "
+                 "busy machine the loop's processes get the CPU first (Fast DDS's threads keep the normal priority)")
       ->check(CLI::Range(0, 19))
       ->capture_default_str();
   app.add_option("--duration", duration, "Serve for S seconds (default: until SIGINT/SIGTERM)");
@@ -119,16 +119,22 @@ int main(int argc, char** argv) {
         so.metadata = {{"domain", std::to_string(c.domain)}, {"transport", c.transport}};
         src.domain = c.domain;
         src.transport = c.transport_mode();
+        src.timing = c.timing_mode();
         src.name = c.name;
         channels = ql::make_channels(topics, prio);
       },
       [&] {
-        // Before any thread exists: Linux threads inherit their creator's niceness (Fast DDS's and the server's).
-        if (nice > 0 && setpriority(PRIO_PROCESS, 0, nice) != 0)
-          node.note(fmt::format("warning: --nice {}: {}", nice, std::strerror(errno)));
         // Bound before any DDS entity exists: a port in use is bad input (exit 2), said at once.
         ql::Server server(so, channels);
         ql::DdsSource source(src, server);
+        // Niced after the participant exists: Fast DDS's threads (discovery,
+        // leases, receive) keep the normal priority - a starved participant
+        // misses its 250 ms lease and is dropped by every peer - while this
+        // thread (the poll, the copies for the clients) and the server's I/O
+        // thread (started below; Linux threads inherit their creator's
+        // niceness) yield to the loop's processes on a busy machine.
+        if (nice > 0 && setpriority(PRIO_PROCESS, 0, nice) != 0)
+          node.note(fmt::format("warning: --nice {}: {}", nice, std::strerror(errno)));
         server.start();
         std::fprintf(stderr, "qcar-live: ready: http://%s:%u/ (Foxglove: ws://%s:%u), domain %d, %zu topics\n",
                      so.bind.c_str(), server.port(), so.bind.c_str(), server.port(), c.domain, channels.size());
@@ -144,9 +150,10 @@ int main(int argc, char** argv) {
         j["topics"] = nlohmann::json::object();
         for (const auto& t : source.stats()) {
           j["topics"][t.topic] = {{"received", t.received}, {"forwarded", t.forwarded}, {"decimated", t.decimated},
-                                  {"lost", t.lost}};
-          node.note(fmt::format("{:<18} {:>9} received, {:>9} forwarded, {} decimated, {} lost before qcar-live",
-                                t.topic, t.received, t.forwarded, t.decimated, t.lost));
+                                  {"lost", t.lost}, {"unmatched", t.unmatched}};
+          node.note(fmt::format("{:<18} {:>9} received, {:>9} forwarded, {} decimated, {} lost before qcar-live, {} "
+                                "written before it matched the writer",
+                                t.topic, t.received, t.forwarded, t.decimated, t.lost, t.unmatched));
         }
         j["clients"] = nlohmann::json::array();
         for (const auto& cl : server.clients()) {

@@ -7,6 +7,8 @@
 #include <thread>
 
 #include <fastdds/dds/core/status/BaseStatus.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fmt/format.h>
 
 #include "qcar/idl/topics.h"
@@ -48,7 +50,7 @@ struct TapBase {
   std::uint32_t channel = 0;
   std::int64_t min_gap_ns = 0;  // decimation: 1e9 / rate
   std::int64_t last_fwd_ns = 0;
-  std::uint64_t last_reported_lost = 0;
+  std::uint64_t last_reported_lost = 0, last_reported_unmatched = 0;
   SourceTopicStats st;
 };
 
@@ -61,9 +63,24 @@ struct Tap : TapBase {
   std::map<eprosima::fastrtps::rtps::GUID_t, std::int64_t> last_sn;
   std::uint64_t gaps = 0;
 
-  Tap(idl::Participant& p, const std::string& topic, const std::string& profile) : payload(type.m_typeSize) {
+  /// The reader's QoS is the profile's, with the durability of the topic's
+  /// writer profile in the run's timing set (as qcar-recorder does): against
+  /// a TRANSIENT_LOCAL writer (lockstep) the writer's history reaches this
+  /// best-effort reader when they match, so a run that starts before
+  /// discovery completes still shows its first periods; against a VOLATILE
+  /// writer (real time) a TRANSIENT_LOCAL request would not match at all.
+  Tap(idl::Participant& p, dds::Subscriber* sub, const std::string& topic, const std::string& profile,
+      const std::string& writer_profile)
+      : payload(type.m_typeSize) {
     st.topic = topic;
-    r = p.reader<T, PS>(topic, profile);
+    dds::DataReaderQos q;
+    if (sub->get_datareader_qos_from_profile(profile, q) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+      throw idl::DdsError(fmt::format("qcar-live: no data_reader profile '{}' (topic {})", profile, topic));
+    q.durability().kind = p.writer_qos(writer_profile, "the durability of qcar-live's reader of " + topic).durability().kind;
+    auto* dr = sub->create_datareader(p.topic<PS>(topic), q);
+    if (!dr)
+      throw idl::DdsError(fmt::format("qcar-live: create_datareader failed on topic {} (profile '{}')", topic, profile));
+    r = idl::Reader<T>(dr, topic);
   }
   dds::DataReader* reader() override { return r.get(); }
 
@@ -73,7 +90,9 @@ struct Tap : TapBase {
       ++st.received;
       const auto& id = info.sample_identity;
       const std::int64_t sn = id.sequence_number().to64long();
-      if (const auto it = last_sn.find(id.writer_guid()); it != last_sn.end() && sn > it->second + 1)
+      if (const auto it = last_sn.find(id.writer_guid()); it == last_sn.end())
+        st.unmatched += static_cast<std::uint64_t>(std::max<std::int64_t>(0, sn - 1));
+      else if (sn > it->second + 1)
         gaps += static_cast<std::uint64_t>(sn - it->second - 1);
       last_sn[id.writer_guid()] = sn;
       const std::int64_t src = std::max<std::int64_t>(0, idl::source_ns(info));
@@ -105,10 +124,32 @@ struct DdsSource::Impl {
   SourceOptions o;
   Server& srv;
   idl::Participant participant;
+  dds::Subscriber* sub = nullptr;  // qcar-live's own readers (QoS from two profiles)
   std::vector<std::unique_ptr<TapBase>> taps;
   mutable std::mutex mu;  // taps' stats
 
-  Impl(SourceOptions opt, Server& s) : o(std::move(opt)), srv(s), participant(o.domain, o.transport, o.name) {
+  ~Impl() { release(); }
+  /// The readers and the subscriber go before the participant (which refuses to go while they exist).
+  void release() {
+    for (auto& t : taps) sub->delete_datareader(t->reader());
+    taps.clear();
+    if (sub) participant.get()->delete_subscriber(sub);
+    sub = nullptr;
+  }
+
+  Impl(SourceOptions opt, Server& s)
+      : o(std::move(opt)), srv(s), participant(o.domain, o.transport, o.name),
+        sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)) {
+    if (!sub) throw idl::DdsError("qcar-live: create_subscriber failed");
+    try {
+      create_readers();
+    } catch (...) {
+      release();
+      throw;
+    }
+  }
+
+  void create_readers() {
     for (const auto& [t, hz] : o.rate_hz) {
       (void)idl::topic_info(t);
       if (!(hz > 0)) throw std::invalid_argument(fmt::format("--rate {}={}: the rate must be > 0 Hz", t, hz));
@@ -116,7 +157,8 @@ struct DdsSource::Impl {
     for (const auto& c : srv.channels()) {
       const auto& ti = idl::topic_info(c.topic);
       idl::visit_topic_type(ti, [&]<class T, class PS>() {
-        taps.push_back(std::make_unique<Tap<T, PS>>(participant, c.topic, o.profile));
+        taps.push_back(std::make_unique<Tap<T, PS>>(participant, sub, c.topic, o.profile,
+                                                    idl::topic_profile(ti, o.timing, true, o.transport)));
       });
       auto& tap = *taps.back();
       tap.channel = c.id;
@@ -140,9 +182,10 @@ void DdsSource::run(const std::function<bool()>& keep_going) {
     std::lock_guard<std::mutex> l(im.mu);
     for (auto& t : im.taps) {
       t->drain(im.srv);
-      if (t->st.lost != t->last_reported_lost) {
+      if (t->st.lost != t->last_reported_lost || t->st.unmatched != t->last_reported_unmatched) {
         t->last_reported_lost = t->st.lost;
-        im.srv.set_upstream_lost(t->channel, t->st.lost);
+        t->last_reported_unmatched = t->st.unmatched;
+        im.srv.set_upstream_lost(t->channel, t->st.lost, t->st.unmatched);
       }
     }
   }

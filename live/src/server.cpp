@@ -71,7 +71,7 @@ struct Server::Impl {
   std::uint64_t next_id = 1;
   std::atomic<std::uint64_t> latest_time{0};
   mutable std::mutex up_mu;
-  std::map<std::uint32_t, std::uint64_t> upstream;
+  std::map<std::uint32_t, std::uint64_t> upstream, unmatched;
   std::atomic<bool> stopping{false};
   Clock::time_point last_drop_round = Clock::now();
 
@@ -79,10 +79,12 @@ struct Server::Impl {
     const auto it = by_id.find(ch);
     return it == by_id.end() ? fmt::format("channel {}", ch) : it->second->topic;
   }
-  std::map<std::string, std::uint64_t> upstream_by_topic() const {
+  /// What never reached the server, by topic: {lost, unmatched}.
+  std::pair<std::map<std::string, std::uint64_t>, std::map<std::string, std::uint64_t>> upstream_by_topic() const {
     std::lock_guard<std::mutex> l(up_mu);
-    std::map<std::string, std::uint64_t> m;
-    for (const auto& [c, n] : upstream) m[topic(c)] = n;
+    std::pair<std::map<std::string, std::uint64_t>, std::map<std::string, std::uint64_t>> m;
+    for (const auto& [c, n] : upstream) m.first[topic(c)] = n;
+    for (const auto& [c, n] : unmatched) m.second[topic(c)] = n;
     return m;
   }
   void do_accept();
@@ -297,7 +299,8 @@ struct Session : std::enable_shared_from_this<Session> {
   }
 
   /// I/O thread, every 1/time_hz: the newest time; at most every drop_status_s, what was dropped.
-  void tick(bool drop_round, const std::map<std::string, std::uint64_t>& up) {
+  using Upstream = std::pair<std::map<std::string, std::uint64_t>, std::map<std::string, std::uint64_t>>;
+  void tick(bool drop_round, const Upstream& up) {
     {
       std::lock_guard<std::mutex> l(mu);
       if (!open || closing || closed) return;
@@ -307,7 +310,8 @@ struct Session : std::enable_shared_from_this<Session> {
         control(time_frame(t), true, true);
       }
       std::uint64_t up_total = 0;
-      for (const auto& [k, v] : up) up_total += v;
+      for (const auto& [k, v] : up.first) up_total += v;
+      for (const auto& [k, v] : up.second) up_total += v;
       if (drop_round && (q.dropped_total() != reported_drops || up_total != reported_upstream)) {
         reported_drops = q.dropped_total();
         reported_upstream = up_total;
@@ -317,14 +321,16 @@ struct Session : std::enable_shared_from_this<Session> {
     write();
   }
 
-  std::string drop_text(const std::map<std::string, std::uint64_t>& up) const {  // mu held
+  std::string drop_text(const Upstream& up) const {  // mu held
     const auto s = stats_locked();
-    return fmt::format("send queue full ({} bytes), dropped: {} | lost before qcar-live (DDS): {}", q.max_bytes(),
-                       counts_text(s.dropped), counts_text(up));
+    return fmt::format(
+        "send queue full ({} bytes), dropped: {} | lost before qcar-live (DDS): {} | written before qcar-live matched "
+        "the writer: {}",
+        q.max_bytes(), counts_text(s.dropped), counts_text(up.first), counts_text(up.second));
   }
 
   /// I/O thread: the final status, then close.
-  void begin_close(const std::map<std::string, std::uint64_t>& up) {
+  void begin_close(const Upstream& up) {
     {
       std::lock_guard<std::mutex> l(mu);
       if (closed || closing) return;
@@ -561,9 +567,10 @@ void Server::publish(std::uint32_t channel, std::uint64_t time_ns, std::shared_p
   for (auto& s : im.sessions) s->offer(channel, time_ns, it->second->priority, payload);
 }
 
-void Server::set_upstream_lost(std::uint32_t channel, std::uint64_t lost) {
+void Server::set_upstream_lost(std::uint32_t channel, std::uint64_t lost, std::uint64_t unmatched) {
   std::lock_guard<std::mutex> l(impl_->up_mu);
   impl_->upstream[channel] = lost;
+  impl_->unmatched[channel] = unmatched;
 }
 
 std::vector<ClientStats> Server::clients() const {

@@ -5,7 +5,7 @@
 include(GoogleTest)
 add_executable(live_test live_test.cpp)
 target_link_libraries(live_test PRIVATE qcar::live nlohmann_json::nlohmann_json GTest::gtest_main)
-gtest_discover_tests(live_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
+gtest_discover_tests(live_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "live." PROPERTIES TIMEOUT 60)
 
 add_executable(live_run_test live_run_test.cpp)
 target_include_directories(live_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
@@ -19,4 +19,4 @@ if(TARGET qcar)
   add_dependencies(live_run_test qcar)
 endif()
 # Timing-sensitive (real processes, a real-time run's deadline misses): run alone.
-gtest_discover_tests(live_run_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+gtest_discover_tests(live_run_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "live." PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)

@@ -285,8 +285,14 @@ TEST(LiveServer, BadRequestsGetAnErrorStatusAndTheConnectionGoesOn) {
   beast::flat_buffer b;
   beast::error_code ec;
   for (int i = 0; i < 100 && !ec; ++i) c.ws.read(b, ec);
-  EXPECT_EQ(ec, websocket::error::closed) << ec.message();
-  EXPECT_EQ(c.ws.reason().code, websocket::close_code::too_big);
+  // The client reads the close frame (code 1009), or - when the server has
+  // torn the connection down before the client answered it - a broken pipe;
+  // the server's own record says 1009 either way (below).
+  if (ec == websocket::error::closed)
+    EXPECT_EQ(c.ws.reason().code, websocket::close_code::too_big);
+  else
+    EXPECT_TRUE(ec == net::error::broken_pipe || ec == net::error::connection_reset || ec == net::error::eof)
+        << ec.message();
   Client d(srv.port());
   EXPECT_EQ(d.read_json()["op"], "serverInfo");
   const auto st = srv.clients();

@@ -5,10 +5,11 @@
 // generated type support (encapsulation + body: what the writer sent, since
 // qcar's types serialize deterministically) and handed to the Server.
 //
-// Best effort and volatile on purpose: a reliable writer never waits for
-// this reader's acknowledgements (it is not in lockstep's acknowledgement
-// set) and keeps no history for it, so however slow qcar-live or its
-// clients are, the loop does not see it. What this reader misses (its
+// Best effort on purpose: a reliable writer never waits for this reader's
+// acknowledgements (it is not in lockstep's acknowledgement set) and keeps
+// no sample for it, so however slow qcar-live or its clients are, the loop
+// does not see it. The durability is the writer's (see Tap): a lockstep
+// writer's history reaches it once, when they match. What this reader misses (its
 // history overwritten while the poll thread was held off, a sample the
 // transport dropped) is counted from gaps in each writer's RTPS sequence
 // numbers and reported to the clients as "lost before qcar-live".
@@ -42,6 +43,7 @@ std::vector<Channel> make_channels(const std::vector<std::string>& topics, const
 struct SourceOptions {
   int domain = 0;
   idl::Transport transport = idl::Transport::Shm;
+  idl::Timing timing = idl::Timing::Lockstep;  ///< the run's: the readers take its writers' durability
   std::string name = "live";
   std::string profile = "qcar.live.r";     ///< the data_reader profile of every topic
   std::map<std::string, double> rate_hz;   ///< per-topic decimation (absent: every sample)
@@ -54,6 +56,11 @@ struct SourceTopicStats {
   std::uint64_t forwarded = 0;  ///< handed to the server
   std::uint64_t decimated = 0;  ///< skipped by --rate
   std::uint64_t lost = 0;       ///< gaps in the writers' RTPS sequence numbers + DDS sample-lost
+  /// Written before this reader matched the writer (the first sample from a
+  /// writer had RTPS sequence number n > 1: n - 1). Fast DDS 2.9 replays no
+  /// history to a best-effort reader, so a reader that matches after a
+  /// lockstep run's first write misses those periods.
+  std::uint64_t unmatched = 0;
 };
 
 class DdsSource {

@@ -83,8 +83,10 @@ class Server {
 
   /// Queues one sample for every client subscribed to `channel` (thread-safe, never blocks).
   void publish(std::uint32_t channel, std::uint64_t time_ns, std::shared_ptr<const Bytes> payload);
-  /// Samples of `channel` lost before the server (DDS), reported in the drop statuses.
-  void set_upstream_lost(std::uint32_t channel, std::uint64_t lost);
+  /// Samples of `channel` lost before the server (DDS: `lost` by gaps, and
+  /// `unmatched` written before its reader matched the writer), reported in
+  /// the drop statuses.
+  void set_upstream_lost(std::uint32_t channel, std::uint64_t lost, std::uint64_t unmatched = 0);
   /// Every client that connected (open and closed).
   std::vector<ClientStats> clients() const;
   /// Clients connected now.
