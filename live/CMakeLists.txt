@@ -36,3 +36,7 @@ endif()
 if(BUILD_TESTING)
   add_subdirectory(interop)
 endif()
+
+# The message rate the server core sustains to one client (not a test: prints figures).
+add_executable(live_bench bench/live_bench.cpp)
+target_link_libraries(live_bench PRIVATE qcar::live)
