@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   qi::Node node("qcar-live",
                 "qcar-live - a running rig live: Foxglove WebSocket protocol and a live page on one port (best-effort "
                 "DDS reader of the qcar topics)",
-                qi::kDds | qi::kName | qi::kQuiet, defaults);
+                qi::kDomain | qi::kTransport | qi::kProfiles | qi::kName | qi::kQuiet, defaults);
   ql::ServerOptions so;
   ql::SourceOptions src;
   std::vector<std::string> topics, rates, priorities;
@@ -119,7 +119,6 @@ int main(int argc, char** argv) {
         so.metadata = {{"domain", std::to_string(c.domain)}, {"transport", c.transport}};
         src.domain = c.domain;
         src.transport = c.transport_mode();
-        src.timing = c.timing_mode();
         src.name = c.name;
         channels = ql::make_channels(topics, prio);
       },

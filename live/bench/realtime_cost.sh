@@ -18,7 +18,7 @@ for r in $(seq "$rounds"); do
   for mode in none idle clients; do
     lp=""
     if [ "$mode" != none ]; then
-      "$build/bin/qcar-live" --domain "$domain" --timing realtime --port 0 > "$out/live-$mode-$r.log" 2>&1 &
+      "$build/bin/qcar-live" --domain "$domain" --port 0 > "$out/live-$mode-$r.log" 2>&1 &
       lp=$!
       for _ in $(seq 100); do grep -q ready "$out/live-$mode-$r.log" && break; sleep 0.1; done
       port=$(grep -o 'http://127.0.0.1:[0-9]*' "$out/live-$mode-$r.log" | grep -o '[0-9]*$')

@@ -63,20 +63,18 @@ struct Tap : TapBase {
   std::map<eprosima::fastrtps::rtps::GUID_t, std::int64_t> last_sn;
   std::uint64_t gaps = 0;
 
-  /// The reader's QoS is the profile's, with the durability of the topic's
-  /// writer profile in the run's timing set (as qcar-recorder does): against
-  /// a TRANSIENT_LOCAL writer (lockstep) the writer's history reaches this
-  /// best-effort reader when they match, so a run that starts before
-  /// discovery completes still shows its first periods; against a VOLATILE
-  /// writer (real time) a TRANSIENT_LOCAL request would not match at all.
-  Tap(idl::Participant& p, dds::Subscriber* sub, const std::string& topic, const std::string& profile,
-      const std::string& writer_profile)
+  /// The reader's QoS is the profile's, whatever the run's timing set: a
+  /// VOLATILE best-effort reader matches every qcar writer, TRANSIENT_LOCAL
+  /// or not. (A TRANSIENT_LOCAL request would not match a real-time writer,
+  /// and bought nothing against a lockstep one: Fast DDS 2.9 replays no
+  /// history to a best-effort reader - measured: a qcar-live started 1.5 s
+  /// into a lockstep run got none of the 1655 measurements written before.)
+  Tap(idl::Participant& p, dds::Subscriber* sub, const std::string& topic, const std::string& profile)
       : payload(type.m_typeSize) {
     st.topic = topic;
     dds::DataReaderQos q;
     if (sub->get_datareader_qos_from_profile(profile, q) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
       throw idl::DdsError(fmt::format("qcar-live: no data_reader profile '{}' (topic {})", profile, topic));
-    q.durability().kind = p.writer_qos(writer_profile, "the durability of qcar-live's reader of " + topic).durability().kind;
     auto* dr = sub->create_datareader(p.topic<PS>(topic), q);
     if (!dr)
       throw idl::DdsError(fmt::format("qcar-live: create_datareader failed on topic {} (profile '{}')", topic, profile));
@@ -124,7 +122,7 @@ struct DdsSource::Impl {
   SourceOptions o;
   Server& srv;
   idl::Participant participant;
-  dds::Subscriber* sub = nullptr;  // qcar-live's own readers (QoS from two profiles)
+  dds::Subscriber* sub = nullptr;  // qcar-live's own readers
   std::vector<std::unique_ptr<TapBase>> taps;
   mutable std::mutex mu;  // taps' stats
 
@@ -157,8 +155,7 @@ struct DdsSource::Impl {
     for (const auto& c : srv.channels()) {
       const auto& ti = idl::topic_info(c.topic);
       idl::visit_topic_type(ti, [&]<class T, class PS>() {
-        taps.push_back(std::make_unique<Tap<T, PS>>(participant, sub, c.topic, o.profile,
-                                                    idl::topic_profile(ti, o.timing, true, o.transport)));
+        taps.push_back(std::make_unique<Tap<T, PS>>(participant, sub, c.topic, o.profile));
       });
       auto& tap = *taps.back();
       tap.channel = c.id;

@@ -75,6 +75,25 @@ TEST(QcarLive, APortInUseIsBadInputAtStart) {
   first.stop();
 }
 
+// [run] live in a scenario: a port, or bad input naming the key.
+TEST(QcarLive, TheScenarioKeyRunLiveIsAPort) {
+  TempDir dir("qcar_live_test_");
+  for (const char* bad : {"live = 70000", "live = -1", "live = \"8765\""}) {
+    SCOPED_TRACE(bad);
+    spit(dir / "bad.toml", std::string("[run]\nduration = 0.1\n") + bad + "\n");
+    EXPECT_EQ(run_to_end("qcar", {"run", dir / "bad.toml", "--quiet"}, dir / "bad.log", 30s), 2);
+    EXPECT_NE(slurp(dir / "bad.log").find("run.live"), std::string::npos) << slurp(dir / "bad.log");
+  }
+  // A good one starts qcar-live beside the run (its log is in the run's directory).
+  const auto port = free_port();
+  spit(dir / "good.toml", fmt::format("[run]\nduration = 0.2\nlive = {}\n", port));
+  ASSERT_EQ(run_to_end("qcar", {"run", dir / "good.toml", "--out", dir / "run", "--quiet"}, dir / "good.log", 60s), 0)
+      << slurp(dir / "good.log");
+  EXPECT_NE(slurp(dir / "good.log").find(fmt::format("live view at http://127.0.0.1:{}/", port)), std::string::npos)
+      << slurp(dir / "good.log");
+  EXPECT_NE(slurp(dir / "run/live.log").find("qcar-live: ready:"), std::string::npos);
+}
+
 TEST(QcarLive, BadOptionsAreBadInputNamingTheOption) {
   TempDir dir("qcar_live_test_");
   const int domain = qi::private_domain(43);

@@ -334,7 +334,7 @@ void run_scenario(const RunOptions& ro) {
     live.binary = idl::find_binary("qcar-live");
     live.log = (dir / "live.log").string();
     live.args = {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", sc.transport,
-                 "--timing", sc.timing, "--port", std::to_string(sc.live), "--name", "live"};
+                 "--port", std::to_string(sc.live), "--name", "live"};
   }
   auto start_live = [&]() -> std::string {
     live.proc = idl::Process(live.binary, live.args, live.log);

@@ -5,11 +5,11 @@
 // generated type support (encapsulation + body: what the writer sent, since
 // qcar's types serialize deterministically) and handed to the Server.
 //
-// Best effort on purpose: a reliable writer never waits for this reader's
-// acknowledgements (it is not in lockstep's acknowledgement set) and keeps
-// no sample for it, so however slow qcar-live or its clients are, the loop
-// does not see it. The durability is the writer's (see Tap): a lockstep
-// writer's history reaches it once, when they match. What this reader misses (its
+// Best effort and volatile on purpose: a reliable writer never waits for
+// this reader's acknowledgements (it is not in lockstep's acknowledgement
+// set) and keeps no sample for it, so however slow qcar-live or its clients
+// are, the loop does not see it; and the one profile matches every writer
+// of every timing set, so qcar-live joins any run. What this reader misses (its
 // history overwritten while the poll thread was held off, a sample the
 // transport dropped) is counted from gaps in each writer's RTPS sequence
 // numbers and reported to the clients as "lost before qcar-live".
@@ -43,7 +43,6 @@ std::vector<Channel> make_channels(const std::vector<std::string>& topics, const
 struct SourceOptions {
   int domain = 0;
   idl::Transport transport = idl::Transport::Shm;
-  idl::Timing timing = idl::Timing::Lockstep;  ///< the run's: the readers take its writers' durability
   std::string name = "live";
   std::string profile = "qcar.live.r";     ///< the data_reader profile of every topic
   std::map<std::string, double> rate_hz;   ///< per-topic decimation (absent: every sample)
