@@ -99,6 +99,7 @@ struct Tap : TapBase {
         continue;
       }
       last_fwd_ns = src;
+      if (!srv.wanted(channel)) continue;  // nobody subscribed: no copy
       payload.length = 0;
       payload.pos = 0;
       if (!type.serialize(&sample, &payload))

@@ -59,6 +59,7 @@ struct Server::Impl {
   ServerOptions o;
   std::vector<Channel> channels;
   std::map<std::uint32_t, const Channel*> by_id;
+  std::map<std::uint32_t, std::atomic<int>> subscribers;  // per channel (made once: no rehash, no move)
   std::string server_info, advertise;
   // Destroyed in reverse: sessions and sockets before the io_context.
   net::io_context ioc{1};
@@ -217,6 +218,7 @@ struct Session : std::enable_shared_from_this<Session> {
         }
         subs[sid] = ch;
         chan_sub[ch] = sid;
+        ++srv.subscribers.at(ch);
       }
     } else if (const auto* u = std::get_if<Unsubscribe>(&r)) {
       for (const auto sid : u->ids) {
@@ -226,6 +228,7 @@ struct Session : std::enable_shared_from_this<Session> {
           continue;
         }
         chan_sub.erase(it->second);
+        --srv.subscribers.at(it->second);
         subs.erase(it);
       }
     } else {
@@ -354,6 +357,9 @@ struct Session : std::enable_shared_from_this<Session> {
       std::lock_guard<std::mutex> l(mu);
       if (closed) return;
       closed = true;
+      for (const auto& [ch, sid] : chan_sub) --srv.subscribers.at(ch);
+      chan_sub.clear();
+      subs.clear();
       st.close_reason = why;
       s = stats_locked();
       s.open = false;
@@ -482,7 +488,10 @@ Server::Server(ServerOptions o, std::vector<Channel> channels) : impl_(std::make
   auto& im = *impl_;
   im.o = std::move(o);
   im.channels = std::move(channels);
-  for (const auto& c : im.channels) im.by_id[c.id] = &c;
+  for (const auto& c : im.channels) {
+    im.by_id[c.id] = &c;
+    im.subscribers[c.id] = 0;
+  }
   im.server_info = server_info_json(im.o.name, {"time"}, im.o.metadata,
                                     fmt::format("{}", std::chrono::system_clock::now().time_since_epoch().count()));
   im.advertise = advertise_json(im.channels);
@@ -565,6 +574,11 @@ void Server::publish(std::uint32_t channel, std::uint64_t time_ns, std::shared_p
   }
   std::lock_guard<std::mutex> l(im.mu);
   for (auto& s : im.sessions) s->offer(channel, time_ns, it->second->priority, payload);
+}
+
+bool Server::wanted(std::uint32_t channel) const {
+  const auto it = impl_->subscribers.find(channel);
+  return it != impl_->subscribers.end() && it->second.load(std::memory_order_relaxed) > 0;
 }
 
 void Server::set_upstream_lost(std::uint32_t channel, std::uint64_t lost, std::uint64_t unmatched) {

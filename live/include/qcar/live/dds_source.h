@@ -52,7 +52,7 @@ struct SourceOptions {
 struct SourceTopicStats {
   std::string topic;
   std::uint64_t received = 0;   ///< samples taken from the reader
-  std::uint64_t forwarded = 0;  ///< handed to the server
+  std::uint64_t forwarded = 0;  ///< handed to the server (while a client was subscribed)
   std::uint64_t decimated = 0;  ///< skipped by --rate
   std::uint64_t lost = 0;       ///< gaps in the writers' RTPS sequence numbers + DDS sample-lost
   /// Written before this reader matched the writer (the first sample from a

@@ -83,6 +83,9 @@ class Server {
 
   /// Queues one sample for every client subscribed to `channel` (thread-safe, never blocks).
   void publish(std::uint32_t channel, std::uint64_t time_ns, std::shared_ptr<const Bytes> payload);
+  /// Whether any client is subscribed to `channel` now (thread-safe, cheap):
+  /// the source serializes no sample nobody would be sent.
+  bool wanted(std::uint32_t channel) const;
   /// Samples of `channel` lost before the server (DDS: `lost` by gaps, and
   /// `unmatched` written before its reader matched the writer), reported in
   /// the drop statuses.
