@@ -123,7 +123,7 @@ TEST(QcarLive, BadOptionsAreBadInputNamingTheOption) {
 // with a small send queue and socket buffer so that it is dropped for early:
 // the lockstep run beside it still equals the in-process closed loop bit for
 // bit. Not a lucky draw: qcar-live is best effort, so no writer ever waits
-// for it; the client is told what it lost.
+// for it; the client is told what it lost, and still gets every status.
 TEST(QcarLive, AStalledClientLeavesALockstepRunBitForBit) {
   TempDir dir("qcar_live_test_");
   const int domain = qi::private_domain(45);
@@ -162,6 +162,10 @@ TEST(QcarLive, AStalledClientLeavesALockstepRunBitForBit) {
   for (const auto& [t, n] : c["dropped"].items()) dropped += n.get<std::uint64_t>();
   EXPECT_GT(dropped, 1000u) << c.dump(2);
   EXPECT_GT(summary["topics"]["qcar/measurement"]["received"].get<std::uint64_t>(), 3000u);
+  // ... by priority: every qcar/status sample of the run reached it, though 1 kHz topics were dropped.
+  EXPECT_FALSE(c["dropped"].contains("qcar/status")) << c.dump(2);
+  EXPECT_GT(summary["topics"]["qcar/status"]["forwarded"].get<std::uint64_t>(), 20u);
+  EXPECT_EQ(c["sent_by_topic"]["qcar/status"], summary["topics"]["qcar/status"]["forwarded"]) << c.dump(2);
 }
 
 // --rate qcar/measurement=20: a keeping-up client gets about 20
