@@ -82,6 +82,12 @@ int main(int argc, char** argv) {
                  "Per-client kernel send buffer [KiB] (SO_SNDBUF): what waits beyond it waits in the queue, by priority")
       ->check(CLI::Range(4, 1 << 16))
       ->capture_default_str();
+  double max_delay_ms = so.max_delay_s * 1e3;
+  app.add_option("--max-delay-ms", max_delay_ms,
+                 "Per client: drop (and count) a message still queued after this long instead of sending it late "
+                 "(0: never)")
+      ->check(CLI::Range(0.0, 600000.0))
+      ->capture_default_str();
   app.add_option("--poll-ms", src.poll_ms, "Drain the DDS readers every MS milliseconds")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
@@ -115,6 +121,7 @@ int main(int argc, char** argv) {
         }
         so.queue_bytes = queue_kb * 1024;
         so.socket_buffer = socket_kb * 1024;
+        so.max_delay_s = max_delay_ms * 1e-3;
         so.page = ql::live_page();
         so.metadata = {{"domain", std::to_string(c.domain)}, {"transport", c.transport}};
         src.domain = c.domain;

@@ -53,13 +53,15 @@ bool SendQueue::push(Frame f) {
   return true;
 }
 
-std::optional<Frame> SendQueue::pop() {
+std::optional<Frame> SendQueue::pop(std::int64_t now_ns) {
   if (!control_.empty()) {
     Frame f = std::move(control_.front());
     control_.pop_front();
     return f;
   }
   for (auto it = levels_.rbegin(); it != levels_.rend(); ++it) {
+    if (max_age_ns_ > 0 && now_ns > 0)
+      while (!it->second.empty() && now_ns - it->second.front().queued_ns > max_age_ns_) drop(it->second);
     if (it->second.empty()) continue;
     Frame f = std::move(it->second.front());
     it->second.pop_front();

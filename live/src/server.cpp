@@ -51,6 +51,10 @@ std::string counts_text(const std::map<std::string, std::uint64_t>& m) {
   return s.empty() ? "none" : s;
 }
 
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
 }  // namespace
 
 struct Session;
@@ -112,7 +116,8 @@ struct Session : std::enable_shared_from_this<Session> {
   Clock::time_point since = Clock::now();
 
   Session(Server::Impl& s, tcp::socket sock, http::request<http::string_body> r, std::uint64_t id)
-      : srv(s), ws(std::move(sock)), req(std::move(r)), q(s.o.queue_bytes) {
+      : srv(s), ws(std::move(sock)), req(std::move(r)),
+        q(s.o.queue_bytes, static_cast<std::int64_t>(s.o.max_delay_s * 1e9)) {
     st.id = id;
     boost::system::error_code ec;
     if (s.o.socket_buffer > 0)
@@ -250,6 +255,7 @@ struct Session : std::enable_shared_from_this<Session> {
       f.priority = priority;
       f.head = message_header(it->second, time_ns);
       f.payload = payload;
+      f.queued_ns = steady_ns();
       q.push(std::move(f));
       if (!writing && !kicked) post = kicked = true;
     }
@@ -267,7 +273,7 @@ struct Session : std::enable_shared_from_this<Session> {
   void write() {
     std::unique_lock<std::mutex> l(mu);
     if (writing || closed || close_sent) return;
-    auto f = q.pop();
+    auto f = q.pop(steady_ns());
     if (!f) {
       if (closing) {
         close_sent = true;

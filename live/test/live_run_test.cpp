@@ -127,7 +127,8 @@ TEST(QcarLive, BadOptionsAreBadInputNamingTheOption) {
 TEST(QcarLive, AStalledClientLeavesALockstepRunBitForBit) {
   TempDir dir("qcar_live_test_");
   const int domain = qi::private_domain(45);
-  Live live(dir, domain, {"--queue-kb", "64"});
+  // No max delay: what it gets after the stall is what the queue's priorities kept.
+  Live live(dir, domain, {"--queue-kb", "64", "--max-delay-ms", "0"});
   ASSERT_NE(live.port, 0);
   WsClient stalled(live.port, 4096);
   stalled.subscribe_all();

@@ -63,6 +63,32 @@ TEST(SendQueue, DropsTheOldestOfTheLowestPriorityFirstAndCountsThem) {
   EXPECT_EQ(q.pop()->channel, 2u);
 }
 
+TEST(SendQueue, AFrameQueuedLongerThanTheMaxAgeIsDroppedAndCounted) {
+  SendQueue q(1 << 20, 1000);  // 1000 ns
+  for (int i = 0; i < 3; ++i) {
+    auto f = data_frame(1, 0, 10);
+    f.queued_ns = 100 * (i + 1);  // 100, 200, 300
+    q.push(std::move(f));
+  }
+  auto s = data_frame(2, 2, 10);
+  s.queued_ns = 150;
+  q.push(std::move(s));
+  // At 1250: the status (150) is too old, so are the first measurements (100, 200); 300 is not.
+  const auto f = q.pop(1250);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->channel, 1u);
+  EXPECT_EQ(f->queued_ns, 300);
+  EXPECT_EQ(q.dropped().at(1), 2u);
+  EXPECT_EQ(q.dropped().at(2), 1u);
+  EXPECT_FALSE(q.pop(1250));
+  // Without a max age nothing ages out.
+  SendQueue forever(1 << 20);
+  auto g = data_frame(1, 0, 10);
+  g.queued_ns = 1;
+  forever.push(std::move(g));
+  EXPECT_TRUE(forever.pop(1'000'000'000'000));
+}
+
 TEST(SendQueue, ControlFramesAreNotBoundedAndANewTimeReplacesTheQueuedOne) {
   SendQueue q(64);
   for (int i = 0; i < 3; ++i) {
@@ -337,6 +363,7 @@ TEST(LiveServer, ServesThePageOverHttpAndRefusesAWebSocketWithoutTheSubprotocol)
 TEST(LiveServer, AStalledClientLosesLowPriorityFramesCountedAndStillGetsStatus) {
   auto o = test_options();
   o.queue_bytes = 64 * 1024;
+  o.max_delay_s = 0;  // only the bound and the priorities decide (aging: SendQueue's own test)
   Server srv(o, make_channels({"qcar/measurement", "qcar/status"}, {}));  // priorities 0 and 2
   srv.start();
   Client c(srv.port(), 4096);

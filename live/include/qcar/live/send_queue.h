@@ -11,6 +11,11 @@
 // measurements first and still gets qcar/status. Every dropped frame is
 // counted against its channel.
 //
+// A message frame that has waited longer than the queue's max age when its
+// turn comes is dropped too (counted the same way): a client that keeps up
+// on average but reads in bursts, or one a little too slow, sees the run as
+// it is now, not seconds behind it.
+//
 // Control frames (serverInfo, advertise, status, time) are a level above
 // every message and never count against the bound: they are few, a status is
 // at most one a second, and a new time frame replaces the one still waiting.
@@ -37,6 +42,7 @@ struct Frame {
   bool is_time = false;        ///< a time frame (replaced by a newer one while queued)
   std::uint32_t channel = 0;   ///< the channel of a message frame (drop counting)
   int priority = 0;            ///< message frames: higher is sent first and dropped last
+  std::int64_t queued_ns = 0;  ///< when it was queued (steady clock), for the max age
   std::string head;            ///< header bytes (binary frames) or the whole text (text frames)
   std::shared_ptr<const Bytes> payload;  ///< shared by every client's copy of one sample
   std::size_t size() const { return head.size() + (payload ? payload->size() : 0); }
@@ -46,12 +52,14 @@ class SendQueue {
  public:
   static constexpr std::size_t kMaxControl = 256;
 
-  explicit SendQueue(std::size_t max_bytes) : max_bytes_(max_bytes) {}
+  /// max_age_ns <= 0: frames never age out.
+  explicit SendQueue(std::size_t max_bytes, std::int64_t max_age_ns = 0) : max_bytes_(max_bytes), max_age_ns_(max_age_ns) {}
 
   /// Queues `f`; returns false when `f` itself was dropped.
   bool push(Frame f);
-  /// The next frame to send (control first, then by priority), or nothing.
-  std::optional<Frame> pop();
+  /// The next frame to send (control first, then by priority), or nothing;
+  /// message frames queued before now_ns - max age are dropped on the way.
+  std::optional<Frame> pop(std::int64_t now_ns = 0);
   /// Drops every queued message frame (not counted: the client is going).
   void clear_messages();
 
@@ -67,6 +75,7 @@ class SendQueue {
  private:
   void drop(std::deque<Frame>& level);
   std::size_t max_bytes_;
+  std::int64_t max_age_ns_;
   std::deque<Frame> control_;
   std::map<int, std::deque<Frame>> levels_;  // by priority
   std::size_t data_bytes_ = 0, data_count_ = 0;

@@ -44,6 +44,9 @@ struct ServerOptions {
   /// waits for a slow client waits in its queue, where the priorities apply and
   /// drops are counted, not in megabytes of socket buffer ahead of a status.
   int socket_buffer = 128 << 10;
+  /// Per client: a message frame still queued after this long is dropped
+  /// (counted) instead of sent late; <= 0: none is.
+  double max_delay_s = 2.0;
   std::size_t max_text = 64u << 10;    ///< a client text message over this: error status
   std::size_t max_frame = 1u << 20;    ///< a client frame over this: connection closed (1009)
   double time_hz = 10;                 ///< time frames per second (the newest sample time)
