@@ -49,7 +49,7 @@ file(MAKE_DIRECTORY "${QCAR_DATA_DIR}")
 
 # Every executable the tree builds: all are installed (cmake/install.cmake)
 # and tests/install_test.cpp checks the installed tree against this list.
-set(QCAR_EXECUTABLES qcar qcar-plant qcar-bridge qcar-rig-emulator qcar-road qcar-controller qcar-recorder qcar-replay)
+set(QCAR_EXECUTABLES qcar qcar-plant qcar-bridge qcar-rig-emulator qcar-road qcar-controller qcar-recorder qcar-replay qcar-live)
 
 add_subdirectory(config)
 add_subdirectory(cli)
@@ -66,6 +66,7 @@ add_subdirectory(rig)
 add_subdirectory(security)
 add_subdirectory(hosts)
 add_subdirectory(diagnose)
+add_subdirectory(live)
 add_subdirectory(sim)
 add_subdirectory(campaign)
 add_subdirectory(app)

@@ -17,6 +17,7 @@ PACKAGES=(
   python3
   clang ccache
   slurmctld slurmd slurm-client munge
+  libboost1.81-dev
 )
 # Node.js + npm run the MCAP interoperability test (@mcap/core); Chromium
 # renders the diagnosis report in its test. Installed from Debian only when
