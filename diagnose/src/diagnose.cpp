@@ -1,5 +1,6 @@
 // The diagnosis pipeline (see diagnose.h).
 #include "qcar/diagnose/diagnose.h"
+#include "qcar/diagnose/pipeline.h"
 
 #include "qcar/config/load.h"
 
@@ -104,15 +105,7 @@ std::vector<double> backward_slopes(const std::vector<double>& t, const std::vec
   return d;
 }
 
-struct Context {
-  const recorder::MeasuredData* m;
-  ReplayInput input;
-  FitData data;
-  Segment seg;
-  Options opt;
-  long sims = 0;
-  long full_max_steps = 0;
-};
+using Context = Plan;
 
 std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
   std::vector<ChannelSummary> out;
@@ -127,16 +120,25 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
     s.rms_train = rms(r_all, 0, cx.seg.train_rows);
     s.rms_heldout = rms(r_all, h0, n);
     s.ratio = s.rms_heldout / s.noise_floor;
-    const std::vector<double> r_h(r_all.begin() + static_cast<long>(h0), r_all.end());
     // Whiteness of the held-out residual prewhitened by the noise model: a
     // small p means "not the noise the data carry", not merely "coloured".
     const auto e_h = normalised_residual(tr, cx.data, c, h0, n);
     s.whiteness = ljung_box(e_h, std::min<int>(cx.opt.lags, static_cast<int>(e_h.size()) / 4));
-    auto xc = cross_correlation(r_h, increments(cx.input.xr, h0, n), cx.opt.lags);
-    if (cx.input.mode == plant::Mode::Active) {
-      const auto xu = cross_correlation(r_h, increments(cx.input.ua, h0, n), cx.opt.lags);
-      if (xu.max_abs > xc.max_abs) xc = xu;
-    }
+    const int tl = std::min<int>(cx.opt.test_lags, static_cast<int>(e_h.size()) / 4);
+    s.autocorrelation = whiteness_test(e_h, tl);
+    s.independence.push_back(independence_test(e_h, increments(cx.input.xr, h0, n), tl, "xr"));
+    if (cx.input.mode == plant::Mode::Active)
+      s.independence.push_back(independence_test(e_h, increments(cx.input.ua, h0, n), tl, "ua"));
+    CrossCorrelation xc;
+    xc.bound99 = s.autocorrelation.bound99;
+    for (const auto& t : s.independence)
+      for (std::size_t k = 0; k < t.values.size(); ++k) {
+        const int lag = t.min_lag + static_cast<int>(k);
+        if (lag >= 0 && std::abs(t.values[k]) > xc.max_abs) {
+          xc.max_abs = std::abs(t.values[k]);
+          xc.at_lag = lag;
+        }
+      }
     s.input_xcorr = xc;
     constexpr int kWindows = 10;
     for (int w = 0; w < kWindows; ++w) {
@@ -318,7 +320,7 @@ std::string rejection(const Candidate& cand, std::vector<NamedValue>& params, co
 // Fits `ext` (the last effect new) against the model so far and judges it.
 CandidateReport judge(Context& cx, const config::Params& base, const Extension& ext,
                       const std::vector<std::vector<double>>& starts, double S_prev, double bic_prev,
-                      const std::vector<double>& rms_prev, int round) {
+                      const std::vector<double>& rms_prev, int round, const FitOptions* fit_opt = nullptr) {
   const auto t0 = Clock::now();
   const Candidate* last = ext.effects.back();
   CandidateReport r;
@@ -326,7 +328,7 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
   r.description = last->description;
   r.round = round;
   r.dof = last->dof();
-  const FitResult fr = fit_extension(base, ext, cx.data, starts, cx.opt.fit);
+  const FitResult fr = fit_extension(base, ext, cx.data, starts, fit_opt ? *fit_opt : cx.opt.fit);
   r.simulations = fr.simulations;
   r.iterations = fr.iterations;
   r.z = fr.z;
@@ -404,519 +406,645 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
 
 }  // namespace
 
-Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const config::Params& baseline,
-                     const Options& opt) {
-  const auto t_start = Clock::now();
-  auto progress = [&](const std::string& s) {
-    if (opt.progress) opt.progress(fmt::format("[{:6.1f} s] {}", seconds_since(t_start), s));
-  };
-  if (!(opt.train_fraction > 0.2 && opt.train_fraction < 0.9))
-    throw InputError(fmt::format("train fraction {} is outside (0.2, 0.9)", opt.train_fraction));
-  Context cx;
-  cx.m = &m;
-  cx.opt = opt;
-  cx.input = make_replay_input(m, mode);
-  const std::size_t n = cx.input.t.size();
-  const double h = m.step();
-  const double duration = cx.input.t.back() - cx.input.t.front();
-  constexpr std::size_t kMinRows = 500;
-  constexpr double kMinDuration = 2.0;  // [s] one held-out second sees at least one body period
-  if (n < kMinRows || duration < kMinDuration)
-    throw InputError(fmt::format("{}: {} rows over {:.3g} s are too short to split into a training and a "
-                                 "held-out segment (need at least {} rows and {} s)",
-                                 m.origin, n, duration, kMinRows, kMinDuration));
-  cx.seg.rows = n;
-  cx.seg.train_rows = static_cast<std::size_t>(std::floor(opt.train_fraction * static_cast<double>(n)));
-  cx.seg.heldout_begin = cx.seg.train_rows;
-  cx.seg.train_end_s = cx.input.t[cx.seg.train_rows - 1];
-  cx.seg.heldout_begin_s = cx.input.t[cx.seg.heldout_begin];
-  cx.seg.heldout_end_s = cx.input.t.back();
 
-  Result res;
-  res.mode = mode;
-  res.input = m.origin;
-  res.baseline_params = baseline;
-  res.segment = cx.seg;
-  res.channels = compared_channels(m, mode);
-  cx.data.input = &cx.input;
-  cx.data.channels = res.channels;
-  cx.data.train_rows = cx.seg.train_rows;
-  for (Channel c : res.channels) cx.data.measured.push_back(&measured_channel(m, c));
+void Plan::progress(const std::string& line) const {
+  if (opt.progress) opt.progress(fmt::format("[{:6.1f} s] {}", seconds_since(t_start), line));
+}
 
-  progress(fmt::format("{}: {} rows at {:.4g} Hz, mode {}, {} channels; baseline simulation", m.origin, n, 1 / h,
-                       plant::to_string(mode), res.channels.size()));
-  Trace base_tr = replay(baseline, cx.input, std::nullopt, true);
-  ++cx.sims;
-  // Noise floor per channel, from the data (stats.h).
+namespace {
+
+// Per channel: the difference estimate of the noise, the signal's RMS, and
+// whether the data carry measurement noise at all; drops channels without
+// noise of their own from noisy data. Returns the signal RMS per channel.
+std::vector<double> first_floors(Plan& px) {
+  auto& res = px.res;
+  const std::size_t n = px.seg.rows;
   std::vector<double> scale(res.channels.size(), 0.0);  // signal RMS about its mean
   bool noise_free = true;
+  // No transducer resolves 1e-6 of its signal (10 x the integrator's
+  // relative tolerance): such an estimate is the numerical error of a
+  // simulation's own output, not measurement noise.
+  const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * px.baseline.simulation.rtol);
   for (std::size_t c = 0; c < res.channels.size(); ++c) {
-    const auto& meas = *cx.data.measured[c];
-    const auto r = residual(meas, base_tr.at(res.channels[c]), 0, n);
+    const auto& meas = *px.data.measured[c];
+    const auto r = residual(meas, px.base_trace.at(res.channels[c]), 0, n);
     const double s = noise_floor(meas, &r);
     const double mean = std::accumulate(meas.begin(), meas.end(), 0.0) / static_cast<double>(n);
     double acc = 0;
     for (double v : meas) acc += (v - mean) * (v - mean);
     scale[c] = std::sqrt(acc / static_cast<double>(n));
-    // No transducer resolves 1e-6 of its signal (10 x the integrator's
-    // relative tolerance): such an estimate is the numerical error of a
-    // simulation's own output, not measurement noise.
-    const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * baseline.simulation.rtol);
     // Judged on the displacement channels (the transducers every record
     // has); an acceleration's own fast content can keep its estimate up.
     const bool displacement = res.channels[c] == Channel::Xb || res.channels[c] == Channel::Xw;
     if (displacement && !(s <= rel * scale[c])) noise_free = false;
     if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
       std::fprintf(stderr, "floor %s: %.3g of signal RMS %.3g\n", to_string(res.channels[c]).c_str(), s, scale[c]);
-    cx.data.sigma.push_back(s);
+    px.data.sigma.push_back(s);
   }
   if (!noise_free) {
     // In noisy data a channel without noise of its own (a floor at numerical
     // precision: the spool position a rig computes from the command, say,
     // which the re-simulation reproduces exactly) has no noise model to judge
     // it by: it is not compared (its normalised residual would be 0/0).
-    const double rel = std::max(kNoiseFreeRelative, kNumericalFactor * baseline.simulation.rtol);
     for (std::size_t c = res.channels.size(); c-- > 0;) {
-      const double s = cx.data.sigma[c];
+      const double s = px.data.sigma[c];
       if (s > rel * scale[c] && std::isfinite(s)) continue;
-      progress(fmt::format("channel {} carries no measurement noise (floor {:.3g} of signal RMS {:.3g}): not compared",
-                           to_string(res.channels[c]), s, scale[c]));
-      res.channels.erase(res.channels.begin() + static_cast<std::ptrdiff_t>(c));
-      cx.data.channels.erase(cx.data.channels.begin() + static_cast<std::ptrdiff_t>(c));
-      cx.data.measured.erase(cx.data.measured.begin() + static_cast<std::ptrdiff_t>(c));
-      cx.data.sigma.erase(cx.data.sigma.begin() + static_cast<std::ptrdiff_t>(c));
-      scale.erase(scale.begin() + static_cast<std::ptrdiff_t>(c));
+      px.progress(fmt::format("channel {} carries no measurement noise (floor {:.3g} of signal RMS {:.3g}): not compared",
+                              to_string(res.channels[c]), s, scale[c]));
+      const auto at = static_cast<std::ptrdiff_t>(c);
+      res.channels.erase(res.channels.begin() + at);
+      px.data.channels.erase(px.data.channels.begin() + at);
+      px.data.measured.erase(px.data.measured.begin() + at);
+      px.data.sigma.erase(px.data.sigma.begin() + at);
+      scale.erase(scale.begin() + at);
     }
   }
   res.noise_free = noise_free;
-  if (noise_free) {
-    // Noise-free data (issue 16, item 3): the floor is the numerical
-    // precision of the re-simulation, 10 x its relative tolerance of the
-    // signal (or the position tolerance); fits integrate at the set's own
-    // tolerance, not the coarser fitting one.
-    // The re-simulation's precision has a second part: the inputs between
-    // samples are reconstructed (Hermite with centred-difference slopes),
-    // not known. Its size is the change of the output under other valid
-    // reconstructions: fourth-order slopes (what a smooth input allows) and
-    // one-sided first-order ones (what a rough input, an ISO road whose
-    // slope is itself noise-driven, allows: there the higher order gains
-    // nothing). Twice the larger change is the floor. A road velocity the
-    // data carry (a vr column) leaves only the command's part.
-    ReplayInput alt = cx.input;
-    if (!alt.dxr_given) alt.dxr = fourth_order_slopes(alt.t, alt.xr);
-    if (mode == plant::Mode::Active && !alt.hold_ua) alt.dua = fourth_order_slopes(alt.t, alt.ua);
-    const Trace ta = replay(baseline, alt);
-    ++cx.sims;
-    ReplayInput alt1 = cx.input;
-    if (!alt1.dxr_given) alt1.dxr = backward_slopes(alt1.t, alt1.xr);
-    if (mode == plant::Mode::Active && !alt1.hold_ua) alt1.dua = backward_slopes(alt1.t, alt1.ua);
-    const Trace ta1 = replay(baseline, alt1);
-    ++cx.sims;
-    const double rtol = baseline.simulation.rtol;
-    // The integrator's absolute tolerance of each channel's state.
-    const plant::RigModel model(baseline, mode);
-    const auto atol = model.abs_tolerances();
-    const int b = model.body_index();
-    auto channel_atol = [&](Channel ch) {
-      switch (ch) {
-        case Channel::Xb: return atol[static_cast<std::size_t>(b)];
-        case Channel::Xw: return atol[static_cast<std::size_t>(b + 2)];
-        case Channel::P1:
-        case Channel::P2: return mode == plant::Mode::Active ? atol[1] : 0.0;
-        case Channel::Fhyd: return mode == plant::Mode::Active ? baseline.actuator.area * atol[1] : 0.0;
-        case Channel::Xs: return mode == plant::Mode::Active ? atol[0] : 0.0;
-        case Channel::Ab: return 0.0;
-      }
-      return 0.0;
-    };
-    for (std::size_t c = 0; c < res.channels.size(); ++c) {
-      const auto d = residual(ta.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
-      const auto d1 = residual(ta1.at(res.channels[c]), base_tr.at(res.channels[c]), 0, n);
-      const double num = std::max({kNumericalFactor * rtol * scale[c], kNumericalFactor * channel_atol(res.channels[c]),
-                                   2.0 * rms(d), 2.0 * rms(d1)});
-      cx.data.sigma[c] = std::max({cx.data.sigma[c], num, 1e-300});
+  return scale;
+}
+
+// Noise-free data: the floor is the numerical precision of the
+// re-simulation, 10 x its relative tolerance of the signal (or the position
+// tolerance); fits integrate at the set's own tolerance, not the coarser
+// fitting one. The re-simulation's precision has a second part: the inputs
+// between samples are reconstructed (Hermite with centred-difference
+// slopes), not known. Its size is the change of the output under other
+// valid reconstructions: fourth-order slopes (what a smooth input allows)
+// and one-sided first-order ones (what a rough input, an ISO road whose
+// slope is itself noise-driven, allows: there the higher order gains
+// nothing). Twice the larger change is the floor. A road velocity the data
+// carry (a vr column) leaves only the command's part.
+void numerical_floor(Plan& px, const std::vector<double>& scale) {
+  const auto& baseline = px.baseline;
+  const plant::Mode mode = px.input.mode;
+  const std::size_t n = px.seg.rows;
+  ReplayInput alt = px.input;
+  if (!alt.dxr_given) alt.dxr = fourth_order_slopes(alt.t, alt.xr);
+  if (mode == plant::Mode::Active && !alt.hold_ua) alt.dua = fourth_order_slopes(alt.t, alt.ua);
+  const Trace ta = replay(baseline, alt);
+  ReplayInput alt1 = px.input;
+  if (!alt1.dxr_given) alt1.dxr = backward_slopes(alt1.t, alt1.xr);
+  if (mode == plant::Mode::Active && !alt1.hold_ua) alt1.dua = backward_slopes(alt1.t, alt1.ua);
+  const Trace ta1 = replay(baseline, alt1);
+  px.sims += 2;
+  const double rtol = baseline.simulation.rtol;
+  // The integrator's absolute tolerance of each channel's state.
+  const plant::RigModel model(baseline, mode);
+  const auto atol = model.abs_tolerances();
+  const int b = model.body_index();
+  auto channel_atol = [&](Channel ch) {
+    switch (ch) {
+      case Channel::Xb: return atol[static_cast<std::size_t>(b)];
+      case Channel::Xw: return atol[static_cast<std::size_t>(b + 2)];
+      case Channel::P1:
+      case Channel::P2: return mode == plant::Mode::Active ? atol[1] : 0.0;
+      case Channel::Fhyd: return mode == plant::Mode::Active ? baseline.actuator.area * atol[1] : 0.0;
+      case Channel::Xs: return mode == plant::Mode::Active ? atol[0] : 0.0;
+      case Channel::Ab: return 0.0;
     }
-    cx.opt.fit.rtol = 0;
-    progress("these data carry no measurement noise: the floor is the re-simulation's numerical precision");
+    return 0.0;
+  };
+  const auto& channels = px.res.channels;
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    const auto d = residual(ta.at(channels[c]), px.base_trace.at(channels[c]), 0, n);
+    const auto d1 = residual(ta1.at(channels[c]), px.base_trace.at(channels[c]), 0, n);
+    const double num = std::max({kNumericalFactor * rtol * scale[c], kNumericalFactor * channel_atol(channels[c]),
+                                 2.0 * rms(d), 2.0 * rms(d1)});
+    px.data.sigma[c] = std::max({px.data.sigma[c], num, 1e-300});
+  }
+  px.opt.fit.rtol = 0;
+  px.progress("these data carry no measurement noise: the floor is the re-simulation's numerical precision");
+}
+
+// The noise model of noisy data. Each sensor's own noise is white, or white
+// plus AR(1) when the high band of its residual says so (stats.h,
+// sensor_noise: a filtered transducer's noise is correlated in time). The
+// measured road displacement drives the model with its own sensor noise,
+// which the model passes on to every channel (stiffly to the actuator
+// force), coloured by its dynamics. The residual the right model would
+// leave is sampled: each channel's own noise plus the response to fresh
+// road-sensor noise of xr's estimated level and colour (fixed seed). Its
+// variance is the floor; an AR model fitted to it is the noise model that
+// prewhitens every residual (ArModel), so that the likelihood ratio is
+// chi-square and the whiteness test tests "noise", whatever its colour.
+void noise_model(Plan& px) {
+  auto& res = px.res;
+  const std::size_t n = px.seg.rows;
+  const double rate = 1.0 / px.m->step();
+  const double s_xr = noise_floor(px.input.xr);
+  // The road sensor's colour cannot be told from its own high band (the
+  // road's content reaches into it, and above it only the level shows): it
+  // is taken to be a transducer like the body's, with its noise's form
+  // (pole, order, white share), and only its level is fitted, on the band
+  // above max(25 Hz, rate/20). The body's residual sees the form best: it
+  // carries the least of the road's noise passed on.
+  SensorNoise road;
+  for (std::size_t c = 0; c < res.channels.size(); ++c) {
+    if (res.channels[c] != Channel::Xb) continue;
+    const auto own = sensor_noise(residual(*px.data.measured[c], px.base_trace.at(res.channels[c]), 0, n), rate);
+    if (!own.coloured) break;
+    const double frac = own.ar * own.ar / (own.std() * own.std());
+    road = sensor_noise(px.input.xr, rate, nullptr, std::max(25.0, rate / 20), own.rho, own.order, frac);
+  }
+  ReplayInput noisy = px.input;
+  std::mt19937_64 gen(20240611);
+  std::vector<double> dx(noisy.xr.size());
+  if (road.coloured) {
+    dx = sample_noise(road, dx.size(), gen);
   } else {
-    // The measured road displacement drives the model with its own sensor
-    // noise, which the model passes on to every channel (stiffly to the
-    // actuator force). That part of the residual is noise too, and it is
-    // coloured by the model's dynamics. Sample the residual the right model
-    // would leave: white measurement noise at each channel's floor plus
-    // the response to fresh road-sensor noise of xr's level (fixed seed).
-    // Its variance adds to the floor; an AR model fitted to it is the noise
-    // model that prewhitens every residual (stats.h, ArModel), so that the
-    // likelihood ratio is chi-square and the whiteness test tests "noise".
-    const double s_xr = noise_floor(cx.input.xr);
-    ReplayInput noisy = cx.input;
-    std::mt19937_64 gen(20240611);
+    road = SensorNoise{};
     std::normal_distribution<double> e(0.0, s_xr);
-    std::vector<double> dx(noisy.xr.size());
     for (auto& v : dx) v = e(gen);
-    for (std::size_t i = 0; i < dx.size(); ++i) noisy.xr[i] += dx[i];
-    // The same reconstruction as the baseline's, of noisier samples (slopes are linear in the samples).
-    const auto d_slopes = hermite_slopes(noisy.t, dx);
-    for (std::size_t i = 0; i < dx.size(); ++i) noisy.dxr[i] += d_slopes[i];
-    const Trace tn = replay(baseline, noisy);
-    ++cx.sims;
-    std::normal_distribution<double> unit(0.0, 1.0);
-    for (std::size_t c = 0; c < res.channels.size(); ++c) {
-      const auto& a = tn.at(res.channels[c]);
-      const auto& b = base_tr.at(res.channels[c]);
-      double acc = 0;
-      std::vector<double> prop(n);
-      for (std::size_t i = 0; i < n; ++i) {
-        prop[i] = a[i] - b[i];
-        acc += prop[i] * prop[i];
-      }
+    road.white = s_xr;
+  }
+  res.noise.push_back({"xr", road, 0.0, road.std(), 0});
+  px.progress(fmt::format("noise xr (road sensor): {}white {:.3g}{}", road.coloured ? "coloured: " : "", road.white,
+                          road.coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", road.order, road.rho, road.ar)
+                                        : ""));
+  for (std::size_t i = 0; i < dx.size(); ++i) noisy.xr[i] += dx[i];
+  // The same reconstruction as the baseline's, of noisier samples (slopes are linear in the samples).
+  const auto d_slopes = hermite_slopes(noisy.t, dx);
+  for (std::size_t i = 0; i < dx.size(); ++i) noisy.dxr[i] += d_slopes[i];
+  const Trace tn = replay(px.baseline, noisy);
+  ++px.sims;
+  std::normal_distribution<double> unit(0.0, 1.0);
+  for (std::size_t c = 0; c < res.channels.size(); ++c) {
+    const auto& a = tn.at(res.channels[c]);
+    const auto& b = px.base_trace.at(res.channels[c]);
+    std::vector<double> prop(n);
+    double acc = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      prop[i] = a[i] - b[i];
+      acc += prop[i] * prop[i];
+    }
+    const double p = std::sqrt(acc / static_cast<double>(n));
+    SensorNoise own = sensor_noise(residual(*px.data.measured[c], b, 0, n), rate, &prop);
+    std::vector<double> sample(n);
+    if (own.coloured) {
+      const auto e = sample_noise(own, n, gen);
+      for (std::size_t i = 0; i < n; ++i) sample[i] = e[i] + prop[i];
+    } else {
       // The difference estimate of the floor already saw the fast part of
       // the passed-on noise: the white part is what remains of it.
-      const double s_diff = cx.data.sigma[c];
+      const double s_diff = px.data.sigma[c];
       const double d_prop = difference_noise_std(prop);
-      const double s_white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
-      std::vector<double> sample(n);
-      for (std::size_t i = 0; i < n; ++i) sample[i] = s_white * unit(gen) + prop[i];
-      const double p = std::sqrt(acc / static_cast<double>(n));
-      cx.data.sigma[c] = std::hypot(s_white, p);
-      if (std::getenv("QCAR_DIAGNOSE_DEBUG"))
-        progress(fmt::format("noise {}: road sensor {:.3g}, difference estimate {:.3g}, of it passed on {:.3g}, "
-                             "white {:.3g}, passed on {:.3g}", to_string(res.channels[c]), s_xr, s_diff, d_prop,
-                             s_white, p));
-      ArModel am = fit_ar(sample, kNoiseArOrder);
-      if (am.a.empty()) am.innovation_var = cx.data.sigma[c] * cx.data.sigma[c];
-      else am.innovation_var *= cx.data.sigma[c] * cx.data.sigma[c] / am.variance;
-      cx.data.noise.push_back(std::move(am));
+      own.white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
+      for (std::size_t i = 0; i < n; ++i) sample[i] = own.white * unit(gen) + prop[i];
     }
+    px.data.sigma[c] = std::hypot(own.std(), p);
+    const double s2 = px.data.sigma[c] * px.data.sigma[c];
+    ArModel am = fit_ar(sample, kNoiseArOrder);
+    if (am.a.empty()) am.innovation_var = s2;
+    else am.innovation_var *= s2 / am.variance;
+    res.noise.push_back({to_string(res.channels[c]), own, p, px.data.sigma[c], static_cast<int>(am.a.size())});
+    px.progress(fmt::format("noise {}: {}white {:.3g}{}, passed on from the road sensor {:.3g}, floor {:.3g}, "
+                            "prewhitening AR({})", to_string(res.channels[c]), own.coloured ? "coloured: " : "",
+                            own.white, own.coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", own.order, own.rho, own.ar) : "",
+                            p, px.data.sigma[c], am.a.size()));
+    px.data.noise.push_back(std::move(am));
   }
-  // Budgets: a trial point may take 5 times the baseline's integrator
-  // steps - counted as at least 5 CVODE steps per row, which is what the
-  // integrated model typically takes: a linear baseline is solved exactly,
-  // one step per row, while its nonlinear extensions are integrated.
+}
+
+// Budgets: a trial point may take 5 times the baseline's integrator steps -
+// counted as at least 5 CVODE steps per row, which is what the integrated
+// model typically takes: a linear baseline is solved exactly, one step per
+// row, while its nonlinear extensions are integrated.
+void set_budgets(Plan& px) {
   constexpr long kStepBudgetFactor = 5;
   constexpr long kTypicalStepsPerRow = 5;
-  const long base_steps = std::max(base_tr.stats.steps, kTypicalStepsPerRow * static_cast<long>(n));
-  cx.data.max_steps = kStepBudgetFactor *
-                          static_cast<long>(static_cast<double>(base_steps) *
-                                            static_cast<double>(cx.seg.train_rows) / static_cast<double>(n)) +
+  const std::size_t n = px.seg.rows;
+  const long base_steps = std::max(px.base_trace.stats.steps, kTypicalStepsPerRow * static_cast<long>(n));
+  px.data.max_steps = kStepBudgetFactor * static_cast<long>(static_cast<double>(base_steps) *
+                                                            static_cast<double>(px.seg.train_rows) /
+                                                            static_cast<double>(n)) +
                       10000;
-  cx.full_max_steps = kStepBudgetFactor * base_steps + 10000;
-  res.baseline = summarise(cx, base_tr);
-  res.regions = regions(cx, base_tr, baseline);
-  const double S0 = total(weighted_ssr(base_tr, cx.data, cx.seg.heldout_begin, n));
-  const double n_train = static_cast<double>(cx.seg.train_rows * cx.data.channels.size());
-  const double bic0 = total(weighted_ssr(base_tr, cx.data, 0, cx.seg.train_rows));
-  std::vector<double> rms0;
-  for (const auto& s : res.baseline) rms0.push_back(s.rms_heldout);
-  for (const auto& s : res.baseline)
-    progress(fmt::format("baseline {}: held-out RMS {:.4g} {} = {:.3g} x noise floor {:.4g}, Ljung-Box p {:.3g}",
-                         to_string(s.channel), s.rms_heldout, unit_of(s.channel), s.ratio, s.noise_floor,
-                         s.whiteness.p_value));
+  px.full_max_steps = kStepBudgetFactor * base_steps + 10000;
+}
 
+// The catalogue around the baseline, with the scales the data set.
+void build_catalogue(Plan& px) {
+  const auto& m = *px.m;
+  const std::size_t n = px.seg.rows;
   DataScales sc;
-  sc.step = h;
-  {
-    const auto& xb = m.col("xb");
-    const auto& xw = m.col("xw");
-    for (std::size_t i = 0; i < n; ++i) sc.max_travel = std::max(sc.max_travel, std::abs(xw[i] - xb[i]));
-    if (mode == plant::Mode::Active) {
-      for (double u : cx.input.ua) sc.max_ua = std::max(sc.max_ua, std::abs(u));
-      const auto& f = m.has("fhyd") ? m.col("fhyd") : base_tr.at(Channel::Fhyd);
-      for (double v : f) sc.max_fhyd = std::max(sc.max_fhyd, std::abs(v));
-      const auto& xs = m.has("xs") ? m.col("xs") : base_tr.at(Channel::Xs);
-      for (double v : xs) sc.max_xs = std::max(sc.max_xs, std::abs(v));
-    }
+  sc.step = m.step();
+  const auto& xb = m.col("xb");
+  const auto& xw = m.col("xw");
+  for (std::size_t i = 0; i < n; ++i) sc.max_travel = std::max(sc.max_travel, std::abs(xw[i] - xb[i]));
+  if (px.input.mode == plant::Mode::Active) {
+    for (double u : px.input.ua) sc.max_ua = std::max(sc.max_ua, std::abs(u));
+    const auto& f = m.has("fhyd") ? m.col("fhyd") : px.base_trace.at(Channel::Fhyd);
+    for (double v : f) sc.max_fhyd = std::max(sc.max_fhyd, std::abs(v));
+    const auto& xs = m.has("xs") ? m.col("xs") : px.base_trace.at(Channel::Xs);
+    for (double v : xs) sc.max_xs = std::max(sc.max_xs, std::abs(v));
   }
-  auto cat = catalogue(baseline, mode, sc);
-  if (!opt.only.empty())
-    std::erase_if(cat, [&](const Candidate& c) { return std::find(opt.only.begin(), opt.only.end(), c.name) == opt.only.end(); });
+  px.catalogue = catalogue(px.baseline, px.input.mode, sc);
+  const auto& only = px.opt.only;
+  if (!only.empty())
+    std::erase_if(px.catalogue,
+                  [&](const Candidate& c) { return std::find(only.begin(), only.end(), c.name) == only.end(); });
   // Noise-free data that the baseline reproduces to numerical precision:
   // there is nothing a candidate could explain (any "improvement" would be
   // a fit to the integrator's rounding).
-  const bool numerically_exact = res.noise_free && at_floor(res.baseline, opt, true);
-  if (numerically_exact) {
-    progress("the baseline reproduces these noise-free data to numerical precision: no candidate is fitted");
-    cat.clear();
+  px.numerically_exact = px.res.noise_free && at_floor(px.res.baseline, px.opt, true);
+  if (px.numerically_exact) {
+    px.progress("the baseline reproduces these noise-free data to numerical precision: no candidate is fitted");
+    px.catalogue.clear();
   }
+}
 
-  // Round 1: every candidate alone.
+}  // namespace
+
+std::unique_ptr<Plan> plan_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const config::Params& baseline,
+                                     const Options& opt) {
+  auto plan = std::make_unique<Plan>();
+  Plan& px = *plan;
+  px.t_start = Clock::now();
+  if (!(opt.train_fraction > 0.2 && opt.train_fraction < 0.9))
+    throw InputError(fmt::format("train fraction {} is outside (0.2, 0.9)", opt.train_fraction));
+  px.m = &m;
+  px.opt = opt;
+  px.baseline = baseline;
+  px.input = make_replay_input(m, mode);
+  const std::size_t n = px.input.t.size();
+  const double duration = px.input.t.back() - px.input.t.front();
+  constexpr std::size_t kMinRows = 500;
+  constexpr double kMinDuration = 2.0;  // [s] one held-out second sees at least one body period
+  if (n < kMinRows || duration < kMinDuration)
+    throw InputError(fmt::format("{}: {} rows over {:.3g} s are too short to split into a training and a "
+                                 "held-out segment (need at least {} rows and {} s)",
+                                 m.origin, n, duration, kMinRows, kMinDuration));
+  px.seg.rows = n;
+  px.seg.train_rows = static_cast<std::size_t>(std::floor(opt.train_fraction * static_cast<double>(n)));
+  px.seg.heldout_begin = px.seg.train_rows;
+  px.seg.train_end_s = px.input.t[px.seg.train_rows - 1];
+  px.seg.heldout_begin_s = px.input.t[px.seg.heldout_begin];
+  px.seg.heldout_end_s = px.input.t.back();
+
+  Result& res = px.res;
+  res.mode = mode;
+  res.input = m.origin;
+  res.baseline_params = baseline;
+  res.segment = px.seg;
+  res.channels = compared_channels(m, mode);
+  px.data.input = &px.input;
+  px.data.channels = res.channels;
+  px.data.train_rows = px.seg.train_rows;
+  for (Channel c : res.channels) px.data.measured.push_back(&measured_channel(m, c));
+
+  px.progress(fmt::format("{}: {} rows at {:.4g} Hz, mode {}, {} channels; baseline simulation", m.origin, n,
+                          1 / m.step(), plant::to_string(mode), res.channels.size()));
+  px.base_trace = replay(baseline, px.input, std::nullopt, true);
+  ++px.sims;
+  const auto scale = first_floors(px);
+  if (res.noise_free) numerical_floor(px, scale);
+  else noise_model(px);
+  set_budgets(px);
+  res.baseline = summarise(px, px.base_trace);
+  res.regions = regions(px, px.base_trace, baseline);
+  px.S0 = total(weighted_ssr(px.base_trace, px.data, px.seg.heldout_begin, n));
+  px.bic0 = total(weighted_ssr(px.base_trace, px.data, 0, px.seg.train_rows));
+  for (const auto& s : res.baseline) px.rms0.push_back(s.rms_heldout);
+  for (const auto& s : res.baseline)
+    px.progress(fmt::format("baseline {}: held-out RMS {:.4g} {} = {:.3g} x noise floor {:.4g}, Ljung-Box p {:.3g}",
+                            to_string(s.channel), s.rms_heldout, unit_of(s.channel), s.ratio, s.noise_floor,
+                            s.whiteness.p_value));
+  build_catalogue(px);
+  return plan;
+}
+
+std::vector<CandidateReport> fit_candidates(Plan& px) {
+  const auto& cat = px.catalogue;
   std::vector<CandidateReport> round1;
   for (std::size_t i = 0; i < cat.size(); ++i) {
     Extension ext;
     ext.effects = {&cat[i]};
-    auto r = judge(cx, baseline, ext, cat[i].starts, S0, bic0 + 0.0, rms0, 1);
-    cx.sims += r.simulations;
-    r.evidence = evidence(r, res.channels, res.regions);
-    progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s){}", i + 1,
-                         cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "", r.simulations,
-                         r.seconds, r.rejected.empty() ? "" : "; " + r.rejected));
+    auto r = judge(px, px.baseline, ext, cat[i].starts, px.S0, px.bic0, px.rms0, 1);
+    px.sims += r.simulations;
+    r.evidence = evidence(r, px.res.channels, px.res.regions);
+    px.progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s){}",
+                            i + 1, cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "",
+                            r.simulations, r.seconds, r.rejected.empty() ? "" : "; " + r.rejected));
     round1.push_back(std::move(r));
   }
   std::vector<std::size_t> order(cat.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return round1[a].heldout_cost < round1[b].heldout_cost; });
-  for (std::size_t i : order) res.candidates.push_back(round1[i]);
+  px.res.candidates.clear();
+  for (std::size_t i : order) px.res.candidates.push_back(round1[i]);
+  return round1;
+}
 
-  // Forward selection.
-  Extension chosen;
-  std::vector<double> z_chosen;
-  double S_cur = S0, bic_cur = bic0;
-  std::vector<double> rms_cur = rms0;
-  std::vector<char> used(cat.size(), 0);
+namespace {
+
+// Forward selection and backward elimination over the round-1 results.
+class Selector {
+ public:
+  Selector(Plan& px, const std::vector<CandidateReport>& round1)
+      : px_(px), cat_(px.catalogue), round1_(round1), used_(px.catalogue.size(), 0) {
+    sel_.S = px.S0;
+    sel_.bic = px.bic0;
+    sel_.rms = px.rms0;
+    order_.resize(cat_.size());
+    std::iota(order_.begin(), order_.end(), 0);
+    std::stable_sort(order_.begin(), order_.end(), [&](std::size_t a, std::size_t b) {
+      return round1_[a].heldout_cost < round1_[b].heldout_cost;
+    });
+  }
+
+  Selection run() {
+    forward();
+    backward();
+    drop_implausible_single();
+    return sel_;
+  }
+
+ private:
+  Plan& px_;
+  const std::vector<Candidate>& cat_;
+  const std::vector<CandidateReport>& round1_;
+  std::vector<char> used_;
+  std::vector<std::size_t> order_;
+  Selection sel_;
+
+  std::vector<CandidateReport>& causes() { return px_.res.causes; }
+  void refresh_evidence() {
+    for (auto& cause : causes()) cause.evidence = evidence(cause, px_.res.channels, px_.res.regions);
+  }
   // One form per cause: choosing a candidate also retires the other forms of
   // the same effect, which are not stacked on it.
-  auto use = [&](std::size_t i) {
-    for (std::size_t j = 0; j < cat.size(); ++j)
-      if (cat[j].name == cat[i].name) used[j] = 1;
-  };
+  void use(std::size_t i) {
+    for (std::size_t j = 0; j < cat_.size(); ++j)
+      if (cat_[j].name == cat_[i].name) used_[j] = 1;
+  }
   // The chosen effects were refitted jointly: their causes take the values
-  // of z_chosen and the fit's standard errors.
-  auto take_refit = [&](const std::vector<double>& std_errors) {
+  // of the joint fit and its standard errors.
+  void take_refit(const std::vector<double>& std_errors) {
     std::size_t off = 0;
-    const auto vals = chosen.values(z_chosen);
-    for (auto& cause : res.causes)
+    const auto vals = sel_.chosen.values(sel_.z);
+    for (auto& cause : causes())
       for (auto& p : cause.params) {
         p.std_error = std_errors[off];
         p.value = vals[off++];
       }
-  };
+  }
   // Continues the fit of the model so far from where it stopped, so that a
   // later effect is credited only with what it adds, not with the earlier
   // effects' unfinished convergence.
-  auto polish_once = [&](int round) -> bool {
-    Context pc = cx;
-    pc.opt.fit.max_iterations = 2 * cx.opt.fit.max_iterations;
-    auto r = judge(pc, baseline, chosen, {z_chosen}, S0, bic0, rms0, round);
-    cx.sims += r.simulations;
-    if (r.heldout_cost >= S_cur || r.z.size() != z_chosen.size()) return false;
+  bool polish_once(int round) {
+    FitOptions longer = px_.opt.fit;
+    longer.max_iterations = 2 * px_.opt.fit.max_iterations;
+    auto r = judge(px_, px_.baseline, sel_.chosen, {sel_.z}, px_.S0, px_.bic0, px_.rms0, round, &longer);
+    px_.sims += r.simulations;
+    if (r.heldout_cost >= sel_.S || r.z.size() != sel_.z.size()) return false;
     // A refinement that takes a value out of its plausible range is not taken.
-    {
-      const auto specs = chosen.specs();
-      for (std::size_t j = 0; j < specs.size(); ++j)
-        if (specs[j].plausible(z_chosen[j]) && !specs[j].plausible(r.z[j])) return false;
-    }
-    const bool material = r.heldout_cost < (1 - cx.opt.min_gain) * S_cur;
-    z_chosen = r.z;
-    S_cur = r.heldout_cost;
-    bic_cur = r.bic;
-    rms_cur = r.rms_after;
+    const auto specs = sel_.chosen.specs();
+    for (std::size_t j = 0; j < specs.size(); ++j)
+      if (specs[j].plausible(sel_.z[j]) && !specs[j].plausible(r.z[j])) return false;
+    const bool material = r.heldout_cost < (1 - px_.opt.min_gain) * sel_.S;
+    sel_.z = r.z;
+    sel_.S = r.heldout_cost;
+    sel_.bic = r.bic;
+    sel_.rms = r.rms_after;
     take_refit(r.std_errors);
     // The last cause's figures are those of the model so far.
-    auto& last = res.causes.back();
+    auto& last = causes().back();
     last.heldout_cost = r.heldout_cost;
     last.rms_after = r.rms_after;
     last.gain_pct = 100 * (1 - std::sqrt(r.heldout_cost / last.heldout_cost_before));
     last.lr = last.heldout_cost_before - r.heldout_cost;
     last.p_value = last.lr > 0 ? chi2_sf(last.lr, last.dof) : 1.0;
     last.simulations += r.simulations;
-    for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
-    progress(fmt::format("refined {} (held-out gain of the model so far {:.2f} %)", fmt::join(chosen.names(), " + "),
-                         100 * (1 - std::sqrt(S_cur / S0))));
+    refresh_evidence();
+    px_.progress(fmt::format("refined {} (held-out gain of the model so far {:.2f} %)",
+                             fmt::join(sel_.chosen.names(), " + "), 100 * (1 - std::sqrt(sel_.S / px_.S0))));
     return material;
-  };
+  }
   // Refines while it still gains materially (at most three times).
-  auto polish = [&](int round) {
+  void polish(int round) {
     for (int k = 0; k < 3 && polish_once(round); ++k) {
     }
-  };
+  }
   // The model so far already leaves a white residual at the noise floor:
   // nothing is left for a further effect to explain.
-  auto done = [&] {
-    const Trace tr = replay(chosen.apply(baseline, z_chosen), cx.input, std::nullopt, false, cx.full_max_steps);
-    ++cx.sims;
-    return at_floor(summarise(cx, tr), opt, res.noise_free);
-  };
-  // The best significant candidate (a better fit that is no finding - an
-  // implausible value - does not stop the search).
-  std::size_t first = order.size();
-  for (std::size_t k = 0; k < order.size() && first == order.size(); ++k)
-    if (round1[order[k]].significant) first = k;
-  if (first < order.size()) {
-    const std::size_t b = order[first];
-    chosen.effects = {&cat[b]};
-    z_chosen = round1[b].z;
+  bool done() {
+    const Trace tr = replay(sel_.chosen.apply(px_.baseline, sel_.z), px_.input, std::nullopt, false, px_.full_max_steps);
+    ++px_.sims;
+    return at_floor(summarise(px_, tr), px_.opt, px_.res.noise_free);
+  }
+  // The joint refit must keep the causes already chosen plausible:
+  // otherwise the new one only helps an implausible model.
+  void check_joint_plausible(CandidateReport& t, const Extension& ext) const {
+    if (!t.significant || t.z.size() != ext.specs().size()) return;
+    const auto sp = ext.specs();
+    for (std::size_t j = 0; j < sel_.z.size(); ++j)
+      if (!sp[j].plausible(t.z[j])) {
+        t.significant = false;
+        t.rejected = fmt::format("not a finding: the joint refit puts {} out of its plausible range", sp[j].name);
+        return;
+      }
+  }
+  // One later round: every unused effect that helped alone (also one whose
+  // lone fit was no finding - a value out of range absorbing another
+  // effect's misfit) refitted jointly with the model so far; the best is
+  // added when significant. False when none is.
+  bool add_round(int round) {
+    std::vector<std::size_t> next;
+    for (std::size_t i : order_)
+      if (!used_[i] && (round1_[i].significant || (!round1_[i].rejected.empty() && round1_[i].lr > round1_[i].critical)) &&
+          static_cast<int>(next.size()) < px_.opt.round2_candidates)
+        next.push_back(i);
+    if (next.empty()) return false;
+    std::vector<CandidateReport> trial(next.size());
+    for (std::size_t k = 0; k < next.size(); ++k) {
+      const std::size_t i = next[k];
+      Extension ext = sel_.chosen;
+      ext.effects.push_back(&cat_[i]);
+      std::vector<double> s1 = sel_.z;
+      s1.insert(s1.end(), round1_[i].z.begin(), round1_[i].z.end());
+      trial[k] = judge(px_, px_.baseline, ext, {s1}, sel_.S, sel_.bic, sel_.rms, round);
+      px_.sims += trial[k].simulations;
+      check_joint_plausible(trial[k], ext);
+      px_.progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat_[i].name,
+                               trial[k].gain_pct, trial[k].lr, trial[k].significant ? " significant" : ""));
+    }
+    std::size_t best = 0;
+    for (std::size_t k = 1; k < trial.size(); ++k)
+      if (trial[k].heldout_cost < trial[best].heldout_cost) best = k;
+    if (!trial[best].significant) return false;
+    const std::size_t i = next[best];
+    sel_.chosen.effects.push_back(&cat_[i]);
+    sel_.z = trial[best].z;
+    use(i);
+    sel_.S = trial[best].heldout_cost;
+    sel_.bic = trial[best].bic;
+    sel_.rms = trial[best].rms_after;
+    trial[best].evidence = evidence(trial[best], px_.res.channels, px_.res.regions);
+    take_refit(trial[best].std_errors);  // the earlier effects were refitted jointly
+    refresh_evidence();
+    causes().push_back(trial[best]);
+    px_.progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat_[i].name, trial[best].gain_pct));
+    polish(round);
+    return true;
+  }
+  // The best significant candidate first (a better fit that is no finding -
+  // an implausible value - does not stop the search), then later rounds.
+  void forward() {
+    std::size_t first = order_.size();
+    for (std::size_t k = 0; k < order_.size() && first == order_.size(); ++k)
+      if (round1_[order_[k]].significant) first = k;
+    if (first == order_.size()) return;
+    const std::size_t b = order_[first];
+    sel_.chosen.effects = {&cat_[b]};
+    sel_.z = round1_[b].z;
     use(b);
-    S_cur = round1[b].heldout_cost;
-    bic_cur = round1[b].bic;
-    rms_cur = round1[b].rms_after;
-    res.causes.push_back(round1[b]);
-    progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[b].name, round1[b].gain_pct));
+    sel_.S = round1_[b].heldout_cost;
+    sel_.bic = round1_[b].bic;
+    sel_.rms = round1_[b].rms_after;
+    causes().push_back(round1_[b]);
+    px_.progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat_[b].name, round1_[b].gain_pct));
     polish(0);
-    for (int round = 2; round <= opt.max_effects; ++round) {
+    for (int round = 2; round <= px_.opt.max_effects; ++round) {
       if (done()) {
-        progress("the model so far is at the noise floor: forward selection stops");
+        px_.progress("the model so far is at the noise floor: forward selection stops");
         break;
       }
-      std::vector<std::size_t> next;
-      for (std::size_t i : order)
-        // Every effect that helped alone, also one whose lone fit was no
-        // finding (a value out of range absorbing another effect's misfit).
-        if (!used[i] && (round1[i].significant || (!round1[i].rejected.empty() && round1[i].lr > round1[i].critical)) &&
-            static_cast<int>(next.size()) < opt.round2_candidates)
-          next.push_back(i);
-      if (next.empty()) break;
-      std::vector<CandidateReport> trial(next.size());
-      for (std::size_t k = 0; k < next.size(); ++k) {
-        const std::size_t i = next[k];
-        Extension ext = chosen;
-        ext.effects.push_back(&cat[i]);
-        std::vector<std::vector<double>> starts;
-        std::vector<double> s1 = z_chosen;
-        s1.insert(s1.end(), round1[i].z.begin(), round1[i].z.end());
-        starts.push_back(s1);
-        trial[k] = judge(cx, baseline, ext, starts, S_cur, bic_cur, rms_cur, round);
-        cx.sims += trial[k].simulations;
-        // The joint refit must keep the causes already chosen plausible:
-        // otherwise the new one only helps an implausible model (class 6).
-        if (trial[k].significant && trial[k].z.size() == ext.specs().size()) {
-          const auto sp = ext.specs();
-          for (std::size_t j = 0; j < z_chosen.size(); ++j)
-            if (!sp[j].plausible(trial[k].z[j])) {
-              trial[k].significant = false;
-              trial[k].rejected = fmt::format("not a finding: the joint refit puts {} out of its plausible range",
-                                              sp[j].name);
-              break;
-            }
-        }
-        progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat[i].name,
-                             trial[k].gain_pct, trial[k].lr, trial[k].significant ? " significant" : ""));
-      }
-      std::size_t best = 0;
-      for (std::size_t k = 1; k < trial.size(); ++k)
-        if (trial[k].heldout_cost < trial[best].heldout_cost) best = k;
-      if (!trial[best].significant) break;
-      const std::size_t i = next[best];
-      chosen.effects.push_back(&cat[i]);
-      z_chosen = trial[best].z;
-      use(i);
-      S_cur = trial[best].heldout_cost;
-      bic_cur = trial[best].bic;
-      rms_cur = trial[best].rms_after;
-      trial[best].evidence = evidence(trial[best], res.channels, res.regions);
-      // The earlier effects were refitted jointly: update their parameters.
-      take_refit(trial[best].std_errors);
-      for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
-      res.causes.push_back(trial[best]);
-      progress(fmt::format("selected {} (held-out gain {:.2f} %)", cat[i].name, trial[best].gain_pct));
-      polish(round);
+      if (!add_round(round)) break;
     }
   }
-
-  // Backward elimination (issue 13, class 6): after a first cause of the
-  // wrong form, later ones may only absorb its misfit. Every cause must stay
-  // significant in the final joint model: refit the model without each one
-  // (the others free to take its share), and drop the least significant
-  // while it is not (or while a joint refit put a value out of its
-  // plausible range), then test again.
-  while (chosen.effects.size() >= 2) {
-    std::vector<std::size_t> off(chosen.effects.size() + 1, 0);
-    for (std::size_t j = 0; j < chosen.effects.size(); ++j) off[j + 1] = off[j] + chosen.effects[j]->params.size();
-    std::size_t drop = chosen.effects.size();
-    double drop_score = std::numeric_limits<double>::infinity();
-    FitResult drop_fit;
-    double drop_S = 0;
-    std::vector<double> drop_rms;
-    for (std::size_t j = 0; j < chosen.effects.size(); ++j) {
-      const Candidate& cj = *chosen.effects[j];
-      bool plausible = true;
-      for (std::size_t q = 0; q < cj.params.size(); ++q) plausible = plausible && cj.params[q].plausible(z_chosen[off[j] + q]);
-      Extension without;
-      std::vector<double> z0;
-      for (std::size_t q = 0; q < chosen.effects.size(); ++q)
-        if (q != j) {
-          without.effects.push_back(chosen.effects[q]);
-          z0.insert(z0.end(), z_chosen.begin() + static_cast<long>(off[q]), z_chosen.begin() + static_cast<long>(off[q + 1]));
-        }
-      const FitResult fr = fit_extension(baseline, without, cx.data, {z0}, cx.opt.fit);
-      cx.sims += fr.simulations;
-      if (!fr.ok) continue;
-      double S_w = 0;
-      std::vector<double> rms_w;
-      try {
-        const Trace tw = replay(without.apply(baseline, fr.z), cx.input, std::nullopt, false, cx.full_max_steps);
-        ++cx.sims;
-        const auto ssr = weighted_ssr(tw, cx.data, cx.seg.heldout_begin, n);
-        S_w = total(ssr);
-        const double nh = static_cast<double>(n - cx.seg.heldout_begin);
-        for (std::size_t c = 0; c < ssr.size(); ++c) {
-          const auto r = residual(*cx.data.measured[c], tw.at(res.channels[c]), cx.seg.heldout_begin, n);
-          rms_w.push_back(rms(r));
-        }
-        (void)nh;
-      } catch (const std::exception&) {
-        continue;
+  struct Without {
+    bool ok = false;
+    FitResult fit;
+    double S = 0;
+    std::vector<double> rms;
+  };
+  // The chosen model refitted without effect j (the others free to take its share).
+  Without refit_without(std::size_t j, const std::vector<std::size_t>& off) {
+    Without w;
+    Extension without;
+    std::vector<double> z0;
+    for (std::size_t q = 0; q < sel_.chosen.effects.size(); ++q)
+      if (q != j) {
+        without.effects.push_back(sel_.chosen.effects[q]);
+        z0.insert(z0.end(), sel_.z.begin() + static_cast<long>(off[q]), sel_.z.begin() + static_cast<long>(off[q + 1]));
       }
-      const double lr = S_w - S_cur;
-      const double crit = chi2_isf(opt.alpha, cj.dof());
-      const bool significant = lr > crit && lr >= opt.min_gain * S_w;
-      progress(fmt::format("backward elimination: without {}: LR {:.4g} vs critical {:.3g}{}{}", cj.name, lr, crit,
-                           significant ? " (stays)" : " (not significant)", plausible ? "" : ", implausible values"));
-      const double score = !plausible ? -std::numeric_limits<double>::infinity() : (significant ? std::numeric_limits<double>::infinity() : lr / crit);
-      if (score < drop_score) {
-        drop_score = score;
-        drop = j;
-        drop_fit = fr;
-        drop_S = S_w;
-        drop_rms = rms_w;
-      }
+    w.fit = fit_extension(px_.baseline, without, px_.data, {z0}, px_.opt.fit);
+    px_.sims += w.fit.simulations;
+    if (!w.fit.ok) return w;
+    try {
+      const Trace tw = replay(without.apply(px_.baseline, w.fit.z), px_.input, std::nullopt, false, px_.full_max_steps);
+      ++px_.sims;
+      const std::size_t h0 = px_.seg.heldout_begin, n = px_.seg.rows;
+      w.S = total(weighted_ssr(tw, px_.data, h0, n));
+      for (std::size_t c = 0; c < px_.res.channels.size(); ++c)
+        w.rms.push_back(rms(residual(*px_.data.measured[c], tw.at(px_.res.channels[c]), h0, n)));
+    } catch (const std::exception&) {
+      return w;
     }
-    if (drop == chosen.effects.size() || drop_score == std::numeric_limits<double>::infinity()) break;
-    const std::string name = chosen.effects[drop]->name;
-    chosen.effects.erase(chosen.effects.begin() + static_cast<long>(drop));
-    res.causes.erase(res.causes.begin() + static_cast<long>(drop));
-    res.eliminated.push_back(name);
-    z_chosen = drop_fit.z;
-    S_cur = drop_S;
-    rms_cur = drop_rms;
-    take_refit(drop_fit.std_errors);
-    for (auto& cause : res.causes) cause.evidence = evidence(cause, res.channels, res.regions);
-    progress(fmt::format("backward elimination removed {}: {}", name,
-                         drop_score == -std::numeric_limits<double>::infinity()
-                             ? "its values in the joint model are implausible"
-                             : "not significant in the joint model"));
+    w.ok = true;
+    return w;
+  }
+  // After a first cause of the wrong form, later ones may only absorb its
+  // misfit. Every cause must stay significant in the final joint model:
+  // refit the model without each one, and drop the least significant while
+  // it is not (or while a joint refit put a value out of its plausible
+  // range), then test again.
+  void backward() {
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    while (sel_.chosen.effects.size() >= 2) {
+      const auto& effects = sel_.chosen.effects;
+      std::vector<std::size_t> off(effects.size() + 1, 0);
+      for (std::size_t j = 0; j < effects.size(); ++j) off[j + 1] = off[j] + effects[j]->params.size();
+      std::size_t drop = effects.size();
+      double drop_score = kInf;
+      Without drop_w;
+      for (std::size_t j = 0; j < effects.size(); ++j) {
+        const Candidate& cj = *effects[j];
+        bool plausible = true;
+        for (std::size_t q = 0; q < cj.params.size(); ++q) plausible = plausible && cj.params[q].plausible(sel_.z[off[j] + q]);
+        Without w = refit_without(j, off);
+        if (!w.ok) continue;
+        const double lr = w.S - sel_.S;
+        const double crit = chi2_isf(px_.opt.alpha, cj.dof());
+        const bool significant = lr > crit && lr >= px_.opt.min_gain * w.S;
+        px_.progress(fmt::format("backward elimination: without {}: LR {:.4g} vs critical {:.3g}{}{}", cj.name, lr, crit,
+                                 significant ? " (stays)" : " (not significant)", plausible ? "" : ", implausible values"));
+        const double score = !plausible ? -kInf : (significant ? kInf : lr / crit);
+        if (score < drop_score) {
+          drop_score = score;
+          drop = j;
+          drop_w = std::move(w);
+        }
+      }
+      if (drop == effects.size() || drop_score == kInf) break;
+      const std::string name = effects[drop]->name;
+      sel_.chosen.effects.erase(sel_.chosen.effects.begin() + static_cast<long>(drop));
+      causes().erase(causes().begin() + static_cast<long>(drop));
+      px_.res.eliminated.push_back(name);
+      sel_.z = drop_w.fit.z;
+      sel_.S = drop_w.S;
+      sel_.rms = drop_w.rms;
+      take_refit(drop_w.fit.std_errors);
+      refresh_evidence();
+      px_.progress(fmt::format("backward elimination removed {}: {}", name,
+                               drop_score == -kInf ? "its values in the joint model are implausible"
+                                                   : "not significant in the joint model"));
+    }
   }
   // A single remaining cause whose joint refit left its plausible range is no finding either.
-  if (chosen.effects.size() == 1) {
-    const Candidate& c0 = *chosen.effects[0];
+  void drop_implausible_single() {
+    if (sel_.chosen.effects.size() != 1) return;
+    const Candidate& c0 = *sel_.chosen.effects[0];
     bool plausible = true;
-    for (std::size_t q = 0; q < c0.params.size(); ++q) plausible = plausible && c0.params[q].plausible(z_chosen[q]);
-    if (!plausible) {
-      res.eliminated.push_back(c0.name);
-      res.causes.clear();
-      chosen.effects.clear();
-      z_chosen.clear();
-      progress(fmt::format("{}: the fitted values are implausible; not a finding", c0.name));
-    }
+    for (std::size_t q = 0; q < c0.params.size(); ++q) plausible = plausible && c0.params[q].plausible(sel_.z[q]);
+    if (plausible) return;
+    px_.res.eliminated.push_back(c0.name);
+    causes().clear();
+    sel_.chosen.effects.clear();
+    sel_.z.clear();
+    px_.progress(fmt::format("{}: the fitted values are implausible; not a finding", c0.name));
   }
+};
 
-  // Extended model and verdict.
-  res.extended_params = chosen.effects.empty() ? baseline : chosen.apply(baseline, z_chosen);
-  res.extended_effects = chosen.names();
-  if (!chosen.effects.empty()) {
-    res.extended_params.source = fmt::format("qcar diagnose {} (extended: {})", m.origin,
+std::string describe(const std::vector<ChannelSummary>& s) {
+  std::vector<std::string> parts;
+  for (const auto& c : s)
+    parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g} (prewhitened)",
+                                to_string(c.channel), c.ratio, c.whiteness.structured_fraction, c.whiteness.p_value));
+  return fmt::format("{}", fmt::join(parts, "; "));
+}
+
+}  // namespace
+
+Selection select_effects(Plan& px, const std::vector<CandidateReport>& round1) {
+  px.res.causes.clear();
+  px.res.eliminated.clear();
+  return Selector(px, round1).run();
+}
+
+Result judge_result(Plan& px, const Selection& sel) {
+  Result& res = px.res;
+  const config::Params& baseline = px.baseline;
+  const std::size_t n = px.seg.rows;
+  res.extended_params = sel.chosen.effects.empty() ? baseline : sel.chosen.apply(baseline, sel.z);
+  res.extended_effects = sel.chosen.names();
+  if (!sel.chosen.effects.empty()) {
+    res.extended_params.source = fmt::format("qcar diagnose {} (extended: {})", px.m->origin,
                                              fmt::join(res.extended_effects, ", "));
-    res.extended_trace = replay(res.extended_params, cx.input, std::nullopt, true);
-    ++cx.sims;
+    res.extended_trace = replay(res.extended_params, px.input, std::nullopt, true);
+    ++px.sims;
   } else {
-    res.extended_trace = base_tr;
+    res.extended_trace = px.base_trace;
   }
-  res.extended = summarise(cx, res.extended_trace);
-  res.baseline_heldout_cost = S0;
-  res.extended_heldout_cost = total(weighted_ssr(res.extended_trace, cx.data, cx.seg.heldout_begin, n));
-  auto describe = [&](const std::vector<ChannelSummary>& s) {
-    std::vector<std::string> parts;
-    for (const auto& c : s)
-      parts.push_back(fmt::format("{} {:.3g} x floor, structured fraction {:.2f}, Ljung-Box p {:.2g} (prewhitened)",
-                                  to_string(c.channel), c.ratio, c.whiteness.structured_fraction, c.whiteness.p_value));
-    return fmt::format("{}", fmt::join(parts, "; "));
-  };
+  res.extended = summarise(px, res.extended_trace);
+  res.baseline_heldout_cost = px.S0;
+  res.extended_heldout_cost = total(weighted_ssr(res.extended_trace, px.data, px.seg.heldout_begin, n));
   if (res.causes.empty()) {
-    if (numerically_exact) {
+    if (px.numerically_exact) {
       res.verdict = Verdict::NothingMissing;
       res.summary = "nothing is missing: these data carry no measurement noise: residuals are at numerical "
                     "precision (" + describe(res.baseline) + ")";
-    } else if (at_floor(res.baseline, opt, res.noise_free)) {
+    } else if (at_floor(res.baseline, px.opt, res.noise_free)) {
       res.verdict = Verdict::NothingMissing;
       res.summary = "nothing is missing: the baseline residual is white and at the noise floor (" +
                     describe(res.baseline) + "), and no candidate effect improves the held-out fit significantly";
@@ -928,24 +1056,31 @@ Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const co
       res.remaining = describe(res.baseline);
     }
   } else {
-    const bool ok = at_floor(res.extended, opt, res.noise_free);
+    const bool ok = at_floor(res.extended, px.opt, res.noise_free);
     res.verdict = ok ? Verdict::Explained : Verdict::Unexplained;
     res.summary = fmt::format("{}: {} (held-out normalised RMS gain {:.1f} %); extended model: {}",
-                              ok ? "explained" : "unexplained",
-                              fmt::join(res.extended_effects, " + "),
-                              100 * (1 - std::sqrt(res.extended_heldout_cost / S0)), describe(res.extended));
+                              ok ? "explained" : "unexplained", fmt::join(res.extended_effects, " + "),
+                              100 * (1 - std::sqrt(res.extended_heldout_cost / px.S0)), describe(res.extended));
     if (!ok)
       res.remaining = "the extended model still leaves a structured residual or one above the noise floor: " +
                       describe(res.extended);
   }
-  res.t = cx.input.t;
-  for (const auto* v : cx.data.measured) res.measured.push_back(*v);
-  res.baseline_trace = std::move(base_tr);
-  res.simulations = cx.sims;
-  res.seconds = seconds_since(t_start);
-  progress(fmt::format("verdict {} after {} simulations", to_string(res.verdict), res.simulations));
-  (void)n_train;
+  res.t = px.input.t;
+  res.measured.clear();
+  for (const auto* v : px.data.measured) res.measured.push_back(*v);
+  res.baseline_trace = px.base_trace;
+  res.simulations = px.sims;
+  res.seconds = seconds_since(px.t_start);
+  px.progress(fmt::format("verdict {} after {} simulations", to_string(res.verdict), res.simulations));
   return res;
+}
+
+Result run_diagnosis(const recorder::MeasuredData& m, plant::Mode mode, const config::Params& baseline,
+                     const Options& opt) {
+  auto plan = plan_diagnosis(m, mode, baseline, opt);
+  const auto round1 = fit_candidates(*plan);
+  const Selection sel = select_effects(*plan, round1);
+  return judge_result(*plan, sel);
 }
 
 }  // namespace qcar::diagnose

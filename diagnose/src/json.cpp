@@ -65,6 +65,50 @@ json channel_map(const std::vector<ChannelSummary>& s, double ChannelSummary::*f
   return j;
 }
 
+json residual_test_json(const ResidualTest& t) {
+  json lags = json::array(), vals = json::array();
+  for (std::size_t k = 0; k < t.values.size(); ++k) {
+    lags.push_back(t.min_lag + static_cast<int>(k));
+    vals.push_back(num(t.values[k]));
+  }
+  json j = {{"lags", lags}, {"values", vals}, {"bound99", num(t.bound99)}, {"peak", num(t.peak)},
+            {"peak_lag", t.peak_lag}, {"outside_band", t.outside}};
+  if (!t.input.empty()) j["input"] = t.input;
+  return j;
+}
+
+// Both residual tests of every channel: the whiteness of the prewhitened
+// residual and its independence of each input.
+json residual_tests_json(const std::vector<ChannelSummary>& s) {
+  json j = json::object();
+  for (const auto& c : s) {
+    json w = residual_test_json(c.autocorrelation);
+    w["ljung_box_p"] = num(c.whiteness.p_value);
+    w["structured_fraction"] = num(c.whiteness.structured_fraction);
+    json ind = json::array();
+    for (const auto& t : c.independence) ind.push_back(residual_test_json(t));
+    j[to_string(c.channel)] = {{"whiteness", w}, {"independence", ind}};
+  }
+  return j;
+}
+
+json noise_json(const std::vector<NoiseReport>& noise) {
+  json j = json::array();
+  for (const auto& n : noise)
+    j.push_back({{"channel", n.channel},
+                 {"coloured", n.sensor.coloured},
+                 {"white_std", num(n.sensor.white)},
+                 {"ar_std", num(n.sensor.ar)},
+                 {"ar_pole", num(n.sensor.rho)},
+                 {"ar_poles", n.sensor.order},
+                 {"evidence", num(n.sensor.evidence)},
+                 {"band_lo_hz", num(n.sensor.band_lo_hz)},
+                 {"passed_on_std", num(n.passed_on)},
+                 {"floor", num(n.floor)},
+                 {"prewhitening_order", n.ar_order}});
+  return j;
+}
+
 }  // namespace
 
 std::string to_json(const Result& r) {
@@ -104,7 +148,21 @@ std::string to_json(const Result& r) {
                        {"power_ratio", num(g.power_ratio)},
                        {"share_of_excess", num(g.share_of_excess)}});
   b["regions"] = regions;
+  b["residual_tests"] = residual_tests_json(r.baseline);
   j["baseline"] = b;
+  json ex;
+  ex["rms"] = channel_map(r.extended, &ChannelSummary::rms_heldout);
+  ex["rms_over_noise"] = channel_map(r.extended, &ChannelSummary::ratio);
+  json ewp = json::object(), esf = json::object();
+  for (const auto& c : r.extended) {
+    ewp[to_string(c.channel)] = num(c.whiteness.p_value);
+    esf[to_string(c.channel)] = num(c.whiteness.structured_fraction);
+  }
+  ex["whiteness_p"] = ewp;
+  ex["structured_fraction"] = esf;
+  ex["residual_tests"] = residual_tests_json(r.extended);
+  j["extended"] = ex;
+  j["noise_model"] = noise_json(r.noise);
 
   json causes = json::array();
   for (const auto& c : r.causes) causes.push_back(candidate_json(c, r.channels));

@@ -25,6 +25,95 @@ std::string html_escape(const std::string& s) {
   return o;
 }
 
+std::vector<double> test_lags(const ResidualTest& t) {
+  std::vector<double> x;
+  for (std::size_t k = 0; k < t.values.size(); ++k) x.push_back(t.min_lag + static_cast<double>(k));
+  return x;
+}
+
+// One residual test of a channel, baseline and extended, with its 99 % band.
+std::string residual_test_plot(const std::string& id, const std::string& title, const ResidualTest& b,
+                               const ResidualTest* e) {
+  namespace rp = qcar::report;
+  rp::Plot p(id, title);
+  p.x({"lag", "samples"}).y({"correlation", ""}).size(480, 260);
+  rp::Series sb;
+  sb.name = "baseline";
+  sb.x = test_lags(b);
+  sb.y = b.values;
+  sb.kind = rp::Kind::Points;
+  sb.color = "#d62728";
+  sb.width = 2.5;
+  p.add(sb);
+  if (e != nullptr) {
+    rp::Series se = sb;
+    se.name = "extended";
+    se.x = test_lags(*e);
+    se.y = e->values;
+    se.color = "#1f77b4";
+    p.add(se);
+  }
+  p.hline(rp::HLine(b.bound99, "99 %", "#555555"));
+  p.hline(rp::HLine(-b.bound99, "", "#555555"));
+  return p.svg();
+}
+
+// The two residual tests (whiteness, independence of the inputs) of every
+// channel, and the noise model they are judged against.
+std::string residual_tests_section(const Result& r) {
+  const bool has_ext = !r.extended_effects.empty();
+  std::ostringstream h;
+  h << "<h2 id=\"residual-tests\">Residual tests</h2>\n<p>Both on the held-out residual prewhitened by the noise "
+       "model (so that, if the model is right, it is white and independent of the inputs, and the 99 % band "
+       "+-2.576/sqrt(n) holds whatever the input's colour): the <b>whiteness</b> test (its autocorrelation) and the "
+       "<b>independence</b> test (its cross-correlation with each input's increments; a peak at lag k &gt; 0 means "
+       "an effect of that input k samples back is missing from the model, at k &lt; 0 the residual leads the "
+       "input: feedback).</p>\n<table><tr><th>channel</th><th>test</th><th>lags outside the band, baseline</th>"
+       "<th>extended</th><th>peak baseline (lag)</th><th>peak extended (lag)</th></tr>\n";
+  for (std::size_t c = 0; c < r.baseline.size(); ++c) {
+    const auto& b = r.baseline[c];
+    const ChannelSummary* e = has_ext && c < r.extended.size() ? &r.extended[c] : nullptr;
+    auto row = [&](const std::string& name, const ResidualTest& tb, const ResidualTest* te) {
+      h << fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{} of {}</td><td>{}</td>"
+                       "<td>{:.3f} ({})</td><td>{}</td></tr>\n",
+                       to_string(b.channel), html_escape(name), tb.outside, tb.values.size(),
+                       te ? std::to_string(te->outside) : "-", tb.peak, tb.peak_lag,
+                       te ? fmt::format("{:.3f} ({})", te->peak, te->peak_lag) : "-");
+    };
+    row("whiteness", b.autocorrelation, e ? &e->autocorrelation : nullptr);
+    for (std::size_t k = 0; k < b.independence.size(); ++k)
+      row("independence of " + b.independence[k].input, b.independence[k],
+          e && k < e->independence.size() ? &e->independence[k] : nullptr);
+  }
+  h << "</table>\n";
+  for (std::size_t c = 0; c < r.baseline.size(); ++c) {
+    const auto& b = r.baseline[c];
+    const ChannelSummary* e = has_ext && c < r.extended.size() ? &r.extended[c] : nullptr;
+    const std::string name = to_string(b.channel);
+    h << "<div class=\"plot\">"
+      << residual_test_plot("diag-" + name + "-whiteness", name + ": autocorrelation of the residual (whiteness)",
+                            b.autocorrelation, e ? &e->autocorrelation : nullptr)
+      << "</div>\n";
+    for (std::size_t k = 0; k < b.independence.size(); ++k) {
+      const auto& t = b.independence[k];
+      h << "<div class=\"plot\">"
+        << residual_test_plot("diag-" + name + "-xcorr-" + t.input,
+                              name + ": cross-correlation with " + t.input + " (independence)", t,
+                              e && k < e->independence.size() ? &e->independence[k] : nullptr)
+        << "</div>\n";
+    }
+  }
+  h << "<h3>Noise model</h3>\n<table><tr><th>sensor</th><th>colour</th><th>white std</th><th>AR std</th>"
+       "<th>pole</th><th>poles</th><th>passed on from the road</th><th>floor</th><th>prewhitening order</th></tr>\n";
+  for (const auto& n : r.noise)
+    h << fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{:.3g}</td><td>{:.3g}</td><td>{:.3f}</td>"
+                     "<td>{}</td><td>{:.3g}</td><td>{:.3g}</td><td>{}</td></tr>\n",
+                     html_escape(n.channel), n.sensor.coloured ? "coloured" : "white", n.sensor.white, n.sensor.ar,
+                     n.sensor.rho, n.sensor.coloured ? n.sensor.order : 0, n.passed_on, n.floor, n.ar_order);
+  h << "</table>\n";
+  return h.str();
+}
+
 }  // namespace
 
 std::string render_report(const Result& r) {
@@ -172,7 +261,9 @@ std::string render_report(const Result& r) {
     for (double v : b.window_ratio) h << fmt::format("<td>{:.3g}</td>", v);
     h << "</tr>\n";
   }
-  h << "</table>\n<h2>Plots</h2>\n";
+  h << "</table>\n";
+  h << residual_tests_section(r);
+  h << "<h2>Plots</h2>\n";
   for (const auto& p : plots) h << "<div class=\"plot\">" << p << "</div>\n";
   h << "<script>document.addEventListener('DOMContentLoaded',function(){var n=0;"
        "document.querySelectorAll('div.plot svg').forEach(function(s){var b=s.getBoundingClientRect();"

@@ -294,3 +294,247 @@ Concentration concentration(const std::string& region, const std::vector<double>
 }
 
 }  // namespace qcar::diagnose
+
+namespace qcar::diagnose {
+
+double SensorNoise::std() const { return std::hypot(white, ar); }
+
+namespace {
+
+// Stationary variance of `order` cascaded AR(1) poles at rho, unit innovation.
+double cascade_variance(double rho, int order) {
+  const double r2 = rho * rho;
+  return order == 2 ? (1 + r2) / std::pow(1 - r2, 3) : 1 / (1 - r2);
+}
+
+// The AR part's spectral shape, normalised to unit variance.
+double ar_shape(double rho, int order, double w) {
+  const double g = 1 / (1 - 2 * rho * std::cos(w) + rho * rho);
+  return (order == 2 ? g * g : g) / cascade_variance(rho, order);
+}
+
+}  // namespace
+
+double SensorNoise::density(double w) const { return white * white + ar * ar * ar_shape(rho, order, w); }
+
+namespace {
+
+// The noise's band starts above the rig's dynamics: the wheel hop and the
+// road content that the model's errors follow lie below it.
+constexpr double kNoiseBandHz = 15.0;
+// Whittle's criterion of a fit with one value more must be lower by this much.
+constexpr double kExtraValue = 2.0;
+
+// Welch segments of a quarter second (at least 128 samples): 4 Hz bins.
+int welch_length(double rate_hz) {
+  int L = 128;
+  while (L < rate_hz / 4) L *= 2;
+  return L;
+}
+
+// Median Welch periodogram of the second difference of y: Hann windows of
+// L, half overlapping, bins k = 0..L/2; scaled so that white noise of
+// variance s^2 has expectation s^2 |2 sin(w/2)|^4. The median over segments
+// (divided by ln 2, the median of a chi2_2 / 2) ignores the few segments a
+// bump or a stick-slip transient dominates.
+std::vector<double> median_welch_d2(const std::vector<double>& y, int L) {
+  const int nb = L / 2 + 1;
+  const auto uL = static_cast<std::size_t>(L);
+  std::vector<double> d;
+  d.reserve(y.size());
+  for (std::size_t i = 2; i < y.size(); ++i) d.push_back(y[i] - 2 * y[i - 1] + y[i - 2]);
+  std::vector<double> w(uL), cs(uL), sn(uL);
+  double ws = 0;
+  for (std::size_t i = 0; i < uL; ++i) {
+    w[i] = 0.5 - 0.5 * std::cos(2 * M_PI * static_cast<double>(i) / L);
+    ws += w[i] * w[i];
+    cs[i] = std::cos(2 * M_PI * static_cast<double>(i) / L);
+    sn[i] = std::sin(2 * M_PI * static_cast<double>(i) / L);
+  }
+  std::vector<std::vector<double>> per(static_cast<std::size_t>(nb));
+  std::vector<double> x(uL);
+  for (std::size_t s = 0; s + uL <= d.size(); s += uL / 2) {
+    double m = 0;
+    for (std::size_t i = 0; i < uL; ++i) m += d[s + i];
+    m /= L;
+    for (std::size_t i = 0; i < uL; ++i) x[i] = (d[s + i] - m) * w[i];
+    for (std::size_t k = 0; k < static_cast<std::size_t>(nb); ++k) {
+      double re = 0, im = 0;
+      for (std::size_t i = 0; i < uL; ++i) {
+        const std::size_t j = (k * i) % uL;
+        re += x[i] * cs[j];
+        im -= x[i] * sn[j];
+      }
+      per[k].push_back((re * re + im * im) / ws);
+    }
+  }
+  std::vector<double> P(static_cast<std::size_t>(nb), 0.0);
+  for (std::size_t k = 0; k < P.size(); ++k) {
+    auto& v = per[k];
+    if (v.empty()) continue;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    P[k] = v[v.size() / 2] / std::log(2.0);
+  }
+  return P;
+}
+
+struct Band {
+  std::vector<double> w, d2, p;
+};
+
+// Whittle's criterion sum log S + P / S of the shape S = v h(rho, frac,
+// order) on the band, v at its best, mean(P / h).
+double whittle(const Band& b, double rho, double frac, int order, double* v_out) {
+  double acc = 0;
+  std::vector<double> h(b.p.size());
+  for (std::size_t k = 0; k < b.p.size(); ++k) {
+    h[k] = b.d2[k] * ((1 - frac) + (frac > 0 ? frac * ar_shape(rho, order, b.w[k]) : 0.0));
+    acc += b.p[k] / h[k];
+  }
+  const double v = acc / static_cast<double>(b.p.size());
+  double l = 0;
+  for (std::size_t k = 0; k < b.p.size(); ++k) l += std::log(v * h[k]) + b.p[k] / (v * h[k]);
+  *v_out = v;
+  return l;
+}
+
+}  // namespace
+
+SensorNoise sensor_noise(const std::vector<double>& y, double rate_hz, const std::vector<double>* known,
+                         double band_lo_hz, double fixed_rho, int fixed_order, double fixed_frac,
+                         double min_evidence) {
+  SensorNoise out;
+  if (!(rate_hz > 0)) return out;
+  const int L = welch_length(rate_hz);
+  if (y.size() < static_cast<std::size_t>(3 * L)) return out;
+  auto P = median_welch_d2(y, L);
+  if (known != nullptr && known->size() == y.size()) {
+    const auto Pk = median_welch_d2(*known, L);
+    for (std::size_t k = 0; k < P.size(); ++k) P[k] = std::max(P[k] - Pk[k], 0.1 * P[k]);
+  }
+  out.band_lo_hz = band_lo_hz > 0 ? band_lo_hz : std::max(kNoiseBandHz, rate_hz / 100);
+  const int k0 = std::max(1, static_cast<int>(std::ceil(out.band_lo_hz / rate_hz * L)));
+  Band b;
+  for (int k = k0; k <= L / 2; ++k) {
+    const double om = 2 * M_PI * k / L;
+    b.w.push_back(om);
+    b.d2.push_back(std::pow(2 * std::sin(om / 2), 4));
+    b.p.push_back(P[static_cast<std::size_t>(k)]);
+  }
+  if (b.p.size() < 8) return out;
+  double v0 = 0;
+  const double l0 = whittle(b, 0, 0, 1, &v0);
+  double best = l0, br = 0, bf = 0, bv = v0;
+  int bo = 1;
+  for (int order = 1; order <= 2; ++order) {
+    if (fixed_order > 0 && order != fixed_order) continue;
+    for (double rho = 0.05; rho < 0.9951; rho += 0.005) {
+      const double r = fixed_rho >= 0 ? fixed_rho : rho;
+      for (double f = 0.04; f <= 1.0001; f += 0.04) {
+        const double frac = fixed_frac >= 0 ? fixed_frac : f;
+        double v = 0;
+        // A white part beside the AR one is one value more: it must gain
+        // more than kExtraValue to be taken (the band alone leaves the mix
+        // of the two loosely determined, and with it the low-frequency level).
+        const double l = whittle(b, r, std::min(frac, 1.0), order, &v) + (frac < 0.999 ? kExtraValue : 0.0);
+        if (l < best) {
+          best = l;
+          br = r;
+          bf = std::min(frac, 1.0);
+          bv = v;
+          bo = order;
+        }
+        if (fixed_frac >= 0) break;
+      }
+      if (fixed_rho >= 0) break;
+    }
+  }
+  out.evidence = l0 - best;
+  out.coloured = fixed_rho >= 0 ? out.evidence >= 0 : out.evidence >= min_evidence;
+  if (out.coloured) {
+    out.white = std::sqrt(bv * (1 - bf));
+    out.ar = std::sqrt(bv * bf);
+    out.rho = br;
+    out.order = bo;
+  } else {
+    out.white = std::sqrt(v0);
+  }
+  return out;
+}
+
+std::vector<double> sample_noise(const SensorNoise& m, std::size_t n, std::mt19937_64& gen) {
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<double> e(n);
+  const double k = m.ar / std::sqrt(cascade_variance(m.rho, m.order));
+  double a1 = 0, a2 = 0;
+  // Start in the stationary state: run the poles in first.
+  const int warm = m.ar > 0 ? static_cast<int>(20 / std::max(1 - m.rho, 1e-3)) : 0;
+  for (int i = 0; i < warm; ++i) {
+    a1 = m.rho * a1 + unit(gen);
+    a2 = m.rho * a2 + a1;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    a1 = m.rho * a1 + unit(gen);
+    a2 = m.rho * a2 + a1;
+    e[i] = k * (m.order == 2 ? a2 : a1) + m.white * unit(gen);
+  }
+  return e;
+}
+
+namespace {
+
+double sample_corr(const std::vector<double>& a, const std::vector<double>& b, int lag, double ma, double mb,
+                   double norm) {
+  // sum over i of (a_i - ma)(b_{i - lag} - mb) / norm
+  const long n = static_cast<long>(std::min(a.size(), b.size()));
+  double s = 0;
+  for (long i = std::max(0, lag); i < n && i - lag < n; ++i)
+    s += (a[static_cast<std::size_t>(i)] - ma) * (b[static_cast<std::size_t>(i - lag)] - mb);
+  return s / norm;
+}
+
+void finish(ResidualTest& t) {
+  for (std::size_t i = 0; i < t.values.size(); ++i) {
+    const double v = std::abs(t.values[i]);
+    if (v > t.bound99) ++t.outside;
+    if (v > std::abs(t.peak)) {
+      t.peak = t.values[i];
+      t.peak_lag = t.min_lag + static_cast<int>(i);
+    }
+  }
+}
+
+}  // namespace
+
+ResidualTest whiteness_test(const std::vector<double>& e, int lags) {
+  ResidualTest t;
+  t.min_lag = 1;
+  const std::size_t n = e.size();
+  t.bound99 = n > 0 ? 2.576 / std::sqrt(static_cast<double>(n)) : 0.0;
+  t.values = autocorrelation(e, lags);
+  finish(t);
+  return t;
+}
+
+ResidualTest independence_test(const std::vector<double>& e, const std::vector<double>& u, int lags,
+                               const std::string& input) {
+  ResidualTest t;
+  t.input = input;
+  t.min_lag = -lags;
+  const std::size_t n = std::min(e.size(), u.size());
+  t.bound99 = n > 0 ? 2.576 / std::sqrt(static_cast<double>(n)) : 0.0;
+  if (n < 2) return t;
+  const double me = std::accumulate(e.begin(), e.begin() + static_cast<long>(n), 0.0) / static_cast<double>(n);
+  const double mu = std::accumulate(u.begin(), u.begin() + static_cast<long>(n), 0.0) / static_cast<double>(n);
+  double se = 0, su = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    se += (e[i] - me) * (e[i] - me);
+    su += (u[i] - mu) * (u[i] - mu);
+  }
+  const double norm = std::sqrt(se * su);
+  for (int k = -lags; k <= lags; ++k) t.values.push_back(norm > 0 ? sample_corr(e, u, k, me, mu, norm) : 0.0);
+  finish(t);
+  return t;
+}
+
+}  // namespace qcar::diagnose

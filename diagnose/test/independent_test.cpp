@@ -45,6 +45,12 @@ struct Truth {
 struct Noise {
   double sigma = 2e-5;  // [m] on xr, xb, xw
   double ar1 = 0;       // coloured: e_k = ar1 e_{k-1} + w_k (stationary std sigma)
+  // Coloured otherwise: white noise through `filter_order` cascaded
+  // continuous first-order low-passes of time constant filter_tau [s]
+  // (a filtered transducer), run at the rig's integration step and then
+  // sampled, scaled to std sigma. 0 = off.
+  double filter_tau = 0;
+  int filter_order = 1;
   double drift = 0;     // [m] linear drift of xb and xw over the record
   bool quantise = true; // to 1 um, as a transducer's resolution (off: noise-free data)
 };
@@ -176,7 +182,30 @@ recorder::MeasuredData simulate(const Record& rec) {
   std::mt19937_64 g(rec.seed * 7919 + 3);
   std::normal_distribution<double> unit(0, 1);
   const double rho = rec.noise.ar1;
+  auto filtered_series = [&](bool drift) {
+    // Exact discretisation of each low-pass over the fine step h.
+    const double a = std::exp(-h / rec.noise.filter_tau);
+    std::vector<double> x(static_cast<std::size_t>(rec.noise.filter_order), 0.0), e(n);
+    for (int warm = 0; warm < 20 * static_cast<int>(rec.noise.filter_tau / h) + 100; ++warm) {
+      double in = unit(g);
+      for (double& xi : x) in = xi = a * xi + (1 - a) * in;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int s = 0; s < sub; ++s) {
+        double in = unit(g);
+        for (double& xi : x) in = xi = a * xi + (1 - a) * in;
+      }
+      e[i] = x.back();
+    }
+    double acc = 0;
+    for (double v : e) acc += v * v;
+    const double k = rec.noise.sigma / std::sqrt(acc / static_cast<double>(n));
+    for (std::size_t i = 0; i < n; ++i)
+      e[i] = k * e[i] + (drift ? rec.noise.drift * static_cast<double>(i) / static_cast<double>(n - 1) : 0.0);
+    return e;
+  };
   auto noise_series = [&](bool drift) {
+    if (rec.noise.filter_tau > 0) return filtered_series(drift);
     std::vector<double> e(n);
     double prev = rec.noise.sigma * unit(g);
     for (std::size_t i = 0; i < n; ++i) {
@@ -219,6 +248,7 @@ struct ActiveRecord {
   double overlap = 0;     // [m] x0 of the lapped spool (0: critically lapped)
   double ua_rms = 0.3;    // [V] multisine command
   double sigma = 2e-5;    // [m] displacement noise; pressures 2e4 Pa, force 5 N
+  double ar1 = 0;         // displacement noise AR(1): e_k = ar1 e_{k-1} + w_k (stationary std sigma)
   double road_rms = 1e-3;
 };
 
@@ -305,6 +335,7 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
   m.origin = "independent RK4 active rig";
   m.columns = {"t", "xr", "xb", "xw", "ua", "fhyd", "p1", "p2"};
   double t = 0;
+  std::array<double, 3> disp_noise{};  // xr, xb, xw
   for (std::size_t i = 0; i < n; ++i) {
     const double ua = q(ua_at(t), 1e-4);  // what the DAC holds over [t_i, t_i+1]
     double xr, vr, fhyd;
@@ -312,9 +343,11 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
     S dy;
     deriv(t, ua, y, dy, &fhyd, nullptr);
     m.data["t"].push_back(t);
-    m.data["xr"].push_back(q(xr + rec.sigma * unit(ng), 1e-6));
-    m.data["xb"].push_back(q(y[3] + rec.sigma * unit(ng), 1e-6));
-    m.data["xw"].push_back(q(y[5] + rec.sigma * unit(ng), 1e-6));
+    for (double& d : disp_noise)
+      d = i == 0 ? rec.sigma * unit(ng) : rec.ar1 * d + rec.sigma * std::sqrt(1 - rec.ar1 * rec.ar1) * unit(ng);
+    m.data["xr"].push_back(q(xr + disp_noise[0], 1e-6));
+    m.data["xb"].push_back(q(y[3] + disp_noise[1], 1e-6));
+    m.data["xw"].push_back(q(y[5] + disp_noise[2], 1e-6));
     m.data["ua"].push_back(ua);
     m.data["fhyd"].push_back(fhyd + 5.0 * unit(ng));
     m.data["p1"].push_back(y[1] + 2e4 * unit(ng));
@@ -386,6 +419,50 @@ TEST(IndependentRig, CleanWhiteNoiseIsNothingMissing) {
     EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
     EXPECT_TRUE(res.causes.empty()) << names(res);
     for (const auto& c : res.baseline) EXPECT_GT(c.whiteness.p_value, 1e-3) << to_string(c.channel);
+  }
+}
+
+// Clean records whose sensor noise is correlated in time, as a filtered
+// transducer's is: AR(1) at 0.5-0.85, and white noise through one or two
+// continuous low-passes (a form the noise model, white + AR(1), does not
+// have), 250 Hz to 2 kHz, 1e-5 to 5e-5 m. Nothing is missing: the floor and
+// the whiteness are judged against the noise's own colour, not white noise.
+TEST(IndependentRig, CleanColouredNoiseIsNothingMissing) {
+  struct C {
+    double rate, sigma, ar1, tau;
+    int order;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{1000, 2e-5, 0.7, 0, 1, 41}, C{250, 5e-5, 0.5, 0, 1, 42}, C{2000, 1e-5, 0.85, 0, 1, 43},
+                    C{1000, 3e-5, 0, 1.5e-3, 2, 44}, C{500, 2e-5, 0, 2e-3, 1, 45}}) {
+    SCOPED_TRACE(fmt::format("{} Hz, sigma {}, AR(1) {}, low-pass {} s x{}, seed {}", c.rate, c.sigma, c.ar1, c.tau,
+                             c.order, c.seed));
+    Record r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.duration = 3.0;
+    r.noise.sigma = c.sigma;
+    r.noise.ar1 = c.ar1;
+    r.noise.filter_tau = c.tau;
+    r.noise.filter_order = c.order;
+    const auto res = diagnose(r);
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
+    // Judged against the noise's own colour, the held-out residual is white;
+    // a low-pass's sampled form is not quite the model's (white + AR), so
+    // there only the verdict's structured fraction is asked.
+    for (const auto& ch : res.baseline) {
+      if (c.tau == 0) EXPECT_GT(ch.whiteness.p_value, 1e-3) << to_string(ch.channel);
+      EXPECT_LT(ch.whiteness.structured_fraction, 0.1) << to_string(ch.channel);
+    }
+    // The noise model saw the colour: the displacement channels' noise is
+    // coloured, and its level is the noise's own (the white-noise difference
+    // estimate would be 0.3-0.7 of it).
+    for (const auto& nm : res.noise) {
+      if (nm.channel != "xb" && nm.channel != "xw") continue;
+      EXPECT_TRUE(nm.sensor.coloured) << nm.channel;
+      EXPECT_NEAR(nm.sensor.std(), c.sigma, 0.3 * c.sigma) << nm.channel;
+    }
   }
 }
 
@@ -541,6 +618,28 @@ TEST(IndependentActiveRig, NothingHiddenIsNothingMissing) {
     const auto res = diagnose_active(r);
     EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
     EXPECT_TRUE(res.causes.empty()) << names(res);
+  }
+}
+
+// Clean active records (open loop, the command held) whose displacement
+// transducers' noise is AR(1), 500 Hz to 2 kHz: nothing_missing.
+TEST(IndependentActiveRig, ColouredNoiseIsNothingMissing) {
+  struct C {
+    double rate, sigma, ar1;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{1000, 2e-5, 0.7, 51}, C{500, 5e-5, 0.5, 52}, C{2000, 1e-5, 0.8, 53}}) {
+    SCOPED_TRACE(fmt::format("{} Hz, sigma {}, AR(1) {}, seed {}", c.rate, c.sigma, c.ar1, c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.ar1 = c.ar1;
+    const auto res = diagnose_active(r);
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
+    for (const auto& nm : res.noise)
+      if (nm.channel == "xb" || nm.channel == "xw") EXPECT_TRUE(nm.sensor.coloured) << nm.channel;
   }
 }
 

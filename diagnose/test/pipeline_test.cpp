@@ -18,6 +18,7 @@
 #include "qcar/diagnose/diagnose.h"
 #include "qcar/diagnose/generate.h"
 #include "qcar/diagnose/json.h"
+#include "qcar/diagnose/pipeline.h"
 #include "qcar/diagnose/report.h"
 #include "qcar/sim/cli.h"
 #include "qcar/sim/open_loop.h"
@@ -187,6 +188,61 @@ TEST(Contract, JsonHasEveryKeyOfTheIssue) {
   for (const char* k : {"rms_before", "rms_after", "improvement_pct", "segment"}) EXPECT_TRUE(j["gain"].contains(k)) << k;
   EXPECT_GT(j["gain"]["improvement_pct"]["xb"].get<double>(), 0.0);
   EXPECT_NEAR(j["gain"]["segment"]["start_s"].get<double>(), r.segment.heldout_begin_s, 1e-12);
+}
+
+// Both residual tests, for the baseline and the extended model, in the
+// JSON: lags, values, the 99 % band; the noise model per sensor.
+TEST(Contract, JsonHasBothResidualTestsAndTheNoiseModel) {
+  const auto& r = quick_result();
+  const auto j = nlohmann::json::parse(to_json(r));
+  for (const char* part : {"baseline", "extended"}) {
+    ASSERT_TRUE(j[part].contains("residual_tests")) << part;
+    for (const char* ch : {"xb", "xw"}) {
+      const auto& t = j[part]["residual_tests"][ch];
+      ASSERT_TRUE(t.contains("whiteness")) << part << " " << ch;
+      EXPECT_EQ(t["whiteness"]["lags"].size(), t["whiteness"]["values"].size());
+      EXPECT_EQ(t["whiteness"]["lags"][0].get<int>(), 1);
+      EXPECT_GT(t["whiteness"]["bound99"].get<double>(), 0.0);
+      ASSERT_EQ(t["independence"].size(), 1u);  // passive: the road
+      EXPECT_EQ(t["independence"][0]["input"], "xr");
+      EXPECT_EQ(t["independence"][0]["lags"][0].get<int>(), -25);
+      EXPECT_EQ(t["independence"][0]["values"].size(), 51u);
+    }
+  }
+  // Friction the baseline lacks leaves structure the extended model does not.
+  EXPECT_GT(j["baseline"]["residual_tests"]["xb"]["whiteness"]["outside_band"].get<int>(),
+            j["extended"]["residual_tests"]["xb"]["whiteness"]["outside_band"].get<int>());
+  ASSERT_TRUE(j["noise_model"].is_array());
+  ASSERT_EQ(j["noise_model"].size(), 3u);  // the road sensor, xb, xw
+  EXPECT_EQ(j["noise_model"][0]["channel"], "xr");
+  for (const auto& n : j["noise_model"]) EXPECT_GT(n["floor"].get<double>(), 0.0);
+  const std::string html = render_report(r);
+  EXPECT_NE(html.find("id=\"residual-tests\""), std::string::npos);
+  EXPECT_NE(html.find("diag-xb-xcorr-xr"), std::string::npos);
+}
+
+// The steps run_diagnosis is made of, called one by one, give its result.
+TEST(Steps, PlanFitSelectJudgeGiveTheDiagnosis) {
+  Options o;
+  o.only = {"body_friction", "body_mass"};
+  const auto m = friction_record(5.0);
+  auto plan = plan_diagnosis(m, plant::Mode::Passive, config::reference_params(), o);
+  ASSERT_EQ(plan->catalogue.size(), 3u);  // both friction forms and the mass
+  EXPECT_EQ(plan->data.input, &plan->input);
+  EXPECT_EQ(plan->data.noise.size(), plan->res.channels.size());
+  EXPECT_GT(plan->S0, 0.0);
+  const auto round1 = fit_candidates(*plan);
+  ASSERT_EQ(round1.size(), 3u);
+  const Selection sel = select_effects(*plan, round1);
+  ASSERT_FALSE(sel.chosen.effects.empty());
+  EXPECT_EQ(sel.chosen.effects.front()->name, "body_friction");
+  EXPECT_LT(sel.S, plan->S0);
+  const Result r = judge_result(*plan, sel);
+  const Result& whole = quick_result();
+  EXPECT_EQ(r.verdict, whole.verdict);
+  ASSERT_EQ(r.causes.size(), whole.causes.size());
+  for (std::size_t i = 0; i < r.causes.size(); ++i) EXPECT_EQ(r.causes[i].name, whole.causes[i].name);
+  EXPECT_NEAR(r.extended_heldout_cost, whole.extended_heldout_cost, 1e-9 * whole.extended_heldout_cost);
 }
 
 TEST(Contract, ExtendedParamsReloadWithTheEffect) {

@@ -131,3 +131,62 @@ TEST(ArModel, WhiteNoiseGetsOrderZero) {
 
 }  // namespace
 }  // namespace qcar::diagnose
+
+namespace qcar::diagnose {
+namespace {
+
+// A filtered transducer's noise under a body-like signal: the band estimate
+// finds its colour, its pole and its level; white noise stays white.
+TEST(SensorNoise, RecoversAnAr1NoiseUnderASmoothSignal) {
+  for (const double rho : {0.5, 0.8}) {
+    std::mt19937_64 g(11);
+    std::normal_distribution<double> u(0, 1);
+    const double sigma = 2e-5, h = 1e-3;
+    auto y = smooth_plus_noise(6000, h, 0, 0, 1);
+    double a = sigma * u(g);
+    for (auto& v : y) {
+      a = rho * a + sigma * std::sqrt(1 - rho * rho) * u(g);
+      v = 1e-6 * std::round((v + a) / 1e-6);
+    }
+    const SensorNoise m = sensor_noise(y, 1 / h);
+    EXPECT_TRUE(m.coloured) << rho;
+    EXPECT_NEAR(m.rho, rho, 0.1) << rho;
+    EXPECT_NEAR(m.std(), sigma, 0.2 * sigma) << rho;
+    // The white-noise difference estimate misses most of it.
+    EXPECT_LT(difference_noise_std(y), 0.8 * sigma) << rho;
+  }
+  const auto w = smooth_plus_noise(6000, 1e-3, 2e-5, 1e-6, 2);
+  const SensorNoise m = sensor_noise(w, 1000);
+  EXPECT_FALSE(m.coloured);
+  EXPECT_NEAR(m.std(), 2e-5, 0.1 * 2e-5);
+}
+
+// The residual tests: white noise stays inside the 99 % band at nearly
+// every lag; a residual that contains the input 7 samples back peaks at
+// lag +7 of the independence test.
+TEST(ResidualTests, WhitenessBandAndTheLagOfAMissingInput) {
+  std::mt19937_64 g(12);
+  std::normal_distribution<double> u(0, 1);
+  const std::size_t n = 5000;
+  std::vector<double> e(n), in(n), r(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    e[i] = u(g);
+    in[i] = u(g);
+  }
+  for (std::size_t i = 0; i < n; ++i) r[i] = e[i] + (i >= 7 ? 0.3 * in[i - 7] : 0.0);
+  const auto w = whiteness_test(e, 25);
+  EXPECT_EQ(w.values.size(), 25u);
+  EXPECT_NEAR(w.bound99, 2.576 / std::sqrt(5000.0), 1e-12);
+  EXPECT_LE(w.outside, 2);
+  const auto clean = independence_test(e, in, 25, "u");
+  EXPECT_EQ(clean.values.size(), 51u);
+  EXPECT_EQ(clean.min_lag, -25);
+  EXPECT_LE(clean.outside, 2);
+  const auto t = independence_test(r, in, 25, "u");
+  EXPECT_EQ(t.peak_lag, 7);
+  EXPECT_GT(std::abs(t.peak), 5 * t.bound99);
+  EXPECT_EQ(t.input, "u");
+}
+
+}  // namespace
+}  // namespace qcar::diagnose

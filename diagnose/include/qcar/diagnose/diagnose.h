@@ -66,6 +66,7 @@ struct Options {
   /// and input noise passed on by the model are correlated too.
   double max_structured = 0.45;
   int lags = 20;              ///< Ljung-Box lags
+  int test_lags = 25;         ///< lags of the two residual tests (autocorrelation, input cross-correlation)
   FitOptions fit;
   /// Restrict the catalogue (empty = every applicable candidate).
   std::vector<std::string> only;
@@ -80,7 +81,12 @@ struct ChannelSummary {
   double rms_train = 0;
   double ratio = 0;  ///< rms_heldout / noise_floor
   WhitenessTest whiteness;   ///< on the held-out residual
-  CrossCorrelation input_xcorr;  ///< held-out residual vs input increments
+  CrossCorrelation input_xcorr;  ///< largest of `independence` at lags >= 0
+  /// The residual tests (stats.h) on the prewhitened held-out residual:
+  /// its autocorrelation, and its cross-correlation with each input's
+  /// increments (xr; ua in active mode), with 99 % bands.
+  ResidualTest autocorrelation;
+  std::vector<ResidualTest> independence;
   std::vector<double> window_ratio;  ///< RMS / floor in 10 equal time windows of the record
 };
 
@@ -119,6 +125,15 @@ struct CandidateReport {
   std::vector<double> std_errors;  ///< of every value of the fitted extension (FitResult)
 };
 
+/// The noise model of one channel (or of the road sensor, `input`).
+struct NoiseReport {
+  std::string channel;
+  SensorNoise sensor;      ///< the sensor's own noise (white + AR(1))
+  double passed_on = 0;    ///< standard deviation of the road sensor's noise passed on by the model
+  double floor = 0;        ///< sqrt(sensor^2 + passed_on^2)
+  int ar_order = 0;        ///< order of the prewhitening AR model
+};
+
 struct Segment {
   std::size_t train_rows = 0, heldout_begin = 0, rows = 0;
   double train_end_s = 0, heldout_begin_s = 0, heldout_end_s = 0;
@@ -139,6 +154,8 @@ struct Result {
   std::string input;
   std::vector<Channel> channels;
   std::vector<ChannelSummary> baseline, extended;
+  /// The noise model: the road sensor's first (when estimated), then one per channel.
+  std::vector<NoiseReport> noise;
   std::vector<Concentration> regions;  ///< of the baseline residual, whole record
   std::vector<CandidateReport> candidates;  ///< round 1, best first
   std::vector<CandidateReport> causes;      ///< selected, in order

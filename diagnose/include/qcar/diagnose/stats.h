@@ -6,6 +6,8 @@
 // is tested on synthetic signals (diagnose/test/stats_test.cpp).
 
 #include <cstddef>
+#include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,43 @@ ArModel fit_ar(const std::vector<double>& x, int max_order);
 /// [begin, end), using x before `begin` where there is some (x_{<0} = 0).
 std::vector<double> whiten(const ArModel& m, const std::vector<double>& x, std::size_t begin, std::size_t end);
 
+/// A sensor's measurement noise: a white part plus an AR part of one or two
+/// equal poles, e_k = rho e_{k-1} + w_k, or that filtered once more (a
+/// transducer whose output is filtered by one or two first-order stages is
+/// correlated in time). Estimated from the high-frequency band of a signal
+/// or a residual (sensor_noise), where a smooth signal and a model's error
+/// carry little power, and extrapolated to the low frequencies by its form.
+struct SensorNoise {
+  double white = 0;        ///< standard deviation of the white part
+  double ar = 0;           ///< stationary standard deviation of the AR(1) part
+  double rho = 0;          ///< its pole
+  int order = 1;           ///< poles at rho (1: AR(1); 2: AR(2) with a double pole)
+  bool coloured = false;   ///< the AR(1) part is significant (else white = the whole estimate)
+  double band_lo_hz = 0;   ///< the band [band_lo_hz, Nyquist] it was estimated on
+  /// Whittle log-likelihood gain of white + AR(1) over white alone on that band.
+  double evidence = 0;
+  double std() const;
+  /// Power spectral density at normalised angular frequency w (rad/sample),
+  /// in variance per unit of w/pi (white noise of variance s^2: s^2).
+  double density(double w) const;
+};
+/// The noise of y sampled at `rate_hz`, from the median (robust to
+/// transients: bumps, stick-slip) Welch periodogram of its second
+/// difference (which removes drift and a smooth signal's leakage) on the
+/// band above max(15 Hz, rate/100) (quarter-second segments), fitted by Whittle's likelihood. `known`
+/// is a noise sample already accounted for (the road sensor's noise passed
+/// on by the model): its periodogram is taken out first. `band_lo_hz` > 0
+/// sets the band's start; `fixed_rho` >= 0, `fixed_order` > 0 and
+/// `fixed_frac` >= 0 fix the pole, its order and the AR part's share of the
+/// variance (the level is still fitted). Coloured when the AR
+/// form (pure, or beside a white part, which must gain 2 more) gains at
+/// least `min_evidence` in Whittle's log-likelihood over white noise.
+SensorNoise sensor_noise(const std::vector<double>& y, double rate_hz, const std::vector<double>* known = nullptr,
+                         double band_lo_hz = 0, double fixed_rho = -1, int fixed_order = 0,
+                         double fixed_frac = -1, double min_evidence = 3.0);
+/// n samples of the noise (stationary from the first sample).
+std::vector<double> sample_noise(const SensorNoise& m, std::size_t n, std::mt19937_64& gen);
+
 /// Ljung-Box portmanteau test of whiteness with h lags.
 struct WhitenessTest {
   double q = 0;        ///< Q = n (n + 2) sum rho_k^2 / (n - k)
@@ -80,6 +119,29 @@ struct CrossCorrelation {
   double bound99 = 0;
 };
 CrossCorrelation cross_correlation(const std::vector<double>& r, const std::vector<double>& u, int max_lag);
+
+/// The two residual tests of System Identification's `resid`, on a residual
+/// e prewhitened by the noise model (so that under "the model is right" it
+/// is white and independent of the inputs, and the bands hold whatever the
+/// input's colour):
+/// - whiteness: the autocorrelation rho_e(k), k = 1..lags, with the 99 %
+///   band +-2.576 / sqrt(n);
+/// - independence: the cross-correlation rho_eu(k) of e with an input u at
+///   k = -lags..lags (positive k: u leads e by k samples: an input's effect
+///   k samples back that the model lacks; negative k: e leads u, feedback),
+///   with the same band.
+struct ResidualTest {
+  std::string input;           ///< "" for the whiteness test, else the input's name
+  int min_lag = 1;             ///< lag of values[0]
+  std::vector<double> values;  ///< rho at min_lag, min_lag + 1, ...
+  double bound99 = 0;
+  double peak = 0;             ///< largest |rho|
+  int peak_lag = 0;
+  int outside = 0;             ///< lags outside the band
+};
+ResidualTest whiteness_test(const std::vector<double>& e, int lags);
+ResidualTest independence_test(const std::vector<double>& e, const std::vector<double>& u, int lags,
+                               const std::string& input);
 
 /// Regularised upper incomplete gamma Q(a, x) = Gamma(a, x) / Gamma(a).
 double gamma_q(double a, double x);
