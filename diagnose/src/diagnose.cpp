@@ -278,8 +278,10 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
                             fmt_value(a, unit_of(ch[i])), b > 0 ? 100 * (a - b) / b : 0.0));
   }
   std::string s = fitted + "; held-out RMS " + fmt::format("{}", fmt::join(g, ", "));
-  s += fmt::format("; likelihood ratio {:.4g} vs critical {:.3g} (chi2, {} dof), BIC change {:.4g}", c.lr, c.critical,
-                   c.dof, c.delta_bic);
+  s += fmt::format("; likelihood ratio {:.4g} vs critical {:.3g} (chi2, {} dof){}, BIC change {:.4g}", c.lr, c.critical,
+                   c.dof,
+                   c.noise_gain > 0 ? fmt::format(" after {:.4g} that noise alone gains", c.noise_gain) : "",
+                   c.delta_bic);
   if (!where.empty()) s = "baseline residual: " + where + "; " + s;
   if (!c.rejected.empty()) s = c.rejected + "; " + s;
   return s;
@@ -385,6 +387,29 @@ CandidateReport judge(Context& cx, const config::Params& base, const Extension& 
     r.lr = std::min(r.lr, S_without - r.heldout_cost);
   }
   r.critical = chi2_isf(cx.opt.alpha, r.dof);
+  if (r.lr > r.critical && cx.syn_data.input != nullptr) {
+    // The gain beyond what noise alone gives the same change.
+    try {
+      const std::size_t h0 = cx.seg.heldout_begin, n = cx.seg.rows;
+      double before = cx.S_syn0;
+      if (ext.effects.size() > 1) {
+        Extension without = ext;
+        without.effects.pop_back();
+        const std::vector<double> z_without(fr.z.begin(), fr.z.begin() + static_cast<long>(off));
+        before = total(weighted_ssr(replay(without.apply(base, z_without), cx.noisy_input, std::nullopt, false,
+                                           cx.full_max_steps),
+                                    cx.syn_data, h0, n));
+        ++r.simulations;
+      }
+      const double after = total(weighted_ssr(replay(ext.apply(base, fr.z), cx.noisy_input, std::nullopt, false,
+                                                     cx.full_max_steps),
+                                              cx.syn_data, h0, n));
+      ++r.simulations;
+      r.noise_gain = before - after;
+      if (r.noise_gain > 0) r.lr -= r.noise_gain;
+    } catch (const std::exception&) {
+    }
+  }
   r.p_value = r.lr > 0 ? chi2_sf(r.lr, r.dof) : 1.0;
   const double n_train = static_cast<double>(cx.seg.train_rows * cx.data.channels.size());
   r.bic = r.train_cost + static_cast<double>(specs.size()) * std::log(n_train);
@@ -516,6 +541,27 @@ void numerical_floor(Plan& px, const std::vector<double>& scale) {
   px.progress("these data carry no measurement noise: the floor is the re-simulation's numerical precision");
 }
 
+// A coloured estimate must be one the residual can hold: a pole at the
+// grid's end is not determined, and noise with more power than the whole
+// residual (its low frequencies extrapolated from the band) is a model
+// error's content in the band, not noise.
+constexpr double kMaxShare = 1.1;
+// Nor may a coloured level be more than this many times the white
+// difference estimate (an AR(1) at 0.9 is about 4 times it, two poles at
+// 0.6 about 6 times).
+constexpr double kMaxColourGain = 8.0;
+SensorNoise own_noise(const std::vector<double>& resid, double rate, const std::vector<double>* known) {
+  SensorNoise own = sensor_noise(resid, rate, known);
+  if (own.coloured && (own.rho >= 0.99 || own.std() > kMaxShare * rms(resid) ||
+                       own.std() > kMaxColourGain * difference_noise_std(resid))) {
+    const double band = own.band_lo_hz, evidence = own.evidence;
+    own = SensorNoise{};
+    own.band_lo_hz = band;
+    own.evidence = evidence;
+  }
+  return own;
+}
+
 // The noise model of noisy data. Each sensor's own noise is white, or white
 // plus AR(1) when the high band of its residual says so (stats.h,
 // sensor_noise: a filtered transducer's noise is correlated in time). The
@@ -527,82 +573,151 @@ void numerical_floor(Plan& px, const std::vector<double>& scale) {
 // variance is the floor; an AR model fitted to it is the noise model that
 // prewhitens every residual (ArModel), so that the likelihood ratio is
 // chi-square and the whiteness test tests "noise", whatever its colour.
+// Both displacement transducers' own noise from their baseline residuals
+// (`known`: the road noise passed on to each), or white for both
+// unless both are coloured: they are transducers of one kind, and colour
+// in one alone is a model error's content in its band.
+std::vector<SensorNoise> displacement_noise(const Plan& px, double rate,
+                                            const std::vector<std::vector<double>>& known) {
+  const auto& ch = px.res.channels;
+  const std::size_t n = px.seg.rows;
+  std::vector<SensorNoise> own(ch.size());
+  if (!px.opt.noise_colour) return own;
+  int displacement = 0, coloured = 0;
+  for (std::size_t c = 0; c < ch.size(); ++c) {
+    if (ch[c] != Channel::Xb && ch[c] != Channel::Xw) continue;
+    ++displacement;
+    own[c] = own_noise(residual(*px.data.measured[c], px.base_trace.at(ch[c]), 0, n), rate, &known[c]);
+    if (own[c].coloured) ++coloured;
+  }
+  if (coloured < displacement)
+    for (auto& o : own) o = SensorNoise{};
+  return own;
+}
+
+// Fresh road-sensor noise on the measured road (fixed seed), in `noisy`,
+// and the baseline's response to it. The road sensor's colour cannot be
+// told from its own high band (the road's content reaches into it, and
+// above it only the level shows): it is taken to be a transducer like the
+// body's, with its noise's form (pole, order, white share), and only its
+// level is fitted, on the band above max(25 Hz, rate/20); white at xr's
+// difference estimate when the body's noise is white. The passed-on noise
+// cannot be more than a displacement residual holds: if it is, the road's
+// "colour" was its content, and the road sensor is taken white.
+SensorNoise road_noise(Plan& px, double rate, std::mt19937_64& gen, ReplayInput& noisy, Trace& tn) {
+  const auto& ch = px.res.channels;
+  const std::size_t n = px.seg.rows;
+  const double s_xr = noise_floor(px.input.xr);
+  SensorNoise road;
+  for (std::size_t c = 0; c < ch.size() && px.opt.noise_colour; ++c) {
+    if (ch[c] != Channel::Xb) continue;
+    const auto own = own_noise(residual(*px.data.measured[c], px.base_trace.at(ch[c]), 0, n), rate, nullptr);
+    if (!own.coloured) continue;
+    road = sensor_noise(px.input.xr, rate, nullptr, std::max(25.0, rate / 20), own.rho, own.order,
+                        own.ar * own.ar / (own.std() * own.std()));
+    if (road.std() > kMaxColourGain * s_xr) road = SensorNoise{};
+  }
+  const auto seed = gen;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    gen = seed;
+    noisy = px.input;
+    std::vector<double> dx(noisy.xr.size());
+    if (road.coloured) {
+      dx = sample_noise(road, dx.size(), gen);
+    } else {
+      road = SensorNoise{};
+      std::normal_distribution<double> e(0.0, s_xr);
+      for (auto& v : dx) v = e(gen);
+      road.white = s_xr;
+    }
+    for (std::size_t i = 0; i < dx.size(); ++i) noisy.xr[i] += dx[i];
+    // The same reconstruction as the baseline's, of noisier samples (slopes are linear in the samples).
+    const auto d_slopes = hermite_slopes(noisy.t, dx);
+    for (std::size_t i = 0; i < dx.size(); ++i) noisy.dxr[i] += d_slopes[i];
+    tn = replay(px.baseline, noisy);
+    ++px.sims;
+    bool consistent = true;
+    for (std::size_t c = 0; c < ch.size(); ++c) {
+      if (ch[c] != Channel::Xb && ch[c] != Channel::Xw) continue;
+      const auto& b = px.base_trace.at(ch[c]);
+      if (rms(residual(tn.at(ch[c]), b, 0, n)) > kMaxShare * rms(residual(*px.data.measured[c], b, 0, n)))
+        consistent = false;
+    }
+    if (consistent || !road.coloured) break;
+    road = SensorNoise{};
+  }
+  px.progress(fmt::format("noise xr (road sensor): {}white {:.3g}{}", road.coloured ? "coloured: " : "", road.white,
+                          road.coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", road.order, road.rho, road.ar)
+                                        : ""));
+  return road;
+}
+
+// The noise model of noisy data. Each displacement sensor's own noise is
+// white, or white plus AR when the high band of its residual says so
+// (stats.h, sensor_noise: a filtered transducer's noise is correlated in
+// time); the other channels' residuals (pressures, the actuator force) are
+// dominated by the road noise the stiff oil column passes on, which hides
+// their own noise's form: they are taken white. The measured road
+// displacement drives the model with its own sensor noise, which the model
+// passes on to every channel, coloured by its dynamics. The residual the
+// right model would leave is sampled: each channel's own noise plus the
+// response to fresh road-sensor noise (road_noise). Its variance is the
+// floor; an AR model fitted to it is the noise model that prewhitens every
+// residual (ArModel), so that the likelihood ratio is chi-square and the
+// whiteness test tests "noise", whatever its colour. The sample also makes
+// the synthetic record the candidates' noise gain is measured on.
 void noise_model(Plan& px) {
   auto& res = px.res;
   const std::size_t n = px.seg.rows;
   const double rate = 1.0 / px.m->step();
-  const double s_xr = noise_floor(px.input.xr);
-  // The road sensor's colour cannot be told from its own high band (the
-  // road's content reaches into it, and above it only the level shows): it
-  // is taken to be a transducer like the body's, with its noise's form
-  // (pole, order, white share), and only its level is fitted, on the band
-  // above max(25 Hz, rate/20). The body's residual sees the form best: it
-  // carries the least of the road's noise passed on.
-  SensorNoise road;
-  for (std::size_t c = 0; c < res.channels.size(); ++c) {
-    if (res.channels[c] != Channel::Xb) continue;
-    const auto own = sensor_noise(residual(*px.data.measured[c], px.base_trace.at(res.channels[c]), 0, n), rate);
-    if (!own.coloured) break;
-    const double frac = own.ar * own.ar / (own.std() * own.std());
-    road = sensor_noise(px.input.xr, rate, nullptr, std::max(25.0, rate / 20), own.rho, own.order, frac);
-  }
-  ReplayInput noisy = px.input;
   std::mt19937_64 gen(20240611);
-  std::vector<double> dx(noisy.xr.size());
-  if (road.coloured) {
-    dx = sample_noise(road, dx.size(), gen);
-  } else {
-    road = SensorNoise{};
-    std::normal_distribution<double> e(0.0, s_xr);
-    for (auto& v : dx) v = e(gen);
-    road.white = s_xr;
-  }
+  ReplayInput noisy;
+  Trace tn;
+  const SensorNoise road = road_noise(px, rate, gen, noisy, tn);
   res.noise.push_back({"xr", road, 0.0, road.std(), 0});
-  px.progress(fmt::format("noise xr (road sensor): {}white {:.3g}{}", road.coloured ? "coloured: " : "", road.white,
-                          road.coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", road.order, road.rho, road.ar)
-                                        : ""));
-  for (std::size_t i = 0; i < dx.size(); ++i) noisy.xr[i] += dx[i];
-  // The same reconstruction as the baseline's, of noisier samples (slopes are linear in the samples).
-  const auto d_slopes = hermite_slopes(noisy.t, dx);
-  for (std::size_t i = 0; i < dx.size(); ++i) noisy.dxr[i] += d_slopes[i];
-  const Trace tn = replay(px.baseline, noisy);
-  ++px.sims;
+  std::vector<std::vector<double>> prop(res.channels.size(), std::vector<double>(n));
+  for (std::size_t c = 0; c < res.channels.size(); ++c)
+    for (std::size_t i = 0; i < n; ++i) prop[c][i] = tn.at(res.channels[c])[i] - px.base_trace.at(res.channels[c])[i];
+  auto own = displacement_noise(px, rate, prop);
+  px.syn_measured.assign(res.channels.size(), std::vector<double>(n));
   std::normal_distribution<double> unit(0.0, 1.0);
   for (std::size_t c = 0; c < res.channels.size(); ++c) {
-    const auto& a = tn.at(res.channels[c]);
-    const auto& b = px.base_trace.at(res.channels[c]);
-    std::vector<double> prop(n);
-    double acc = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      prop[i] = a[i] - b[i];
-      acc += prop[i] * prop[i];
-    }
-    const double p = std::sqrt(acc / static_cast<double>(n));
-    SensorNoise own = sensor_noise(residual(*px.data.measured[c], b, 0, n), rate, &prop);
+    const double p = rms(prop[c]);
     std::vector<double> sample(n);
-    if (own.coloured) {
-      const auto e = sample_noise(own, n, gen);
-      for (std::size_t i = 0; i < n; ++i) sample[i] = e[i] + prop[i];
+    if (own[c].coloured) {
+      const auto e = sample_noise(own[c], n, gen);
+      for (std::size_t i = 0; i < n; ++i) sample[i] = e[i] + prop[c][i];
     } else {
       // The difference estimate of the floor already saw the fast part of
       // the passed-on noise: the white part is what remains of it.
       const double s_diff = px.data.sigma[c];
-      const double d_prop = difference_noise_std(prop);
-      own.white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
-      for (std::size_t i = 0; i < n; ++i) sample[i] = own.white * unit(gen) + prop[i];
+      const double d_prop = difference_noise_std(prop[c]);
+      own[c].white = std::sqrt(std::max(s_diff * s_diff - d_prop * d_prop, 0.25 * s_diff * s_diff));
+      for (std::size_t i = 0; i < n; ++i) sample[i] = own[c].white * unit(gen) + prop[c][i];
     }
-    px.data.sigma[c] = std::hypot(own.std(), p);
+    // The synthetic record: the baseline's output plus the sensor's own noise.
+    const auto& b = px.base_trace.at(res.channels[c]);
+    for (std::size_t i = 0; i < n; ++i) px.syn_measured[c][i] = b[i] + sample[i] - prop[c][i];
+    px.data.sigma[c] = std::hypot(own[c].std(), p);
     const double s2 = px.data.sigma[c] * px.data.sigma[c];
     ArModel am = fit_ar(sample, kNoiseArOrder);
     if (am.a.empty()) am.innovation_var = s2;
     else am.innovation_var *= s2 / am.variance;
-    res.noise.push_back({to_string(res.channels[c]), own, p, px.data.sigma[c], static_cast<int>(am.a.size())});
+    res.noise.push_back({to_string(res.channels[c]), own[c], p, px.data.sigma[c], static_cast<int>(am.a.size())});
     px.progress(fmt::format("noise {}: {}white {:.3g}{}, passed on from the road sensor {:.3g}, floor {:.3g}, "
-                            "prewhitening AR({})", to_string(res.channels[c]), own.coloured ? "coloured: " : "",
-                            own.white, own.coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", own.order, own.rho, own.ar) : "",
+                            "prewhitening AR({})", to_string(res.channels[c]), own[c].coloured ? "coloured: " : "",
+                            own[c].white,
+                            own[c].coloured ? fmt::format(" + {} pole(s) at {:.3f}, {:.3g}", own[c].order, own[c].rho,
+                                                          own[c].ar)
+                                            : "",
                             p, px.data.sigma[c], am.a.size()));
     px.data.noise.push_back(std::move(am));
   }
+  px.noisy_input = std::move(noisy);
+  px.syn_data = px.data;
+  px.syn_data.input = &px.noisy_input;
+  for (std::size_t c = 0; c < res.channels.size(); ++c) px.syn_data.measured[c] = &px.syn_measured[c];
+  px.S_syn0 = total(weighted_ssr(tn, px.syn_data, px.seg.heldout_begin, n));
 }
 
 // Budgets: a trial point may take 5 times the baseline's integrator steps -

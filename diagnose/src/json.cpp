@@ -37,6 +37,7 @@ json candidate_json(const CandidateReport& c, const std::vector<Channel>& ch) {
   j["statistic"] = {{"name", "held-out likelihood ratio (SSR drop of the residual prewhitened by the noise model) and BIC"},
                     {"heldout_gain_pct", num(c.gain_pct)},
                     {"likelihood_ratio", num(c.lr)},
+                    {"noise_gain", num(c.noise_gain)},
                     {"critical", num(c.critical)},
                     {"dof", c.dof},
                     {"p_value", num(c.p_value)},

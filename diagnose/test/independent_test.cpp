@@ -40,6 +40,10 @@ struct Truth {
   double lugre_fc = 0, lugre_fs = 0, lugre_vs = 0.01, lugre_s0 = 2e5, lugre_s1 = 600, lugre_s2 = 0;
   double delay_xw = 0, delay_xb = 0;       // [s] transducer delay
   double shaker = 0, shaker_hz = 7.0;      // [N] outside sinusoidal force on the body
+  // Karnopp friction on the body: stuck while |Xb'| < 1e-4 m/s and the other
+  // forces stay below the breakaway fs; sliding sign(v) (fc + (fs - fc)
+  // exp(-(v/vs)^2)) + visc v. 0 = off.
+  double karnopp_fc = 0, karnopp_fs = 0, karnopp_vs = 0.01, karnopp_visc = 0;
 };
 
 struct Noise {
@@ -63,13 +67,18 @@ struct Record {
   // Road: sum of sines (amplitude [m], frequency [Hz]) and half-cosine bumps.
   double road_rms = 4e-3;
   double bump = 0, bump_width = 0.05;  // [m], [s]; bumps at 1.2 s, 2.2 s, 3.2 s ...
+  // Steps: 0 -> +step -> 0 -> -step -> 0 ..., one every step_hold s from
+  // 0.8 s, each a raised-cosine ramp of step_ramp s (long stuck phases).
+  double step = 0, step_hold = 1.5, step_ramp = 0.15;
 };
 
 // Road displacement and slope at t (smooth).
 struct Road {
   std::vector<double> a, w, phi;
   double bump = 0, width = 0.05;
-  explicit Road(const Record& r) : bump(r.bump), width(r.bump_width) {
+  double step = 0, hold = 1.5, ramp = 0.15;
+  explicit Road(const Record& r)
+      : bump(r.bump), width(r.bump_width), step(r.step), hold(r.step_hold), ramp(r.step_ramp) {
     std::mt19937_64 g(r.seed * 31 + 7);
     std::uniform_real_distribution<double> u(0, 2 * M_PI);
     const int k = 9;
@@ -84,6 +93,22 @@ struct Road {
     for (double v : a) s += 0.5 * v * v;
     for (double& v : a) v *= r.road_rms / std::sqrt(s);
   }
+  // The step sequence's level and slope at t.
+  void steps_at(double t, double* x, double* v) const {
+    static constexpr double kLevels[] = {0, 1, 0, -1};
+    if (step <= 0 || t < 0.8) return;
+    const double u = t - 0.8;
+    const long k = static_cast<long>(std::floor(u / hold));
+    const double from = kLevels[k % 4], to = kLevels[(k + 1) % 4];
+    const double tau = u - static_cast<double>(k) * hold;
+    if (tau < ramp) {
+      const double ph = M_PI * tau / ramp;
+      *x += step * (from + (to - from) * 0.5 * (1 - std::cos(ph)));
+      *v += step * (to - from) * 0.5 * M_PI / ramp * std::sin(ph);
+    } else {
+      *x += step * to;
+    }
+  }
   void at(double t, double* x, double* v) const {
     // Fade in over the first 0.5 s so the rig starts at rest.
     const double T = 0.5;
@@ -96,6 +121,7 @@ struct Road {
     }
     *x = g * s;
     *v = g * ds + dg * s;
+    steps_at(t, x, v);
     if (bump > 0) {
       for (double t0 = 1.2; t0 < 60; t0 += 1.0) {
         if (t >= t0 && t <= t0 + width) {
@@ -137,6 +163,18 @@ recorder::MeasuredData simulate(const Record& rec) {
       ff = T.lugre_s0 * y[4] + T.lugre_s1 * dz + T.lugre_s2 * v;
     }
     const double fx = T.shaker * std::sin(2 * M_PI * T.shaker_hz * t);
+    if (T.karnopp_fs > 0) {
+      const double v = y[1], other = fs + fx;
+      constexpr double kStick = 1e-4;  // [m/s]
+      if (std::abs(v) < kStick && std::abs(other) <= T.karnopp_fs) {
+        ff = other + Mb * v / 2e-4;  // held: the bearing takes the load and stops the drift
+      } else if (std::abs(v) < kStick) {
+        ff = (other > 0 ? 1.0 : -1.0) * T.karnopp_fs;
+      } else {
+        const double g = T.karnopp_fc + (T.karnopp_fs - T.karnopp_fc) * std::exp(-(v / T.karnopp_vs) * (v / T.karnopp_vs));
+        ff = (v > 0 ? 1.0 : -1.0) * g + T.karnopp_visc * v;
+      }
+    }
     dy[0] = y[1];
     dy[1] = (fs - ff + fx) / Mb;
     dy[2] = y[3];
@@ -381,6 +419,8 @@ Result diagnose_record(const recorder::MeasuredData& m, plant::Mode mode) {
                                  m);
   }
   Options o;
+  // QCAR_DIAGNOSE_WHITE_NOISE: the white noise model (figures before the colour was modelled).
+  o.noise_colour = std::getenv("QCAR_DIAGNOSE_WHITE_NOISE") == nullptr;
   if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
     o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   return run_diagnosis(m, mode, config::reference_params(), o);
@@ -603,6 +643,42 @@ TEST(IndependentRig, LuGreFrictionColouredNoiseAndDrift) {
     ASSERT_FALSE(res.causes.empty()) << res.summary;
     EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
     EXPECT_NE(res.verdict, Verdict::NothingMissing) << res.summary;
+  }
+}
+
+// Body friction of the catalogue's kind (Coulomb, a Stribeck peak or none,
+// viscous) made another way - a Karnopp stick law in a fixed-step RK4 - on
+// a step road (long stuck phases, many stick-slip transitions) and at high
+// rate: the fit finds it, and the verdict is explained when the fitted
+// effect brings every channel to its floor. Bands exclude 0 (the nominal
+// has no friction) and the set's 30 N.
+TEST(IndependentRig, KarnoppFrictionOnStepsIsExplained) {
+  struct C {
+    double fc, fs, rate, sigma, ar1;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{15, 15, 1000, 2e-5, 0, 61}, C{12, 20, 2000, 1e-5, 0, 62}, C{50, 70, 500, 5e-5, 0, 63},
+                    C{20, 32, 2000, 2e-5, 0.6, 64}}) {
+    SCOPED_TRACE(fmt::format("Fc {} N, Fs {} N, {} Hz, sigma {}, AR(1) {}, seed {}", c.fc, c.fs, c.rate, c.sigma,
+                             c.ar1, c.seed));
+    Record r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.duration = 6.0;
+    r.road_rms = 2e-4;
+    r.step = 0.03;
+    r.noise.sigma = c.sigma;
+    r.noise.ar1 = c.ar1;
+    r.truth.karnopp_fc = c.fc;
+    r.truth.karnopp_fs = c.fs;
+    r.truth.karnopp_vs = 0.01;
+    r.truth.karnopp_visc = 20;
+    const auto res = diagnose(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+    EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    const auto& k = res.causes.front();
+    if (k.params.size() == 4) EXPECT_NEAR(param(k, "coulomb_force"), c.fc, 0.35 * c.fc) << k.evidence;
   }
 }
 

@@ -213,7 +213,7 @@ TEST(Contract, JsonHasBothResidualTestsAndTheNoiseModel) {
   EXPECT_GT(j["baseline"]["residual_tests"]["xb"]["whiteness"]["outside_band"].get<int>(),
             j["extended"]["residual_tests"]["xb"]["whiteness"]["outside_band"].get<int>());
   ASSERT_TRUE(j["noise_model"].is_array());
-  ASSERT_EQ(j["noise_model"].size(), 3u);  // the road sensor, xb, xw
+  ASSERT_EQ(j["noise_model"].size(), r.channels.size() + 1);  // the road sensor, then each channel
   EXPECT_EQ(j["noise_model"][0]["channel"], "xr");
   for (const auto& n : j["noise_model"]) EXPECT_GT(n["floor"].get<double>(), 0.0);
   const std::string html = render_report(r);

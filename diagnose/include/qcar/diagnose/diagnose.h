@@ -66,6 +66,9 @@ struct Options {
   /// and input noise passed on by the model are correlated too.
   double max_structured = 0.45;
   int lags = 20;              ///< Ljung-Box lags
+  /// Estimate each sensor's noise colour (white + AR); false: white noise
+  /// at the difference estimate, as before coloured noise was modelled.
+  bool noise_colour = true;
   int test_lags = 25;         ///< lags of the two residual tests (autocorrelation, input cross-correlation)
   FitOptions fit;
   /// Restrict the catalogue (empty = every applicable candidate).
@@ -108,6 +111,11 @@ struct CandidateReport {
   double train_cost = 0, heldout_cost = 0, heldout_cost_before = 0;
   double gain_pct = 0;   ///< 100 (1 - sqrt(S_after / S_before)), held-out, all channels
   double lr = 0, critical = 0, p_value = 1;
+  /// What the same fitted change gains, on the held-out cost, on a record
+  /// the model so far explains by construction with noise like the data's
+  /// (errors in the inputs: a parameter that damps the model's response to
+  /// the road sensor's noise lowers every residual). It is taken off `lr`.
+  double noise_gain = 0;
   double bic = 0, delta_bic = 0;
   int dof = 1;
   bool significant = false;

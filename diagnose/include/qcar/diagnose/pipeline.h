@@ -39,6 +39,14 @@ struct Plan {
   /// Held-out cost, training cost (the BIC's start) and per-channel held-out RMS of the baseline.
   double S0 = 0, bic0 = 0;
   std::vector<double> rms0;
+  /// A record the baseline explains by construction, with noise like the
+  /// data's: the baseline's own output plus each sensor's noise sample, its
+  /// road the measured one plus fresh road-sensor noise. What a candidate
+  /// gains on it is gained from noise alone (noisy data only).
+  ReplayInput noisy_input;
+  std::vector<std::vector<double>> syn_measured;
+  FitData syn_data;  ///< syn_data.input == &noisy_input, measured -> syn_measured
+  double S_syn0 = 0;  ///< held-out cost of the baseline on that record
   /// Filled step by step.
   Result res;
   void progress(const std::string& line) const;
