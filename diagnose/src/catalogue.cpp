@@ -56,10 +56,11 @@ std::vector<std::string> catalogue_names() {
           "actuator_leakage", "bulk_modulus",  "actuator_friction", "spool_overlap"};
 }
 
-std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, const DataScales& sc) {
-  const bool active = mode == plant::Mode::Active;
-  std::vector<Candidate> out;
+namespace {
 
+// Candidates of the catalogue: friction.
+void add_friction([[maybe_unused]] const config::Params& base, [[maybe_unused]] bool active,
+    [[maybe_unused]] const DataScales& sc, std::vector<Candidate>& out) {
   {  // Body-bearing friction, standard Stribeck form with a stuck phase:
      //   F = sign(Xb') [Fc + (Fs - Fc) exp(-(|Xb'|/vs)^2)] + D Xb'   (eqs. 9-10 family)
     const auto& f = base.friction;
@@ -131,6 +132,11 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
         for (double f3 : {0.6, 1.0, 1.5}) c.starts.push_back({std::log(f1), 0.0, std::log(f2), 0.0, std::log(f3)});
     out.push_back(std::move(c));
   }
+}
+
+// Candidates of the catalogue: passive.
+void add_passive([[maybe_unused]] const config::Params& base, [[maybe_unused]] bool active,
+    [[maybe_unused]] const DataScales& sc, std::vector<Candidate>& out) {
   if (!active) {
     // Both sides of the damper (class 3): compression (Xw' - Xb' > 0) and
     // rebound coefficients, each free; one side off nominal leaves the
@@ -172,6 +178,11 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
     c.starts = log_starts({0.3, 0.6, 1.5, 3.0});
     out.push_back(std::move(c));
   }
+}
+
+// Candidates of the catalogue: tyre, body, sensor.
+void add_tyre_body_sensor([[maybe_unused]] const config::Params& base, [[maybe_unused]] bool active,
+    [[maybe_unused]] const DataScales& sc, std::vector<Candidate>& out) {
   if (!base.effects.tyre_liftoff && !base.effects.tyre_unilateral) {
     // Class 5: off the road the tyre exerts no force at all, and the contact
     // force (spring plus damping) never pulls the wheel down.
@@ -226,6 +237,11 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
     c.starts = {{0.3, 0.3}, {-1.3, 0.7}, {1.3, -0.7}};
     out.push_back(std::move(c));
   }
+}
+
+// Candidates of the catalogue: active.
+void add_active([[maybe_unused]] const config::Params& base, [[maybe_unused]] bool active,
+    [[maybe_unused]] const DataScales& sc, std::vector<Candidate>& out) {
   if (active) {
     {
       Candidate c;
@@ -288,6 +304,17 @@ std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, c
       out.push_back(std::move(c));
     }
   }
+}
+
+}  // namespace
+
+std::vector<Candidate> catalogue(const config::Params& base, plant::Mode mode, const DataScales& sc) {
+  const bool active = mode == plant::Mode::Active;
+  std::vector<Candidate> out;
+  add_friction(base, active, sc, out);
+  add_passive(base, active, sc, out);
+  add_tyre_body_sensor(base, active, sc, out);
+  add_active(base, active, sc, out);
   return out;
 }
 

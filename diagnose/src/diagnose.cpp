@@ -107,14 +107,16 @@ std::vector<double> backward_slopes(const std::vector<double>& t, const std::vec
 
 using Context = Plan;
 
-std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
+// `noise`: the noise model to judge by (the plan's when null).
+std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr, const FitData* noise = nullptr) {
+  const FitData& d = noise != nullptr ? *noise : cx.data;
   std::vector<ChannelSummary> out;
   const std::size_t n = cx.seg.rows, h0 = cx.seg.heldout_begin;
-  for (std::size_t c = 0; c < cx.data.channels.size(); ++c) {
+  for (std::size_t c = 0; c < d.channels.size(); ++c) {
     ChannelSummary s;
-    s.channel = cx.data.channels[c];
-    s.noise_floor = cx.data.sigma[c];
-    const auto& m = *cx.data.measured[c];
+    s.channel = d.channels[c];
+    s.noise_floor = d.sigma[c];
+    const auto& m = *d.measured[c];
     const auto& sim = tr.at(s.channel);
     const auto r_all = residual(m, sim, 0, n);
     s.rms_train = rms(r_all, 0, cx.seg.train_rows);
@@ -122,7 +124,7 @@ std::vector<ChannelSummary> summarise(const Context& cx, const Trace& tr) {
     s.ratio = s.rms_heldout / s.noise_floor;
     // Whiteness of the held-out residual prewhitened by the noise model: a
     // small p means "not the noise the data carry", not merely "coloured".
-    const auto e_h = normalised_residual(tr, cx.data, c, h0, n);
+    const auto e_h = normalised_residual(tr, d, c, h0, n);
     s.whiteness = ljung_box(e_h, std::min<int>(cx.opt.lags, static_cast<int>(e_h.size()) / 4));
     const int tl = std::min<int>(cx.opt.test_lags, static_cast<int>(e_h.size()) / 4);
     s.autocorrelation = whiteness_test(e_h, tl);
@@ -852,6 +854,57 @@ std::vector<CandidateReport> fit_candidates(Plan& px) {
 
 namespace {
 
+// The extended model passes the road sensor's noise on in its own way: a
+// stuck body breaks away a little earlier or later as the noise moves the
+// force across its breakaway, and each such transition leaves a residual
+// the baseline's noise model never saw. The extended model's floor is its
+// own: the same road-sensor noise sample replayed through it, beside each
+// sensor's own noise, where that passes on more than the baseline does.
+// Null when it does not (or for noise-free data).
+constexpr double kMaxFloorOverResidual = 2.0;
+
+std::unique_ptr<FitData> extended_noise(Plan& px, const config::Params& params, const Trace& ext) {
+  if (px.syn_data.input == nullptr) return nullptr;
+  Trace te;
+  try {
+    te = replay(params, px.noisy_input, std::nullopt, false, px.full_max_steps);
+    ++px.sims;
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+  auto d = std::make_unique<FitData>(px.data);
+  bool raised = false;
+  const std::size_t n = px.seg.rows;
+  for (std::size_t c = 0; c < d->channels.size(); ++c) {
+    const Channel ch = d->channels[c];
+    const auto prop = residual(te.at(ch), ext.at(ch), 0, n);
+    const double own = c + 1 < px.res.noise.size() ? px.res.noise[c + 1].sensor.std() : 0.0;
+    const double sigma = std::hypot(own, rms(prop));
+    if (!(sigma > px.data.sigma[c])) continue;
+    // A floor far above what the extended model's residual holds is not
+    // this record's noise (the replay's breakaways wander more than the
+    // data's): the baseline's noise model stands.
+    const double held = rms(residual(*px.data.measured[c], ext.at(ch), 0, n));
+    if (sigma > kMaxFloorOverResidual * held) return nullptr;
+    std::vector<double> sample(n);
+    for (std::size_t i = 0; i < n; ++i) sample[i] = px.syn_measured[c][i] - px.base_trace.at(ch)[i] + prop[i];
+    ArModel am = fit_ar(sample, kNoiseArOrder);
+    if (am.a.empty()) am.innovation_var = sigma * sigma;
+    else am.innovation_var *= sigma * sigma / am.variance;
+    px.progress(fmt::format("extended model: {} passes on {:.3g} of the road sensor's noise (baseline {:.3g}): "
+                            "its floor {:.3g}", to_string(ch), rms(prop),
+                            c + 1 < px.res.noise.size() ? px.res.noise[c + 1].passed_on : 0.0, sigma));
+    d->sigma[c] = sigma;
+    d->noise[c] = std::move(am);
+    raised = true;
+  }
+  return raised ? std::move(d) : nullptr;
+}
+
+}  // namespace
+
+namespace {
+
 // Forward selection and backward elimination over the round-1 results.
 class Selector {
  public:
@@ -943,9 +996,10 @@ class Selector {
   // The model so far already leaves a white residual at the noise floor:
   // nothing is left for a further effect to explain.
   bool done() {
-    const Trace tr = replay(sel_.chosen.apply(px_.baseline, sel_.z), px_.input, std::nullopt, false, px_.full_max_steps);
+    const config::Params p = sel_.chosen.apply(px_.baseline, sel_.z);
+    const Trace tr = replay(p, px_.input, std::nullopt, false, px_.full_max_steps);
     ++px_.sims;
-    return at_floor(summarise(px_, tr), px_.opt, px_.res.noise_free);
+    return at_floor(summarise(px_, tr, extended_noise(px_, p, tr).get()), px_.opt, px_.res.noise_free);
   }
   // The joint refit must keep the causes already chosen plausible:
   // otherwise the new one only helps an implausible model.
@@ -1137,6 +1191,42 @@ Selection select_effects(Plan& px, const std::vector<CandidateReport>& round1) {
   return Selector(px, round1).run();
 }
 
+namespace {
+
+// Look-alikes: forms the data can make indistinguishable. The dead zone
+// acts on the voltage before the spool's lag, the overlap on the spool
+// after it: only a record that excites the lag tells them apart.
+const std::vector<std::pair<std::string, std::string>> kLookAlikes = {{"valve_deadband", "spool_overlap"}};
+
+const CandidateReport* round1_of(const std::vector<CandidateReport>& candidates, const std::string& name) {
+  const CandidateReport* best = nullptr;
+  for (const auto& c : candidates)
+    if (c.name == name && c.failure.empty() && (best == nullptr || c.heldout_cost < best->heldout_cost)) best = &c;
+  return best;
+}
+
+// Causes whose look-alike fitted alone as well, within the noise's variability.
+std::vector<std::string> look_alike_ties(const Result& res, double alpha) {
+  std::vector<std::string> out;
+  const double crit = chi2_isf(alpha, 1);
+  for (const auto& cause : res.causes)
+    for (const auto& [a, b] : kLookAlikes) {
+      const std::string other = cause.name == a ? b : (cause.name == b ? a : "");
+      if (other.empty()) continue;
+      const CandidateReport* mine = round1_of(res.candidates, cause.name);
+      const CandidateReport* alike = round1_of(res.candidates, other);
+      if (mine == nullptr || alike == nullptr || !alike->rejected.empty()) continue;
+      const double d = alike->heldout_cost - mine->heldout_cost;
+      if (std::abs(d) < crit)
+        out.push_back(fmt::format("{} and {} fit the held-out data alike (costs {:.6g} and {:.6g}, within the "
+                                  "noise's variability {:.3g}): these data do not tell them apart",
+                                  cause.name, other, mine->heldout_cost, alike->heldout_cost, crit));
+    }
+  return out;
+}
+
+}  // namespace
+
 Result judge_result(Plan& px, const Selection& sel) {
   Result& res = px.res;
   const config::Params& baseline = px.baseline;
@@ -1151,7 +1241,9 @@ Result judge_result(Plan& px, const Selection& sel) {
   } else {
     res.extended_trace = px.base_trace;
   }
-  res.extended = summarise(px, res.extended_trace);
+  res.extended = summarise(
+      px, res.extended_trace,
+      sel.chosen.effects.empty() ? nullptr : extended_noise(px, res.extended_params, res.extended_trace).get());
   res.baseline_heldout_cost = px.S0;
   res.extended_heldout_cost = total(weighted_ssr(res.extended_trace, px.data, px.seg.heldout_begin, n));
   if (res.causes.empty()) {
@@ -1180,6 +1272,8 @@ Result judge_result(Plan& px, const Selection& sel) {
       res.remaining = "the extended model still leaves a structured residual or one above the noise floor: " +
                       describe(res.extended);
   }
+  res.ties = look_alike_ties(res, px.opt.alpha);
+  for (const auto& t : res.ties) res.summary += "; tie: " + t;
   res.t = px.input.t;
   res.measured.clear();
   for (const auto* v : px.data.measured) res.measured.push_back(*v);

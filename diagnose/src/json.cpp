@@ -118,6 +118,7 @@ std::string to_json(const Result& r) {
   j["summary"] = r.summary;
   j["noise_free"] = r.noise_free;
   j["eliminated"] = r.eliminated;
+  j["ties"] = r.ties;
   j["input"] = r.input;
   j["mode"] = plant::to_string(r.mode);
   j["baseline_source"] = r.baseline_params.source;

@@ -116,7 +116,10 @@ std::string residual_tests_section(const Result& r) {
 
 }  // namespace
 
-std::string render_report(const Result& r) {
+namespace {
+
+// The time histories, residuals and the residual against its explaining variable.
+std::vector<std::string> report_plots(const Result& r) {
   namespace rp = qcar::report;
   const std::size_t n = r.t.size();
   const double t_split = r.segment.heldout_begin_s;
@@ -195,6 +198,13 @@ std::string render_report(const Result& r) {
     }
   }
 
+  return plots;
+}
+
+}  // namespace
+
+std::string render_report(const Result& r) {
+  const std::vector<std::string> plots = report_plots(r);
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>qcar diagnose: "
     << html_escape(r.input) << "</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1100px}"

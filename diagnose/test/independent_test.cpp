@@ -288,6 +288,13 @@ struct ActiveRecord {
   double sigma = 2e-5;    // [m] displacement noise; pressures 2e4 Pa, force 5 N
   double ar1 = 0;         // displacement noise AR(1): e_k = ar1 e_{k-1} + w_k (stationary std sigma)
   double road_rms = 1e-3;
+  // Closed loop: the command is the multisine minus feedback_gain [V/m]
+  // times the measured suspension travel xb - xw, computed from the noisy
+  // samples and held by the DAC (input_hold: zoh). 0 = open loop.
+  double feedback_gain = 0;
+  // Karnopp friction on the body (stuck below 1e-4 m/s while the actuator's
+  // force stays under fs; sliding sign(v) (fc + (fs - fc) exp(-(v/0.01)^2))).
+  double friction_fc = 0, friction_fs = 0;
 };
 
 recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
@@ -350,8 +357,15 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
     dy[2] = be / V * (qv + leak - Q2);  // eq. 22
     const double fhyd = Ac * (y[1] - y[2]);  // eq. 23
     const double fs = fhyd * ca - (P.model.cos_on_viscous ? ca : 1.0) * ac.viscous_damping * rel;  // eq. 24
+    double ff = 0;
+    if (rec.friction_fs > 0) {
+      const double v = y[4];
+      if (std::abs(v) < 1e-4 && std::abs(fs) <= rec.friction_fs) ff = fs + Mb * v / 2e-4;
+      else if (std::abs(v) < 1e-4) ff = (fs > 0 ? 1.0 : -1.0) * rec.friction_fs;
+      else ff = (v > 0 ? 1.0 : -1.0) * (rec.friction_fc + (rec.friction_fs - rec.friction_fc) * std::exp(-(v / 0.01) * (v / 0.01)));
+    }
     dy[3] = y[4];
-    dy[4] = fs / Mb;
+    dy[4] = (fs - ff) / Mb;
     dy[5] = y[6];
     dy[6] = (-fs + kt * (xr - y[5]) + bt * (vr - y[6])) / Mw;  // eq. 25
     if (fhyd_out) *fhyd_out = fhyd;
@@ -375,17 +389,19 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
   double t = 0;
   std::array<double, 3> disp_noise{};  // xr, xb, xw
   for (std::size_t i = 0; i < n; ++i) {
-    const double ua = q(ua_at(t), 1e-4);  // what the DAC holds over [t_i, t_i+1]
     double xr, vr, fhyd;
     road.at(t, &xr, &vr);
+    for (double& d : disp_noise)
+      d = i == 0 ? rec.sigma * unit(ng) : rec.ar1 * d + rec.sigma * std::sqrt(1 - rec.ar1 * rec.ar1) * unit(ng);
+    const double xb_meas = q(y[3] + disp_noise[1], 1e-6), xw_meas = q(y[5] + disp_noise[2], 1e-6);
+    // What the DAC holds over [t_i, t_i+1]: the controller's output from this sample.
+    const double ua = q(ua_at(t) - rec.feedback_gain * (xb_meas - xw_meas), 1e-4);
     S dy;
     deriv(t, ua, y, dy, &fhyd, nullptr);
     m.data["t"].push_back(t);
-    for (double& d : disp_noise)
-      d = i == 0 ? rec.sigma * unit(ng) : rec.ar1 * d + rec.sigma * std::sqrt(1 - rec.ar1 * rec.ar1) * unit(ng);
     m.data["xr"].push_back(q(xr + disp_noise[0], 1e-6));
-    m.data["xb"].push_back(q(y[3] + disp_noise[1], 1e-6));
-    m.data["xw"].push_back(q(y[5] + disp_noise[2], 1e-6));
+    m.data["xb"].push_back(xb_meas);
+    m.data["xw"].push_back(xw_meas);
     m.data["ua"].push_back(ua);
     m.data["fhyd"].push_back(fhyd + 5.0 * unit(ng));
     m.data["p1"].push_back(y[1] + 2e4 * unit(ng));
@@ -594,6 +610,7 @@ TEST(IndependentRig, UnilateralTyreWithDamping) {
     ASSERT_FALSE(res.causes.empty()) << res.summary;
     EXPECT_EQ(res.causes.front().name, "tyre_liftoff") << names(res);
     EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    EXPECT_EQ(res.causes.size(), 1u) << "no parameter change the data do not need: " << names(res);
   }
 }
 
@@ -677,6 +694,7 @@ TEST(IndependentRig, KarnoppFrictionOnStepsIsExplained) {
     ASSERT_FALSE(res.causes.empty()) << res.summary;
     EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
     EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    EXPECT_EQ(res.causes.size(), 1u) << names(res);
     const auto& k = res.causes.front();
     if (k.params.size() == 4) EXPECT_NEAR(param(k, "coulomb_force"), c.fc, 0.35 * c.fc) << k.evidence;
   }
@@ -716,6 +734,36 @@ TEST(IndependentActiveRig, ColouredNoiseIsNothingMissing) {
     EXPECT_TRUE(res.causes.empty()) << names(res);
     for (const auto& nm : res.noise)
       if (nm.channel == "xb" || nm.channel == "xw") EXPECT_TRUE(nm.sensor.coloured) << nm.channel;
+  }
+}
+
+// Closed loop: the controller's output, computed from the noisy samples and
+// held (zoh), is the command, and the body bearing has Karnopp friction.
+// The friction is the one cause: no second effect fits the noise the loop
+// feeds back into the command; the verdict is explained.
+TEST(IndependentActiveRig, ClosedLoopFrictionIsOneCause) {
+  struct C {
+    double fc, fs, rate, sigma, gain;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{20, 30, 1000, 2e-5, 40, 71}, C{35, 50, 500, 5e-5, 60, 72}, C{15, 25, 2000, 1e-5, 40, 73}}) {
+    SCOPED_TRACE(fmt::format("Fc {} N, Fs {} N, {} Hz, sigma {}, gain {} V/m, seed {}", c.fc, c.fs, c.rate, c.sigma,
+                             c.gain, c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.duration = 4.0;
+    r.feedback_gain = c.gain;
+    r.friction_fc = c.fc;
+    r.friction_fs = c.fs;
+    const auto res = diagnose_active(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+    EXPECT_EQ(res.causes.size(), 1u) << names(res) << "\n" << res.summary;
+    // The fitted friction passes the road sensor's noise on through its
+    // breakaways: judged against its own floor, the right fit is explained.
+    EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
   }
 }
 

@@ -156,6 +156,11 @@ struct Result {
   /// Causes forward selection chose that backward elimination removed
   /// because they were no longer significant in the final joint model.
   std::vector<std::string> eliminated;
+  /// A cause whose look-alike (the voltage dead zone and the overlapped
+  /// spool) fitted the held-out data alone as well, within the noise's
+  /// variability (chi2 at the significance level, 1 dof): the data do not
+  /// tell them apart, and it is said so.
+  std::vector<std::string> ties;
   std::string summary;
   std::string remaining;  ///< what the extended model still misses (unexplained)
   plant::Mode mode = plant::Mode::Passive;
