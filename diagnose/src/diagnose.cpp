@@ -905,6 +905,23 @@ std::unique_ptr<FitData> extended_noise(Plan& px, const config::Params& params, 
 
 namespace {
 
+// Look-alikes: forms the data can make indistinguishable. The dead zone
+// acts on the voltage before the spool's lag, the overlap on the spool
+// after it: only a record that excites the lag tells them apart.
+const std::vector<std::pair<std::string, std::string>> kLookAlikes = {{"valve_deadband", "spool_overlap"}};
+
+std::string look_alike_of(const std::string& name) {
+  for (const auto& [a, b] : kLookAlikes) {
+    if (name == a) return b;
+    if (name == b) return a;
+  }
+  return {};
+}
+
+}  // namespace
+
+namespace {
+
 // Forward selection and backward elimination over the round-1 results.
 class Selector {
  public:
@@ -922,6 +939,7 @@ class Selector {
 
   Selection run() {
     forward();
+    swap_look_alikes();
     backward();
     drop_implausible_single();
     return sel_;
@@ -940,10 +958,67 @@ class Selector {
     for (auto& cause : causes()) cause.evidence = evidence(cause, px_.res.channels, px_.res.regions);
   }
   // One form per cause: choosing a candidate also retires the other forms of
-  // the same effect, which are not stacked on it.
+  // the same effect, and its look-alike, which are not stacked on it (the
+  // look-alike may take its place: swap_look_alikes).
   void use(std::size_t i) {
+    const std::string alike = look_alike_of(cat_[i].name);
     for (std::size_t j = 0; j < cat_.size(); ++j)
-      if (cat_[j].name == cat_[i].name) used_[j] = 1;
+      if (cat_[j].name == cat_[i].name || cat_[j].name == alike) used_[j] = 1;
+  }
+  // A chosen cause with a look-alike is refitted with the look-alike in its
+  // place, jointly with the other causes: with the other effects in the
+  // model the two part (the dead zone before the spool's lag, the overlap
+  // after it), though alone both absorbed the others' misfit alike. The
+  // better one by more than the noise's variability (chi2 at the
+  // significance level, 1 dof) is kept; a closer call is a tie, reported.
+  void swap_look_alikes() {
+    const double crit = chi2_isf(px_.opt.alpha, 1);
+    for (std::size_t j = 0; j < sel_.chosen.effects.size(); ++j) {
+      const std::string alike = look_alike_of(sel_.chosen.effects[j]->name);
+      if (alike.empty() || sel_.chosen.effects.size() < 2) continue;
+      std::size_t k = cat_.size();
+      for (std::size_t q = 0; q < cat_.size(); ++q)
+        if (cat_[q].name == alike && round1_[q].failure.empty()) k = q;
+      if (k == cat_.size()) continue;
+      Extension alt;
+      std::vector<double> z0;
+      std::size_t off = 0;
+      for (std::size_t q = 0; q < sel_.chosen.effects.size(); ++q) {
+        const std::size_t np = sel_.chosen.effects[q]->params.size();
+        if (q != j) {
+          alt.effects.push_back(sel_.chosen.effects[q]);
+          z0.insert(z0.end(), sel_.z.begin() + static_cast<long>(off), sel_.z.begin() + static_cast<long>(off + np));
+        }
+        off += np;
+      }
+      alt.effects.push_back(&cat_[k]);
+      z0.insert(z0.end(), round1_[k].z.begin(), round1_[k].z.end());
+      auto r = judge(px_, px_.baseline, alt, {z0}, sel_.S, sel_.bic, sel_.rms, 0);
+      px_.sims += r.simulations;
+      const double d = sel_.S - r.heldout_cost;
+      px_.progress(fmt::format("look-alike: {} in place of {}: held-out cost {:.6g} vs {:.6g}", alike,
+                               sel_.chosen.effects[j]->name, r.heldout_cost, sel_.S));
+      if (std::abs(d) < crit) {
+        px_.res.ties.push_back(fmt::format("{} and {} fit the held-out data alike with the other causes "
+                                           "(costs {:.6g} and {:.6g}, within the noise's variability {:.3g}): "
+                                           "these data do not tell them apart",
+                                           sel_.chosen.effects[j]->name, alike, sel_.S, r.heldout_cost, crit));
+        continue;
+      }
+      if (d < 0 || !r.rejected.empty() || r.z.size() != alt.specs().size()) continue;
+      px_.progress(fmt::format("look-alike: {} replaces {}", alike, sel_.chosen.effects[j]->name));
+      sel_.chosen = alt;
+      sel_.z = r.z;
+      sel_.S = r.heldout_cost;
+      sel_.bic = r.bic;
+      sel_.rms = r.rms_after;
+      causes().erase(causes().begin() + static_cast<long>(j));
+      r.heldout_cost_before = px_.S0;
+      causes().push_back(r);
+      take_refit(r.std_errors);
+      refresh_evidence();
+      --j;  // the next cause moved into place j (unsigned wrap-around at 0 is well defined)
+    }
   }
   // The chosen effects were refitted jointly: their causes take the values
   // of the joint fit and its standard errors.
@@ -1018,11 +1093,17 @@ class Selector {
   // effect's misfit) refitted jointly with the model so far; the best is
   // added when significant. False when none is.
   bool add_round(int round) {
+    // Those that helped alone first, then the others: an effect whose lone
+    // fit absorbed another's misfit (friction beside an overlapped spool)
+    // may only show beside the right first cause.
     std::vector<std::size_t> next;
-    for (std::size_t i : order_)
-      if (!used_[i] && (round1_[i].significant || (!round1_[i].rejected.empty() && round1_[i].lr > round1_[i].critical)) &&
-          static_cast<int>(next.size()) < px_.opt.round2_candidates)
-        next.push_back(i);
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::size_t i : order_) {
+        const bool helped = round1_[i].significant || (!round1_[i].rejected.empty() && round1_[i].lr > round1_[i].critical);
+        if (!used_[i] && helped == (pass == 0) && round1_[i].failure.empty() &&
+            static_cast<int>(next.size()) < px_.opt.round2_candidates)
+          next.push_back(i);
+      }
     if (next.empty()) return false;
     std::vector<CandidateReport> trial(next.size());
     for (std::size_t k = 0; k < next.size(); ++k) {
@@ -1031,7 +1112,16 @@ class Selector {
       ext.effects.push_back(&cat_[i]);
       std::vector<double> s1 = sel_.z;
       s1.insert(s1.end(), round1_[i].z.begin(), round1_[i].z.end());
-      trial[k] = judge(px_, px_.baseline, ext, {s1}, sel_.S, sel_.bic, sel_.rms, round);
+      std::vector<std::vector<double>> starts = {s1};
+      // A lone fit that was no finding may sit far from where the effect is
+      // beside the model so far: its own start grid is scanned too.
+      if (!round1_[i].significant)
+        for (const auto& g : cat_[i].starts) {
+          std::vector<double> sg = sel_.z;
+          sg.insert(sg.end(), g.begin(), g.end());
+          starts.push_back(std::move(sg));
+        }
+      trial[k] = judge(px_, px_.baseline, ext, starts, sel_.S, sel_.bic, sel_.rms, round);
       px_.sims += trial[k].simulations;
       check_joint_plausible(trial[k], ext);
       px_.progress(fmt::format("round {}: + {}: held-out gain {:.2f} %, LR {:.4g}{}", round, cat_[i].name,
@@ -1188,15 +1278,12 @@ std::string describe(const std::vector<ChannelSummary>& s) {
 Selection select_effects(Plan& px, const std::vector<CandidateReport>& round1) {
   px.res.causes.clear();
   px.res.eliminated.clear();
+  px.res.ties.clear();
   return Selector(px, round1).run();
 }
 
 namespace {
 
-// Look-alikes: forms the data can make indistinguishable. The dead zone
-// acts on the voltage before the spool's lag, the overlap on the spool
-// after it: only a record that excites the lag tells them apart.
-const std::vector<std::pair<std::string, std::string>> kLookAlikes = {{"valve_deadband", "spool_overlap"}};
 
 const CandidateReport* round1_of(const std::vector<CandidateReport>& candidates, const std::string& name) {
   const CandidateReport* best = nullptr;
@@ -1210,8 +1297,8 @@ std::vector<std::string> look_alike_ties(const Result& res, double alpha) {
   std::vector<std::string> out;
   const double crit = chi2_isf(alpha, 1);
   for (const auto& cause : res.causes)
-    for (const auto& [a, b] : kLookAlikes) {
-      const std::string other = cause.name == a ? b : (cause.name == b ? a : "");
+    {
+      const std::string other = look_alike_of(cause.name);
       if (other.empty()) continue;
       const CandidateReport* mine = round1_of(res.candidates, cause.name);
       const CandidateReport* alike = round1_of(res.candidates, other);
@@ -1272,7 +1359,9 @@ Result judge_result(Plan& px, const Selection& sel) {
       res.remaining = "the extended model still leaves a structured residual or one above the noise floor: " +
                       describe(res.extended);
   }
-  res.ties = look_alike_ties(res, px.opt.alpha);
+  // A lone cause's look-alike was only ever compared with it alone (round 1).
+  if (res.causes.size() == 1)
+    for (auto& t : look_alike_ties(res, px.opt.alpha)) res.ties.push_back(std::move(t));
   for (const auto& t : res.ties) res.summary += "; tie: " + t;
   res.t = px.input.t;
   res.measured.clear();

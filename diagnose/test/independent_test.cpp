@@ -767,6 +767,35 @@ TEST(IndependentActiveRig, ClosedLoopFrictionIsOneCause) {
   }
 }
 
+// Two effects in one active record: an overlapped spool and body friction
+// (Karnopp). Both are named - the overlap as itself, not its look-alike the
+// voltage dead zone - and nothing else fills the model.
+TEST(IndependentActiveRig, OverlapAndFrictionAreBothNamed) {
+  struct C {
+    double x0, fc, fs, rate, sigma;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{5e-6, 20, 30, 1000, 2e-5, 81}, C{4e-6, 30, 45, 2000, 1e-5, 82}, C{6e-6, 25, 35, 500, 5e-5, 83}}) {
+    SCOPED_TRACE(fmt::format("x0 {} m, Fc {} N, Fs {} N, {} Hz, sigma {}, seed {}", c.x0, c.fc, c.fs, c.rate, c.sigma,
+                             c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.duration = 4.0;
+    r.overlap = c.x0;
+    r.friction_fc = c.fc;
+    r.friction_fs = c.fs;
+    const auto res = diagnose_active(r);
+    std::vector<std::string> got;
+    for (const auto& k : res.causes) got.push_back(k.name);
+    std::sort(got.begin(), got.end());
+    EXPECT_EQ(got, (std::vector<std::string>{"body_friction", "spool_overlap"})) << res.summary;
+    for (const auto& k : res.causes)
+      if (k.name == "spool_overlap") EXPECT_NEAR(param(k, "spool_overlap"), c.x0, 0.3 * c.x0) << k.evidence;
+  }
+}
+
 // Class 4: an overlapped spool, clearly (x0 = 5 um, ~20 % of the spool
 // travel) and near the limit (0.5 um), three seeds, 1 and 2 kHz: explained
 // by spool_overlap, first (not the voltage dead zone valve_deadband); the

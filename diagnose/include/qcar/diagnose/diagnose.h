@@ -57,7 +57,9 @@ struct Options {
   double alpha = 1e-3;        ///< significance level of the LR test
   double min_gain = 0.02;     ///< least relative drop of the held-out S to count
   int max_effects = 3;
-  int round2_candidates = 5;  ///< effects refitted jointly in each later round
+  /// Effects refitted jointly in each later round: those that helped alone
+  /// first, then the others.
+  int round2_candidates = 16;
   /// "At the noise floor": held-out RMS <= floor_ratio x noise floor on every channel.
   double floor_ratio = 1.25;
   /// "White": structured fraction (mean autocorrelation over the lags) <= this.
