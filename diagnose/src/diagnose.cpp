@@ -240,7 +240,26 @@ std::string region_words(const std::vector<Concentration>& rs, const std::string
                      100 * r->share_of_excess, name, 100 * r->fraction_of_samples, r->power_ratio);
 }
 
-std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, const std::vector<Concentration>& rs) {
+// The independence test of the baseline residual, for effects that act
+// through an input's history (a delay, a lag, a gain): each channel whose
+// residual follows an input outside the 99 % band, and at which lag.
+std::string xcorr_words(const std::string& name, const std::vector<ChannelSummary>& baseline) {
+  static const std::vector<std::string> kThroughInputs = {"sensor_delay", "sensor_gain", "servovalve_lag",
+                                                          "valve_deadband", "spool_overlap"};
+  if (std::find(kThroughInputs.begin(), kThroughInputs.end(), name) == kThroughInputs.end()) return {};
+  std::vector<std::string> parts;
+  for (const auto& b : baseline)
+    for (const auto& t : b.independence)
+      if (t.outside > 0)
+        parts.push_back(fmt::format("{} follows {} at lag {} (cross-correlation {:.2f}, band {:.2f})",
+                                    to_string(b.channel), t.input, t.peak_lag, t.peak, t.bound99));
+  if (parts.empty()) return {};
+  return fmt::format("independence test of the baseline residual: {}", fmt::join(parts, "; "));
+}
+
+std::string evidence(const CandidateReport& c, const Result& res) {
+  const auto& ch = res.channels;
+  const auto& rs = res.regions;
   if (!c.failure.empty()) return c.failure;
   std::string where;
   if (c.name == "body_friction") where = region_words(rs, "body-velocity reversals");
@@ -285,6 +304,8 @@ std::string evidence(const CandidateReport& c, const std::vector<Channel>& ch, c
                    c.noise_gain > 0 ? fmt::format(" after {:.4g} that noise alone gains", c.noise_gain) : "",
                    c.delta_bic);
   if (!where.empty()) s = "baseline residual: " + where + "; " + s;
+  const std::string follows = xcorr_words(c.name, res.baseline);
+  if (!follows.empty()) s = follows + "; " + s;
   if (!c.rejected.empty()) s = c.rejected + "; " + s;
   return s;
 }
@@ -837,7 +858,7 @@ std::vector<CandidateReport> fit_candidates(Plan& px) {
     ext.effects = {&cat[i]};
     auto r = judge(px, px.baseline, ext, cat[i].starts, px.S0, px.bic0, px.rms0, 1);
     px.sims += r.simulations;
-    r.evidence = evidence(r, px.res.channels, px.res.regions);
+    r.evidence = evidence(r, px.res);
     px.progress(fmt::format("candidate {}/{} {}: held-out gain {:.2f} %, LR {:.4g}{} ({} simulations, {:.1f} s){}",
                             i + 1, cat.size(), r.name, r.gain_pct, r.lr, r.significant ? " significant" : "",
                             r.simulations, r.seconds, r.rejected.empty() ? "" : "; " + r.rejected));
@@ -955,7 +976,7 @@ class Selector {
 
   std::vector<CandidateReport>& causes() { return px_.res.causes; }
   void refresh_evidence() {
-    for (auto& cause : causes()) cause.evidence = evidence(cause, px_.res.channels, px_.res.regions);
+    for (auto& cause : causes()) cause.evidence = evidence(cause, px_.res);
   }
   // One form per cause: choosing a candidate also retires the other forms of
   // the same effect, and its look-alike, which are not stacked on it (the
@@ -1138,7 +1159,7 @@ class Selector {
     sel_.S = trial[best].heldout_cost;
     sel_.bic = trial[best].bic;
     sel_.rms = trial[best].rms_after;
-    trial[best].evidence = evidence(trial[best], px_.res.channels, px_.res.regions);
+    trial[best].evidence = evidence(trial[best], px_.res);
     take_refit(trial[best].std_errors);  // the earlier effects were refitted jointly
     refresh_evidence();
     causes().push_back(trial[best]);

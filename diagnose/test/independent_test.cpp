@@ -564,6 +564,20 @@ TEST(IndependentRig, DelayOnOneChannel) {
     const double dw = param(res.causes.front(), "sensor_delay_xw"), db = param(res.causes.front(), "sensor_delay_xb");
     EXPECT_NEAR(dw, c.delay, 0.25 * c.delay) << res.causes.front().evidence;  // excludes 0, the nominal
     EXPECT_LT(db, 0.25 * c.delay) << res.causes.front().evidence;
+    // The independence test sees the missing delay: the baseline's wheel
+    // residual follows the road outside the 99 % band; the extended model's
+    // follows it at fewer lags.
+    ASSERT_EQ(res.baseline.size(), res.extended.size());
+    for (std::size_t k = 0; k < res.baseline.size(); ++k) {
+      if (res.baseline[k].channel != Channel::Xw) continue;
+      const auto& before = res.baseline[k].independence.at(0);
+      const auto& after = res.extended[k].independence.at(0);
+      EXPECT_EQ(before.input, "xr");
+      EXPECT_GT(before.outside, 0);
+      EXPECT_GT(std::abs(before.peak), before.bound99);
+      EXPECT_LT(after.outside, before.outside);
+    }
+    EXPECT_NE(res.causes.front().evidence.find("xw follows xr"), std::string::npos) << res.causes.front().evidence;
   }
 }
 
