@@ -18,13 +18,20 @@
 //      (k fitted parameters) and the drop is at least min_gain of S_before;
 //    ranked by held-out gain (1 - sqrt(S_after/S_before)), with BIC on the
 //    training segment (S_train + k ln n) reported beside it.
+//    Residuals are prewhitened by a noise model of each channel (white or
+//    coloured sensor noise plus the road sensor's noise passed on), and a
+//    candidate's gain counts only beyond what the same change gains on a
+//    record the model explains by construction with such noise.
 // 3. Forward selection: the best significant effect is added, every other
-//    effect that helped alone is refitted jointly with it, and the next is
-//    added only while significant against the model so far.
+//    effect is refitted jointly with it, and the next is added only while
+//    significant against the model so far; a look-alike may take a
+//    cause's place; backward elimination drops what the final model does
+//    not need.
 // 4. Verdict: nothing_missing (no significant effect and the baseline
 //    residual at the floor and white), explained (effects found and the
-//    extended model's residual at the floor and white), unexplained
+//    extended model's residual at its floor and white), unexplained
 //    (otherwise: what remains is reported).
+// The steps are callable one by one (pipeline.h); docs/diagnose.md.
 
 #include <functional>
 #include <optional>
