@@ -40,11 +40,21 @@ struct Truth {
   double lugre_fc = 0, lugre_fs = 0, lugre_vs = 0.01, lugre_s0 = 2e5, lugre_s1 = 600, lugre_s2 = 0;
   double delay_xw = 0, delay_xb = 0;       // [s] transducer delay
   double shaker = 0, shaker_hz = 7.0;      // [N] outside sinusoidal force on the body
+  // Karnopp friction on the body: stuck while |Xb'| < 1e-4 m/s and the other
+  // forces stay below the breakaway fs; sliding sign(v) (fc + (fs - fc)
+  // exp(-(v/vs)^2)) + visc v. 0 = off.
+  double karnopp_fc = 0, karnopp_fs = 0, karnopp_vs = 0.01, karnopp_visc = 0;
 };
 
 struct Noise {
   double sigma = 2e-5;  // [m] on xr, xb, xw
   double ar1 = 0;       // coloured: e_k = ar1 e_{k-1} + w_k (stationary std sigma)
+  // Coloured otherwise: white noise through `filter_order` cascaded
+  // continuous first-order low-passes of time constant filter_tau [s]
+  // (a filtered transducer), run at the rig's integration step and then
+  // sampled, scaled to std sigma. 0 = off.
+  double filter_tau = 0;
+  int filter_order = 1;
   double drift = 0;     // [m] linear drift of xb and xw over the record
   bool quantise = true; // to 1 um, as a transducer's resolution (off: noise-free data)
 };
@@ -57,13 +67,18 @@ struct Record {
   // Road: sum of sines (amplitude [m], frequency [Hz]) and half-cosine bumps.
   double road_rms = 4e-3;
   double bump = 0, bump_width = 0.05;  // [m], [s]; bumps at 1.2 s, 2.2 s, 3.2 s ...
+  // Steps: 0 -> +step -> 0 -> -step -> 0 ..., one every step_hold s from
+  // 0.8 s, each a raised-cosine ramp of step_ramp s (long stuck phases).
+  double step = 0, step_hold = 1.5, step_ramp = 0.15;
 };
 
 // Road displacement and slope at t (smooth).
 struct Road {
   std::vector<double> a, w, phi;
   double bump = 0, width = 0.05;
-  explicit Road(const Record& r) : bump(r.bump), width(r.bump_width) {
+  double step = 0, hold = 1.5, ramp = 0.15;
+  explicit Road(const Record& r)
+      : bump(r.bump), width(r.bump_width), step(r.step), hold(r.step_hold), ramp(r.step_ramp) {
     std::mt19937_64 g(r.seed * 31 + 7);
     std::uniform_real_distribution<double> u(0, 2 * M_PI);
     const int k = 9;
@@ -78,6 +93,22 @@ struct Road {
     for (double v : a) s += 0.5 * v * v;
     for (double& v : a) v *= r.road_rms / std::sqrt(s);
   }
+  // The step sequence's level and slope at t.
+  void steps_at(double t, double* x, double* v) const {
+    static constexpr double kLevels[] = {0, 1, 0, -1};
+    if (step <= 0 || t < 0.8) return;
+    const double u = t - 0.8;
+    const long k = static_cast<long>(std::floor(u / hold));
+    const double from = kLevels[k % 4], to = kLevels[(k + 1) % 4];
+    const double tau = u - static_cast<double>(k) * hold;
+    if (tau < ramp) {
+      const double ph = M_PI * tau / ramp;
+      *x += step * (from + (to - from) * 0.5 * (1 - std::cos(ph)));
+      *v += step * (to - from) * 0.5 * M_PI / ramp * std::sin(ph);
+    } else {
+      *x += step * to;
+    }
+  }
   void at(double t, double* x, double* v) const {
     // Fade in over the first 0.5 s so the rig starts at rest.
     const double T = 0.5;
@@ -90,6 +121,7 @@ struct Road {
     }
     *x = g * s;
     *v = g * ds + dg * s;
+    steps_at(t, x, v);
     if (bump > 0) {
       for (double t0 = 1.2; t0 < 60; t0 += 1.0) {
         if (t >= t0 && t <= t0 + width) {
@@ -131,6 +163,18 @@ recorder::MeasuredData simulate(const Record& rec) {
       ff = T.lugre_s0 * y[4] + T.lugre_s1 * dz + T.lugre_s2 * v;
     }
     const double fx = T.shaker * std::sin(2 * M_PI * T.shaker_hz * t);
+    if (T.karnopp_fs > 0) {
+      const double v = y[1], other = fs + fx;
+      constexpr double kStick = 1e-4;  // [m/s]
+      if (std::abs(v) < kStick && std::abs(other) <= T.karnopp_fs) {
+        ff = other + Mb * v / 2e-4;  // held: the bearing takes the load and stops the drift
+      } else if (std::abs(v) < kStick) {
+        ff = (other > 0 ? 1.0 : -1.0) * T.karnopp_fs;
+      } else {
+        const double g = T.karnopp_fc + (T.karnopp_fs - T.karnopp_fc) * std::exp(-(v / T.karnopp_vs) * (v / T.karnopp_vs));
+        ff = (v > 0 ? 1.0 : -1.0) * g + T.karnopp_visc * v;
+      }
+    }
     dy[0] = y[1];
     dy[1] = (fs - ff + fx) / Mb;
     dy[2] = y[3];
@@ -176,7 +220,30 @@ recorder::MeasuredData simulate(const Record& rec) {
   std::mt19937_64 g(rec.seed * 7919 + 3);
   std::normal_distribution<double> unit(0, 1);
   const double rho = rec.noise.ar1;
+  auto filtered_series = [&](bool drift) {
+    // Exact discretisation of each low-pass over the fine step h.
+    const double a = std::exp(-h / rec.noise.filter_tau);
+    std::vector<double> x(static_cast<std::size_t>(rec.noise.filter_order), 0.0), e(n);
+    for (int warm = 0; warm < 20 * static_cast<int>(rec.noise.filter_tau / h) + 100; ++warm) {
+      double in = unit(g);
+      for (double& xi : x) in = xi = a * xi + (1 - a) * in;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int s = 0; s < sub; ++s) {
+        double in = unit(g);
+        for (double& xi : x) in = xi = a * xi + (1 - a) * in;
+      }
+      e[i] = x.back();
+    }
+    double acc = 0;
+    for (double v : e) acc += v * v;
+    const double k = rec.noise.sigma / std::sqrt(acc / static_cast<double>(n));
+    for (std::size_t i = 0; i < n; ++i)
+      e[i] = k * e[i] + (drift ? rec.noise.drift * static_cast<double>(i) / static_cast<double>(n - 1) : 0.0);
+    return e;
+  };
   auto noise_series = [&](bool drift) {
+    if (rec.noise.filter_tau > 0) return filtered_series(drift);
     std::vector<double> e(n);
     double prev = rec.noise.sigma * unit(g);
     for (std::size_t i = 0; i < n; ++i) {
@@ -219,7 +286,15 @@ struct ActiveRecord {
   double overlap = 0;     // [m] x0 of the lapped spool (0: critically lapped)
   double ua_rms = 0.3;    // [V] multisine command
   double sigma = 2e-5;    // [m] displacement noise; pressures 2e4 Pa, force 5 N
+  double ar1 = 0;         // displacement noise AR(1): e_k = ar1 e_{k-1} + w_k (stationary std sigma)
   double road_rms = 1e-3;
+  // Closed loop: the command is the multisine minus feedback_gain [V/m]
+  // times the measured suspension travel xb - xw, computed from the noisy
+  // samples and held by the DAC (input_hold: zoh). 0 = open loop.
+  double feedback_gain = 0;
+  // Karnopp friction on the body (stuck below 1e-4 m/s while the actuator's
+  // force stays under fs; sliding sign(v) (fc + (fs - fc) exp(-(v/0.01)^2))).
+  double friction_fc = 0, friction_fs = 0;
 };
 
 recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
@@ -282,8 +357,15 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
     dy[2] = be / V * (qv + leak - Q2);  // eq. 22
     const double fhyd = Ac * (y[1] - y[2]);  // eq. 23
     const double fs = fhyd * ca - (P.model.cos_on_viscous ? ca : 1.0) * ac.viscous_damping * rel;  // eq. 24
+    double ff = 0;
+    if (rec.friction_fs > 0) {
+      const double v = y[4];
+      if (std::abs(v) < 1e-4 && std::abs(fs) <= rec.friction_fs) ff = fs + Mb * v / 2e-4;
+      else if (std::abs(v) < 1e-4) ff = (fs > 0 ? 1.0 : -1.0) * rec.friction_fs;
+      else ff = (v > 0 ? 1.0 : -1.0) * (rec.friction_fc + (rec.friction_fs - rec.friction_fc) * std::exp(-(v / 0.01) * (v / 0.01)));
+    }
     dy[3] = y[4];
-    dy[4] = fs / Mb;
+    dy[4] = (fs - ff) / Mb;
     dy[5] = y[6];
     dy[6] = (-fs + kt * (xr - y[5]) + bt * (vr - y[6])) / Mw;  // eq. 25
     if (fhyd_out) *fhyd_out = fhyd;
@@ -305,16 +387,21 @@ recorder::MeasuredData simulate_active(const ActiveRecord& rec) {
   m.origin = "independent RK4 active rig";
   m.columns = {"t", "xr", "xb", "xw", "ua", "fhyd", "p1", "p2"};
   double t = 0;
+  std::array<double, 3> disp_noise{};  // xr, xb, xw
   for (std::size_t i = 0; i < n; ++i) {
-    const double ua = q(ua_at(t), 1e-4);  // what the DAC holds over [t_i, t_i+1]
     double xr, vr, fhyd;
     road.at(t, &xr, &vr);
+    for (double& d : disp_noise)
+      d = i == 0 ? rec.sigma * unit(ng) : rec.ar1 * d + rec.sigma * std::sqrt(1 - rec.ar1 * rec.ar1) * unit(ng);
+    const double xb_meas = q(y[3] + disp_noise[1], 1e-6), xw_meas = q(y[5] + disp_noise[2], 1e-6);
+    // What the DAC holds over [t_i, t_i+1]: the controller's output from this sample.
+    const double ua = q(ua_at(t) - rec.feedback_gain * (xb_meas - xw_meas), 1e-4);
     S dy;
     deriv(t, ua, y, dy, &fhyd, nullptr);
     m.data["t"].push_back(t);
-    m.data["xr"].push_back(q(xr + rec.sigma * unit(ng), 1e-6));
-    m.data["xb"].push_back(q(y[3] + rec.sigma * unit(ng), 1e-6));
-    m.data["xw"].push_back(q(y[5] + rec.sigma * unit(ng), 1e-6));
+    m.data["xr"].push_back(q(xr + disp_noise[0], 1e-6));
+    m.data["xb"].push_back(xb_meas);
+    m.data["xw"].push_back(xw_meas);
     m.data["ua"].push_back(ua);
     m.data["fhyd"].push_back(fhyd + 5.0 * unit(ng));
     m.data["p1"].push_back(y[1] + 2e4 * unit(ng));
@@ -348,6 +435,8 @@ Result diagnose_record(const recorder::MeasuredData& m, plant::Mode mode) {
                                  m);
   }
   Options o;
+  // QCAR_DIAGNOSE_WHITE_NOISE: the white noise model (figures before the colour was modelled).
+  o.noise_colour = std::getenv("QCAR_DIAGNOSE_WHITE_NOISE") == nullptr;
   if (std::getenv("QCAR_DIAGNOSE_VERBOSE") != nullptr)
     o.progress = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   return run_diagnosis(m, mode, config::reference_params(), o);
@@ -386,6 +475,50 @@ TEST(IndependentRig, CleanWhiteNoiseIsNothingMissing) {
     EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
     EXPECT_TRUE(res.causes.empty()) << names(res);
     for (const auto& c : res.baseline) EXPECT_GT(c.whiteness.p_value, 1e-3) << to_string(c.channel);
+  }
+}
+
+// Clean records whose sensor noise is correlated in time, as a filtered
+// transducer's is: AR(1) at 0.5-0.85, and white noise through one or two
+// continuous low-passes (a form the noise model, white + AR(1), does not
+// have), 250 Hz to 2 kHz, 1e-5 to 5e-5 m. Nothing is missing: the floor and
+// the whiteness are judged against the noise's own colour, not white noise.
+TEST(IndependentRig, CleanColouredNoiseIsNothingMissing) {
+  struct C {
+    double rate, sigma, ar1, tau;
+    int order;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{1000, 2e-5, 0.7, 0, 1, 41}, C{250, 5e-5, 0.5, 0, 1, 42}, C{2000, 1e-5, 0.85, 0, 1, 43},
+                    C{1000, 3e-5, 0, 1.5e-3, 2, 44}, C{500, 2e-5, 0, 2e-3, 1, 45}}) {
+    SCOPED_TRACE(fmt::format("{} Hz, sigma {}, AR(1) {}, low-pass {} s x{}, seed {}", c.rate, c.sigma, c.ar1, c.tau,
+                             c.order, c.seed));
+    Record r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.duration = 3.0;
+    r.noise.sigma = c.sigma;
+    r.noise.ar1 = c.ar1;
+    r.noise.filter_tau = c.tau;
+    r.noise.filter_order = c.order;
+    const auto res = diagnose(r);
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
+    // Judged against the noise's own colour, the held-out residual is white;
+    // a low-pass's sampled form is not quite the model's (white + AR), so
+    // there only the verdict's structured fraction is asked.
+    for (const auto& ch : res.baseline) {
+      if (c.tau == 0) EXPECT_GT(ch.whiteness.p_value, 1e-3) << to_string(ch.channel);
+      EXPECT_LT(ch.whiteness.structured_fraction, 0.1) << to_string(ch.channel);
+    }
+    // The noise model saw the colour: the displacement channels' noise is
+    // coloured, and its level is the noise's own (the white-noise difference
+    // estimate would be 0.3-0.7 of it).
+    for (const auto& nm : res.noise) {
+      if (nm.channel != "xb" && nm.channel != "xw") continue;
+      EXPECT_TRUE(nm.sensor.coloured) << nm.channel;
+      EXPECT_NEAR(nm.sensor.std(), c.sigma, 0.3 * c.sigma) << nm.channel;
+    }
   }
 }
 
@@ -431,6 +564,20 @@ TEST(IndependentRig, DelayOnOneChannel) {
     const double dw = param(res.causes.front(), "sensor_delay_xw"), db = param(res.causes.front(), "sensor_delay_xb");
     EXPECT_NEAR(dw, c.delay, 0.25 * c.delay) << res.causes.front().evidence;  // excludes 0, the nominal
     EXPECT_LT(db, 0.25 * c.delay) << res.causes.front().evidence;
+    // The independence test sees the missing delay: the baseline's wheel
+    // residual follows the road outside the 99 % band; the extended model's
+    // follows it at fewer lags.
+    ASSERT_EQ(res.baseline.size(), res.extended.size());
+    for (std::size_t k = 0; k < res.baseline.size(); ++k) {
+      if (res.baseline[k].channel != Channel::Xw) continue;
+      const auto& before = res.baseline[k].independence.at(0);
+      const auto& after = res.extended[k].independence.at(0);
+      EXPECT_EQ(before.input, "xr");
+      EXPECT_GT(before.outside, 0);
+      EXPECT_GT(std::abs(before.peak), before.bound99);
+      EXPECT_LT(after.outside, before.outside);
+    }
+    EXPECT_NE(res.causes.front().evidence.find("xw follows xr"), std::string::npos) << res.causes.front().evidence;
   }
 }
 
@@ -477,6 +624,7 @@ TEST(IndependentRig, UnilateralTyreWithDamping) {
     ASSERT_FALSE(res.causes.empty()) << res.summary;
     EXPECT_EQ(res.causes.front().name, "tyre_liftoff") << names(res);
     EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    EXPECT_EQ(res.causes.size(), 1u) << "no parameter change the data do not need: " << names(res);
   }
 }
 
@@ -529,6 +677,43 @@ TEST(IndependentRig, LuGreFrictionColouredNoiseAndDrift) {
   }
 }
 
+// Body friction of the catalogue's kind (Coulomb, a Stribeck peak or none,
+// viscous) made another way - a Karnopp stick law in a fixed-step RK4 - on
+// a step road (long stuck phases, many stick-slip transitions) and at high
+// rate: the fit finds it, and the verdict is explained when the fitted
+// effect brings every channel to its floor. Bands exclude 0 (the nominal
+// has no friction) and the set's 30 N.
+TEST(IndependentRig, KarnoppFrictionOnStepsIsExplained) {
+  struct C {
+    double fc, fs, rate, sigma, ar1;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{15, 15, 1000, 2e-5, 0, 61}, C{12, 20, 2000, 1e-5, 0, 62}, C{50, 70, 500, 5e-5, 0, 63},
+                    C{20, 32, 2000, 2e-5, 0.6, 64}}) {
+    SCOPED_TRACE(fmt::format("Fc {} N, Fs {} N, {} Hz, sigma {}, AR(1) {}, seed {}", c.fc, c.fs, c.rate, c.sigma,
+                             c.ar1, c.seed));
+    Record r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.duration = 6.0;
+    r.road_rms = 2e-4;
+    r.step = 0.03;
+    r.noise.sigma = c.sigma;
+    r.noise.ar1 = c.ar1;
+    r.truth.karnopp_fc = c.fc;
+    r.truth.karnopp_fs = c.fs;
+    r.truth.karnopp_vs = 0.01;
+    r.truth.karnopp_visc = 20;
+    const auto res = diagnose(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+    EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+    EXPECT_EQ(res.causes.size(), 1u) << names(res);
+    const auto& k = res.causes.front();
+    if (k.params.size() == 4) EXPECT_NEAR(param(k, "coulomb_force"), c.fc, 0.35 * c.fc) << k.evidence;
+  }
+}
+
 // Class 1, active: open-loop active data with nothing hidden (the class
 // that gave `explained`, body_friction at 1 %, on coloured residuals):
 // nothing_missing, three seeds, 500 Hz to 2 kHz.
@@ -541,6 +726,87 @@ TEST(IndependentActiveRig, NothingHiddenIsNothingMissing) {
     const auto res = diagnose_active(r);
     EXPECT_EQ(res.verdict, Verdict::NothingMissing) << "seed " << seed << ": " << res.summary;
     EXPECT_TRUE(res.causes.empty()) << names(res);
+  }
+}
+
+// Clean active records (open loop, the command held) whose displacement
+// transducers' noise is AR(1), 500 Hz to 2 kHz: nothing_missing.
+TEST(IndependentActiveRig, ColouredNoiseIsNothingMissing) {
+  struct C {
+    double rate, sigma, ar1;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{1000, 2e-5, 0.7, 51}, C{500, 5e-5, 0.5, 52}, C{2000, 1e-5, 0.8, 53}}) {
+    SCOPED_TRACE(fmt::format("{} Hz, sigma {}, AR(1) {}, seed {}", c.rate, c.sigma, c.ar1, c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.ar1 = c.ar1;
+    const auto res = diagnose_active(r);
+    EXPECT_EQ(res.verdict, Verdict::NothingMissing) << res.summary;
+    EXPECT_TRUE(res.causes.empty()) << names(res);
+    for (const auto& nm : res.noise)
+      if (nm.channel == "xb" || nm.channel == "xw") EXPECT_TRUE(nm.sensor.coloured) << nm.channel;
+  }
+}
+
+// Closed loop: the controller's output, computed from the noisy samples and
+// held (zoh), is the command, and the body bearing has Karnopp friction.
+// The friction is the one cause: no second effect fits the noise the loop
+// feeds back into the command; the verdict is explained.
+TEST(IndependentActiveRig, ClosedLoopFrictionIsOneCause) {
+  struct C {
+    double fc, fs, rate, sigma, gain;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{20, 30, 1000, 2e-5, 40, 71}, C{35, 50, 500, 5e-5, 60, 72}, C{15, 25, 2000, 1e-5, 40, 73}}) {
+    SCOPED_TRACE(fmt::format("Fc {} N, Fs {} N, {} Hz, sigma {}, gain {} V/m, seed {}", c.fc, c.fs, c.rate, c.sigma,
+                             c.gain, c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.duration = 4.0;
+    r.feedback_gain = c.gain;
+    r.friction_fc = c.fc;
+    r.friction_fs = c.fs;
+    const auto res = diagnose_active(r);
+    ASSERT_FALSE(res.causes.empty()) << res.summary;
+    EXPECT_EQ(res.causes.front().name, "body_friction") << names(res);
+    EXPECT_EQ(res.causes.size(), 1u) << names(res) << "\n" << res.summary;
+    // The fitted friction passes the road sensor's noise on through its
+    // breakaways: judged against its own floor, the right fit is explained.
+    EXPECT_EQ(res.verdict, Verdict::Explained) << res.summary;
+  }
+}
+
+// Two effects in one active record: an overlapped spool and body friction
+// (Karnopp). Both are named - the overlap as itself, not its look-alike the
+// voltage dead zone - and nothing else fills the model.
+TEST(IndependentActiveRig, OverlapAndFrictionAreBothNamed) {
+  struct C {
+    double x0, fc, fs, rate, sigma;
+    std::uint64_t seed;
+  };
+  for (const C c : {C{5e-6, 20, 30, 1000, 2e-5, 81}, C{4e-6, 30, 45, 2000, 1e-5, 82}, C{6e-6, 25, 35, 500, 5e-5, 83}}) {
+    SCOPED_TRACE(fmt::format("x0 {} m, Fc {} N, Fs {} N, {} Hz, sigma {}, seed {}", c.x0, c.fc, c.fs, c.rate, c.sigma,
+                             c.seed));
+    ActiveRecord r;
+    r.seed = c.seed;
+    r.rate = c.rate;
+    r.sigma = c.sigma;
+    r.duration = 4.0;
+    r.overlap = c.x0;
+    r.friction_fc = c.fc;
+    r.friction_fs = c.fs;
+    const auto res = diagnose_active(r);
+    std::vector<std::string> got;
+    for (const auto& k : res.causes) got.push_back(k.name);
+    std::sort(got.begin(), got.end());
+    EXPECT_EQ(got, (std::vector<std::string>{"body_friction", "spool_overlap"})) << res.summary;
+    for (const auto& k : res.causes)
+      if (k.name == "spool_overlap") EXPECT_NEAR(param(k, "spool_overlap"), c.x0, 0.3 * c.x0) << k.evidence;
   }
 }
 

@@ -18,13 +18,20 @@
 //      (k fitted parameters) and the drop is at least min_gain of S_before;
 //    ranked by held-out gain (1 - sqrt(S_after/S_before)), with BIC on the
 //    training segment (S_train + k ln n) reported beside it.
+//    Residuals are prewhitened by a noise model of each channel (white or
+//    coloured sensor noise plus the road sensor's noise passed on), and a
+//    candidate's gain counts only beyond what the same change gains on a
+//    record the model explains by construction with such noise.
 // 3. Forward selection: the best significant effect is added, every other
-//    effect that helped alone is refitted jointly with it, and the next is
-//    added only while significant against the model so far.
+//    effect is refitted jointly with it, and the next is added only while
+//    significant against the model so far; a look-alike may take a
+//    cause's place; backward elimination drops what the final model does
+//    not need.
 // 4. Verdict: nothing_missing (no significant effect and the baseline
 //    residual at the floor and white), explained (effects found and the
-//    extended model's residual at the floor and white), unexplained
+//    extended model's residual at its floor and white), unexplained
 //    (otherwise: what remains is reported).
+// The steps are callable one by one (pipeline.h); docs/diagnose.md.
 
 #include <functional>
 #include <optional>
@@ -57,7 +64,9 @@ struct Options {
   double alpha = 1e-3;        ///< significance level of the LR test
   double min_gain = 0.02;     ///< least relative drop of the held-out S to count
   int max_effects = 3;
-  int round2_candidates = 5;  ///< effects refitted jointly in each later round
+  /// Effects refitted jointly in each later round: those that helped alone
+  /// first, then the others.
+  int round2_candidates = 16;
   /// "At the noise floor": held-out RMS <= floor_ratio x noise floor on every channel.
   double floor_ratio = 1.25;
   /// "White": structured fraction (mean autocorrelation over the lags) <= this.
@@ -66,6 +75,10 @@ struct Options {
   /// and input noise passed on by the model are correlated too.
   double max_structured = 0.45;
   int lags = 20;              ///< Ljung-Box lags
+  /// Estimate each sensor's noise colour (white + AR); false: white noise
+  /// at the difference estimate, as before coloured noise was modelled.
+  bool noise_colour = true;
+  int test_lags = 25;         ///< lags of the two residual tests (autocorrelation, input cross-correlation)
   FitOptions fit;
   /// Restrict the catalogue (empty = every applicable candidate).
   std::vector<std::string> only;
@@ -80,7 +93,12 @@ struct ChannelSummary {
   double rms_train = 0;
   double ratio = 0;  ///< rms_heldout / noise_floor
   WhitenessTest whiteness;   ///< on the held-out residual
-  CrossCorrelation input_xcorr;  ///< held-out residual vs input increments
+  CrossCorrelation input_xcorr;  ///< largest of `independence` at lags >= 0
+  /// The residual tests (stats.h) on the prewhitened held-out residual:
+  /// its autocorrelation, and its cross-correlation with each input's
+  /// increments (xr; ua in active mode), with 99 % bands.
+  ResidualTest autocorrelation;
+  std::vector<ResidualTest> independence;
   std::vector<double> window_ratio;  ///< RMS / floor in 10 equal time windows of the record
 };
 
@@ -102,6 +120,11 @@ struct CandidateReport {
   double train_cost = 0, heldout_cost = 0, heldout_cost_before = 0;
   double gain_pct = 0;   ///< 100 (1 - sqrt(S_after / S_before)), held-out, all channels
   double lr = 0, critical = 0, p_value = 1;
+  /// What the same fitted change gains, on the held-out cost, on a record
+  /// the model so far explains by construction with noise like the data's
+  /// (errors in the inputs: a parameter that damps the model's response to
+  /// the road sensor's noise lowers every residual). It is taken off `lr`.
+  double noise_gain = 0;
   double bic = 0, delta_bic = 0;
   int dof = 1;
   bool significant = false;
@@ -119,6 +142,15 @@ struct CandidateReport {
   std::vector<double> std_errors;  ///< of every value of the fitted extension (FitResult)
 };
 
+/// The noise model of one channel (or of the road sensor, `input`).
+struct NoiseReport {
+  std::string channel;
+  SensorNoise sensor;      ///< the sensor's own noise (white + AR(1))
+  double passed_on = 0;    ///< standard deviation of the road sensor's noise passed on by the model
+  double floor = 0;        ///< sqrt(sensor^2 + passed_on^2)
+  int ar_order = 0;        ///< order of the prewhitening AR model
+};
+
 struct Segment {
   std::size_t train_rows = 0, heldout_begin = 0, rows = 0;
   double train_end_s = 0, heldout_begin_s = 0, heldout_end_s = 0;
@@ -133,12 +165,19 @@ struct Result {
   /// Causes forward selection chose that backward elimination removed
   /// because they were no longer significant in the final joint model.
   std::vector<std::string> eliminated;
+  /// A cause whose look-alike (the voltage dead zone and the overlapped
+  /// spool) fitted the held-out data alone as well, within the noise's
+  /// variability (chi2 at the significance level, 1 dof): the data do not
+  /// tell them apart, and it is said so.
+  std::vector<std::string> ties;
   std::string summary;
   std::string remaining;  ///< what the extended model still misses (unexplained)
   plant::Mode mode = plant::Mode::Passive;
   std::string input;
   std::vector<Channel> channels;
   std::vector<ChannelSummary> baseline, extended;
+  /// The noise model: the road sensor's first (when estimated), then one per channel.
+  std::vector<NoiseReport> noise;
   std::vector<Concentration> regions;  ///< of the baseline residual, whole record
   std::vector<CandidateReport> candidates;  ///< round 1, best first
   std::vector<CandidateReport> causes;      ///< selected, in order
