@@ -51,6 +51,18 @@ file(MAKE_DIRECTORY "${QCAR_DATA_DIR}")
 # and tests/install_test.cpp checks the installed tree against this list.
 set(QCAR_EXECUTABLES qcar qcar-plant qcar-bridge qcar-rig-emulator qcar-road qcar-controller qcar-recorder qcar-replay qcar-live)
 
+# The helpers every test folder shares (tests/include/qcar/test): binaries
+# under test, temporary directories, files, argument lists, bounded waits,
+# bit-for-bit comparison with qcar simulate. Header-only; linked by tests.
+if(BUILD_TESTING)
+  add_library(qcar_test_support INTERFACE)
+  add_library(qcar::test_support ALIAS qcar_test_support)
+  target_include_directories(qcar_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/tests/include)
+  target_link_libraries(qcar_test_support INTERFACE qcar::idl GTest::gtest)
+  target_compile_definitions(qcar_test_support INTERFACE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+                                                         QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+endif()
+
 add_subdirectory(config)
 add_subdirectory(cli)
 add_subdirectory(plant)

@@ -26,7 +26,7 @@ if(BUILD_TESTING)
   # The real executable end to end (and the report in headless Chromium).
   add_executable(campaign_cli_test test/campaign_cli_test.cpp)
   target_include_directories(campaign_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/report/test)
-  target_link_libraries(campaign_cli_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(campaign_cli_test PRIVATE qcar::test_support nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(campaign_cli_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
                              QCAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # run campaigns start the DDS processes.
@@ -46,7 +46,7 @@ if(BUILD_TESTING)
   set_tests_properties(campaign_slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP campaign_slurm LABELS slurm TIMEOUT 60)
 
   add_executable(campaign_slurm_test test/slurm_test.cpp)
-  target_link_libraries(campaign_slurm_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(campaign_slurm_test PRIVATE qcar::test_support nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(campaign_slurm_test PRIVATE QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   add_dependencies(campaign_slurm_test qcar)
   gtest_discover_tests(campaign_slurm_test DISCOVERY_TIMEOUT 60

@@ -27,7 +27,7 @@ if(BUILD_TESTING)
     test/cdr_test.cpp
     test/tools_test.cpp)
   # Fast CDR (serialization only, no DDS) is the reference encoder of the decoder tests.
-  target_link_libraries(recorder_test PRIVATE qcar::recorder qcar::recorder_cli CLI11::CLI11 fastcdr
+  target_link_libraries(recorder_test PRIVATE qcar::test_support qcar::recorder qcar::recorder_cli CLI11::CLI11 fastcdr
                         nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(recorder_test PRIVATE QCAR_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/qcar.idl")
   include(GoogleTest)

@@ -23,7 +23,7 @@ endif()
 # The secured processes (real binaries, private domains; see dds_security_test.cpp).
 if(BUILD_TESTING)
   add_executable(dds_security_test test/dds_security_test.cpp)
-  target_link_libraries(dds_security_test PRIVATE qcar::security qcar::recorder GTest::gtest_main)
+  target_link_libraries(dds_security_test PRIVATE qcar::test_support qcar::security qcar::recorder GTest::gtest_main)
   target_compile_definitions(dds_security_test PRIVATE
     QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
@@ -35,7 +35,7 @@ endif()
 # Eavesdropping across two network namespaces: needs root (ip netns, AF_PACKET).
 if(BUILD_TESTING)
   add_executable(eavesdrop_test test/eavesdrop_test.cpp)
-  target_link_libraries(eavesdrop_test PRIVATE qcar::security GTest::gtest_main)
+  target_link_libraries(eavesdrop_test PRIVATE qcar::test_support qcar::security GTest::gtest_main)
   target_compile_definitions(eavesdrop_test PRIVATE
     QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
     QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")

@@ -1,7 +1,7 @@
 # Cross-process integration tests: the real DDS binaries on a private domain
 # per test (see dds_integration_test.cpp). Each test has a CTest TIMEOUT.
 add_executable(dds_integration_test dds_integration_test.cpp)
-target_link_libraries(dds_integration_test PRIVATE
+target_link_libraries(dds_integration_test PRIVATE qcar::test_support
   qcar::idl qcar::sim qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(dds_integration_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
@@ -18,7 +18,7 @@ gtest_discover_tests(dds_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOU
 
 # The hardware bridge and the rig emulator end to end.
 add_executable(bridge_test bridge_test.cpp)
-target_link_libraries(bridge_test PRIVATE
+target_link_libraries(bridge_test PRIVATE qcar::test_support
   qcar::idl qcar::sim qcar::bridge qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(bridge_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
@@ -28,7 +28,7 @@ gtest_discover_tests(bridge_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN
 
 # Failover, dead peers and streamed signals with the real processes.
 add_executable(failover_test failover_test.cpp)
-target_link_libraries(failover_test PRIVATE
+target_link_libraries(failover_test PRIVATE qcar::test_support
   qcar::idl qcar::sim qcar::recorder qcar::config nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(failover_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
@@ -38,7 +38,7 @@ gtest_discover_tests(failover_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240 R
 
 # Recorded runs: real-time recording, exact export, provenance.
 add_executable(recorded_runs_test recorded_runs_test.cpp)
-target_link_libraries(recorded_runs_test PRIVATE qcar::idl qcar::recorder nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(recorded_runs_test PRIVATE qcar::test_support qcar::idl qcar::recorder nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(recorded_runs_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
@@ -50,7 +50,7 @@ gtest_discover_tests(recorded_runs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 
 # Control-law plugins across processes: lockstep equality and a live swap.
 add_executable(plugin_integration_test plugin_integration_test.cpp)
-target_link_libraries(plugin_integration_test PRIVATE
+target_link_libraries(plugin_integration_test PRIVATE qcar::test_support
   qcar::idl qcar::sim qcar::recorder qcar::config qcar::controller nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(plugin_integration_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
@@ -63,7 +63,7 @@ gtest_discover_tests(plugin_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES TIM
 # against it, run in the installed qcar. Needs every
 # installed target built first (the install rules are in cmake/install.cmake).
 add_executable(install_test install_test.cpp)
-target_link_libraries(install_test PRIVATE qcar::idl qcar::recorder GTest::gtest_main)
+target_link_libraries(install_test PRIVATE qcar::test_support qcar::idl qcar::recorder GTest::gtest_main)
 target_compile_definitions(install_test PRIVATE
   QCAR_CMAKE_COMMAND="${CMAKE_COMMAND}" QCAR_BUILD_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(install_test ${QCAR_EXECUTABLES} qcar_law_hook)
@@ -73,7 +73,7 @@ gtest_discover_tests(install_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RU
 # Across hosts: every process in a network namespace of its own,
 # faults by iptables in the namespaces. As root; label netns.
 add_executable(hosts_dds_test hosts_dds_test.cpp)
-target_link_libraries(hosts_dds_test PRIVATE
+target_link_libraries(hosts_dds_test PRIVATE qcar::test_support
   qcar::hosts qcar::idl qcar::sim qcar::recorder qcar::config fmt::fmt nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(hosts_dds_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"

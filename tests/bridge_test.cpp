@@ -29,7 +29,7 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-#include "support.h"
+#include "qcar/test/support.h"
 
 using namespace qcar::test;
 

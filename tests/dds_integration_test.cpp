@@ -34,8 +34,8 @@ namespace msg = qcar::msg;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-#include "support.h"
-#include "bitwise.h"
+#include "qcar/test/support.h"
+#include "qcar/test/bitwise.h"
 
 using namespace qcar::test;
 

@@ -16,15 +16,13 @@
 
 #include "qcar/idl/dds.h"
 #include "qcar/recorder/measured_csv.h"
+#include "qcar/test/support.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
+using qcar::test::slurp;
 
 /// Runs a shell command, its output to `log`; the exit status.
 int sh(const std::string& cmd, const std::string& log) {

@@ -28,7 +28,7 @@ namespace fs = std::filesystem;
 namespace mc = qcar::recorder::mcap;
 using namespace std::chrono_literals;
 
-#include "support.h"
+#include "qcar/test/support.h"
 
 using namespace qcar::test;
 

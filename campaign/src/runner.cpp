@@ -2,6 +2,8 @@
 // figures, its result file (runner.h).
 #include "qcar/campaign/runner.h"
 
+#include "qcar/cli/cli.h"
+
 #include <fcntl.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -167,23 +169,7 @@ void make_folders(const Campaign& c) {
   }
 }
 
-void write_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = fmt::format("{}.tmp.{}", path, static_cast<long>(getpid()));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", path));
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(fmt::format("writing '{}' failed", path));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format("cannot move the output into '{}'", path));
-  }
-}
+void write_atomic(const std::string& path, const std::string& text) { cli::write_file_atomic(path, text); }
 
 Outcome execute_job(const Campaign& c, const Job& j, const std::string& qcar) {
   const std::string log = log_path(c, j.id);

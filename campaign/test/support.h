@@ -13,18 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "qcar/test/support.h"
+
 namespace qcar::campaign::test {
 
 inline std::string qcar() { return QCAR_BIN_DIR "/qcar"; }
 
-inline std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-inline void spit(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+using qcar::test::slurp;
+using qcar::test::spit;
 
 struct Result {
   int status = -1;

@@ -22,8 +22,8 @@ foreach(f package.json package-lock.json live_client.mjs page_check.mjs)
 endforeach()
 
 add_executable(live_interop_test live_interop_test.cpp)
-target_include_directories(live_interop_test PRIVATE ${PROJECT_SOURCE_DIR}/live/test ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(live_interop_test PRIVATE qcar::live qcar::recorder fmt::fmt nlohmann_json::nlohmann_json
+target_include_directories(live_interop_test PRIVATE ${PROJECT_SOURCE_DIR}/live/test)
+target_link_libraries(live_interop_test PRIVATE qcar::test_support qcar::live qcar::recorder fmt::fmt nlohmann_json::nlohmann_json
                       GTest::gtest_main)
 target_compile_definitions(live_interop_test PRIVATE
   QCAR_NODE="${QCAR_NODE}"

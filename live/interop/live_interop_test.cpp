@@ -26,7 +26,7 @@
 #include "live_support.h"
 #include "qcar/idl/dds.h"
 #include "qcar/recorder/measured_csv.h"
-#include "support.h"
+#include "qcar/test/support.h"
 
 namespace {
 

@@ -8,8 +8,8 @@ target_link_libraries(live_test PRIVATE qcar::live nlohmann_json::nlohmann_json 
 gtest_discover_tests(live_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "live." PROPERTIES TIMEOUT 60)
 
 add_executable(live_run_test live_run_test.cpp)
-target_include_directories(live_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(live_run_test PRIVATE
+target_include_directories(live_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(live_run_test PRIVATE qcar::test_support
   qcar::live qcar::sim qcar::recorder qcar::config fmt::fmt nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(live_run_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"

@@ -13,14 +13,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "bitwise.h"
+#include "qcar/test/bitwise.h"
 #include "live_support.h"
 #include "qcar/config/load.h"
 #include "qcar/config/params.h"
 #include "qcar/idl/dds.h"
 #include "qcar/recorder/measured_csv.h"
 #include "qcar/sim/closed_loop.h"
-#include "support.h"
+#include "qcar/test/support.h"
 
 namespace {
 

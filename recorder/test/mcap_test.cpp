@@ -12,24 +12,14 @@
 #include <random>
 #include <string>
 
+#include "qcar/test/support.h"
+
 namespace mc = qcar::recorder::mcap;
 namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
- public:
-  TempDir() {
-    static int n = 0;
-    path_ = fs::temp_directory_path() / ("qcar_mcap_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using qcar::test::TempDir;
 
 const std::string kIdlA = "module qcar { struct PlantState { double t; double xb; double xw; }; };";
 const std::string kIdlB = "module qcar { struct Command { double ua; }; };";

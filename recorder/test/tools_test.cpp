@@ -18,25 +18,15 @@
 #include "qcar/recorder/cli.h"
 #include "qcar/recorder/mcap.h"
 
+#include "qcar/test/support.h"
+
 namespace qr = qcar::recorder;
 namespace mc = qcar::recorder::mcap;
 namespace fs = std::filesystem;
 
 namespace {
 
-class TempDir {
- public:
-  TempDir() {
-    static int n = 0;
-    path_ = fs::temp_directory_path() / ("qcar_tools_test_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using qcar::test::TempDir;
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path);

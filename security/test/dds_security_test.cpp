@@ -28,6 +28,8 @@
 #include "qcar/security/keystore.h"
 #include "qcar/security/secure.h"
 
+#include "qcar/test/support.h"
+
 namespace qi = qcar::idl;
 namespace qs = qcar::security;
 namespace msg = qcar::msg;
@@ -36,26 +38,10 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::string bin(const std::string& name) { return qi::find_binary(name, QCAR_BIN_DIR); }
-
-std::string slurp(const fs::path& path) {
-  std::ifstream f(path);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-int wait_ok(qi::Process& p, std::chrono::milliseconds timeout) {
-  auto c = p.wait(timeout);
-  if (!c) {
-    ADD_FAILURE() << p.name() << " did not exit within " << timeout.count() << " ms";
-    return p.stop();
-  }
-  return *c;
-}
+using qcar::test::bin;
+using qcar::test::wait_ok;
+using qcar::test::operator+;
+std::string slurp(const fs::path& path) { return qcar::test::slurp(path.string()); }
 
 /// Keystores made once per test process: `a` (the rig's) and `b` (a foreign
 /// one, its own CAs), in a directory named with the pid.

@@ -12,6 +12,7 @@
 // Profiles: a per-set topic has "<set>.<key>.<w|r>[.ds]" (set = lockstep |
 // realtime | realtime_reliable; ".ds" with the datasharing transport); a
 // fixed topic (status, progress) has "<fixed>.<w|r>" in every set.
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -60,39 +61,20 @@ std::string topic_profile(const TopicInfo& t, const std::string& set, bool write
 /// The topic `id`'s registry entry.
 const TopicInfo& topic_info(TopicId id);
 
-/// The generated types of topic `Id` (TopicTypes<Id>::T, ::PS).
+/// The generated types of topic `Id` (TopicTypes<Id>::T, ::PS): X(id, type) for each topic.
+#define QCAR_TOPIC_TYPES(X) \
+  X(Road, RoadSample) X(Measurement, Measurement) X(Command, ActuatorCommand) X(State, PlantState) \
+  X(Status, Status) X(Progress, Progress)
 template <TopicId Id>
 struct TopicTypes;
-template <>
-struct TopicTypes<TopicId::Road> {
-  using T = qcar::msg::RoadSample;
-  using PS = qcar::msg::RoadSamplePubSubType;
-};
-template <>
-struct TopicTypes<TopicId::Measurement> {
-  using T = qcar::msg::Measurement;
-  using PS = qcar::msg::MeasurementPubSubType;
-};
-template <>
-struct TopicTypes<TopicId::Command> {
-  using T = qcar::msg::ActuatorCommand;
-  using PS = qcar::msg::ActuatorCommandPubSubType;
-};
-template <>
-struct TopicTypes<TopicId::State> {
-  using T = qcar::msg::PlantState;
-  using PS = qcar::msg::PlantStatePubSubType;
-};
-template <>
-struct TopicTypes<TopicId::Status> {
-  using T = qcar::msg::Status;
-  using PS = qcar::msg::StatusPubSubType;
-};
-template <>
-struct TopicTypes<TopicId::Progress> {
-  using T = qcar::msg::Progress;
-  using PS = qcar::msg::ProgressPubSubType;
-};
+#define QCAR_TOPIC_TYPE(id, type)                \
+  template <>                                    \
+  struct TopicTypes<TopicId::id> {               \
+    using T = qcar::msg::type;                   \
+    using PS = qcar::msg::type##PubSubType;      \
+  };
+QCAR_TOPIC_TYPES(QCAR_TOPIC_TYPE)
+#undef QCAR_TOPIC_TYPE
 
 /// The writer of topic `Id` on `p`, with the topic's profile in the timing
 /// set (and the transport's variant). `strength`: the ownership strength of
@@ -119,16 +101,13 @@ Reader<typename TopicTypes<Id>::T> open_reader(Participant& p, Timing timing, st
 template <class F>
 decltype(auto) visit_topic_type(const TopicInfo& t, F&& f) {
   switch (t.id) {
-    case TopicId::Road: return f.template operator()<qcar::msg::RoadSample, qcar::msg::RoadSamplePubSubType>();
-    case TopicId::Measurement:
-      return f.template operator()<qcar::msg::Measurement, qcar::msg::MeasurementPubSubType>();
-    case TopicId::Command:
-      return f.template operator()<qcar::msg::ActuatorCommand, qcar::msg::ActuatorCommandPubSubType>();
-    case TopicId::State: return f.template operator()<qcar::msg::PlantState, qcar::msg::PlantStatePubSubType>();
-    case TopicId::Progress: return f.template operator()<qcar::msg::Progress, qcar::msg::ProgressPubSubType>();
-    case TopicId::Status: break;
+#define QCAR_VISIT(id, type)  \
+  case TopicId::id:           \
+    return f.template operator()<TopicTypes<TopicId::id>::T, TopicTypes<TopicId::id>::PS>();
+    QCAR_TOPIC_TYPES(QCAR_VISIT)
+#undef QCAR_VISIT
   }
-  return f.template operator()<qcar::msg::Status, qcar::msg::StatusPubSubType>();
+  throw std::logic_error("visit_topic_type: a topic id without types");
 }
 
 }  // namespace qcar::idl

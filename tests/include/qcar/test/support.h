@@ -21,13 +21,16 @@ namespace qcar::test {
 /// A qcar binary of this build (idl::find_binary with the build tree's bin/).
 inline std::string bin(const std::string& name) { return idl::find_binary(name, QCAR_BIN_DIR); }
 
-/// A fresh directory for one test's files: PREFIX<pid>_<test name>, removed
-/// at the end unless the test failed.
+/// A fresh directory for one test's files: PREFIX<pid>_<test name>[_<n>],
+/// removed at the end unless the test failed.
 struct TempDir {
   std::filesystem::path path;
   explicit TempDir(const std::string& prefix = "qcar_test_") {
+    static int made = 0;  // a second directory in the same test gets a number
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     path = std::filesystem::temp_directory_path() /
-           (prefix + std::to_string(getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+           (prefix + std::to_string(getpid()) + "_" + (info ? info->name() : "none") +
+            (made++ ? "_" + std::to_string(made) : std::string()));
     std::filesystem::remove_all(path);
     std::filesystem::create_directories(path);
   }
@@ -35,6 +38,7 @@ struct TempDir {
     if (!::testing::Test::HasFailure()) std::filesystem::remove_all(path);
   }
   std::string operator/(const std::string& f) const { return (path / f).string(); }
+  std::string file(const std::string& f) const { return *this / f; }
 };
 
 inline std::string slurp(const std::string& path) {
