@@ -17,4 +17,9 @@ if(BUILD_TESTING)
   target_link_libraries(loop_test PRIVATE qcar::loop qcar::controller qcar::config GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(loop_test)
+  # Every heap allocation of the process counted over 10,000 periods (malloc
+  # and friends interposed in this executable only).
+  add_executable(loop_alloc_test test/alloc_test.cpp)
+  target_link_libraries(loop_alloc_test PRIVATE qcar::loop qcar::controller qcar::config GTest::gtest_main)
+  gtest_discover_tests(loop_alloc_test)
 endif()

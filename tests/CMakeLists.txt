@@ -85,3 +85,13 @@ endif()
 # Each host is its own network stack, so these may run beside each other
 # (ctest -j2); real time at 1 kHz still wants the cores: RUN_SERIAL for those.
 gtest_discover_tests(hosts_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 LABELS netns)
+
+# Real-time set-up of the node skeleton (--rt-priority, --cpus): policy,
+# affinity and locked memory of a real process, and the refusals.
+add_executable(realtime_test realtime_test.cpp)
+target_link_libraries(realtime_test PRIVATE qcar::idl GTest::gtest_main)
+target_compile_definitions(realtime_test PRIVATE
+  QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
+add_dependencies(realtime_test qcar qcar-road qcar-plant qcar-controller qcar-recorder)
+gtest_discover_tests(realtime_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

@@ -21,10 +21,20 @@
 // floor miss within two periods (a stall of the machine that no middleware
 // could avoid).
 // In lockstep (--timing lockstep) each exchange starts when the previous one ends.
+//  * sched_floor: a timer thread in this process at the loop's policy (a
+//    cyclictest-like clock_nanosleep(TIMER_ABSTIME) every millisecond) for the
+//    whole measurement: how late the machine wakes a thread up, the least any
+//    period can cost.
+// --load N starts N CPU-bound workers (forked, spinning at the default
+// policy) beside the measurement; --rt-priority N makes the loop's processes,
+// the ping-pong's two ends, the UDP echo and the timer thread SCHED_FIFO at N
+// with their memory locked (qcar/cli/realtime.h), the workers staying at the
+// default policy.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -50,6 +60,7 @@
 #include "qcar/idl/launch.h"
 #include "qcar/idl/node.h"
 #include "qcar/cli/cli.h"
+#include "qcar/cli/realtime.h"
 #include "qcar/app/commands.h"
 #include "qcar/app/commands.h"
 #include "qcar/security/secure.h"
@@ -81,6 +92,8 @@ struct LatencyOptions {
   double budget = 0.5;  // part of a period an answer may take
   double spin = -1;  // [s] the plant's (and the pinger's) poll before blocking (qcar-plant --spin); < 0: its default
   std::string secure;  // --secure DIR: the loop's processes with identities road, controller-1, plant
+  int load = 0;         // --load N: CPU-bound workers beside the measurement
+  int rt_priority = 0;  // --rt-priority N: SCHED_FIFO for everything measured; 0: off
 };
 
 struct Stats {
@@ -211,17 +224,106 @@ void with_floor_beside(const UdpEcho& echo, double rate, int payload, double tim
   t.join();
 }
 
+// ------------------------------------------------------------ load
+
+/// N forked children spinning at the default policy until killed (or
+/// orphaned): a loaded lab PC, the same each run.
+struct Load {
+  std::vector<pid_t> pids;
+  explicit Load(int n) {
+    for (int i = 0; i < n; ++i) {
+      const pid_t pid = fork();
+      if (pid < 0) {
+        stop();
+        throw std::runtime_error(fmt::format("qcar latency: --load: fork(): {}", std::strerror(errno)));
+      }
+      if (pid == 0) {
+        signal(SIGTERM, SIG_DFL);
+        signal(SIGINT, SIG_DFL);
+        volatile std::uint64_t x = 0;
+        for (;;) {
+          for (int k = 0; k < 1000000; ++k) x = x + 1;
+          if (getppid() == 1) _exit(0);
+        }
+      }
+      pids.push_back(pid);
+    }
+  }
+  void stop() {
+    for (const pid_t p : pids) kill(p, SIGKILL);
+    for (const pid_t p : pids) waitpid(p, nullptr, 0);
+    pids.clear();
+  }
+  ~Load() { stop(); }
+  Load(const Load&) = delete;
+  Load& operator=(const Load&) = delete;
+};
+
+// ---------------------------------------------------- scheduling floor
+
+/// A cyclictest-like timer thread: wakes up every `interval` (absolute
+/// CLOCK_MONOTONIC deadlines) until stopped and records how late each
+/// wake-up was. It runs at the policy of the thread that starts it.
+class SchedFloor {
+ public:
+  explicit SchedFloor(std::chrono::nanoseconds interval) : interval_(interval.count()) {
+    late_ns_.reserve(1 << 20);
+    t_ = std::thread([this] { run(); });
+  }
+  ~SchedFloor() { stop(); }
+  SchedFloor(const SchedFloor&) = delete;
+  SchedFloor& operator=(const SchedFloor&) = delete;
+  /// Stops the thread; the wake-up latencies [ns].
+  const std::vector<double>& stop() {
+    if (t_.joinable()) {
+      stop_ = true;
+      t_.join();
+    }
+    return late_ns_;
+  }
+
+ private:
+  void run() {
+    cli::prefault_stack(64 * 1024);
+    timespec next{};
+    clock_gettime(CLOCK_MONOTONIC, &next);
+    auto add = [&](timespec& t) {
+      t.tv_nsec += interval_;
+      while (t.tv_nsec >= 1000000000L) {
+        t.tv_nsec -= 1000000000L;
+        ++t.tv_sec;
+      }
+    };
+    add(next);
+    while (!stop_.load(std::memory_order_relaxed) && late_ns_.size() < late_ns_.capacity()) {
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
+      }
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      const double late = static_cast<double>(now.tv_sec - next.tv_sec) * 1e9 + static_cast<double>(now.tv_nsec - next.tv_nsec);
+      // A wake-up exactly on time is a sample too (stats_us drops values <= 0).
+      late_ns_.push_back(std::max(late, 1.0));
+      add(next);
+    }
+  }
+  long interval_;
+  std::vector<double> late_ns_;
+  std::atomic<bool> stop_{false};
+  std::thread t_;
+};
+
 // ------------------------------------------------------- DDS ping-pong
 
 /// Forks the echo child; it creates its own participant (after the fork).
 pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, const std::string& profiles,
-                     const RunHosts* hosts = nullptr) {
+                     const RunHosts* hosts = nullptr, int rt_priority = 0) {
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(fmt::format("qcar latency: fork(): {}", std::strerror(errno)));
   if (pid != 0) return pid;
   int code = 0;
   try {
     if (hosts) hosts->network().enter("echo");  // --hosts netns: the echo on a host of its own
+    (void)cli::apply_realtime({rt_priority, ""});  // as the controller it stands for (mlockall is not inherited)
     idl::g_stop = false;
     idl::install_stop_handlers();
     idl::load_profiles(profiles);
@@ -359,6 +461,7 @@ LoopTiming run_loop(const LatencyOptions& o, int domain, const std::string& prof
   const double rate = o.realtime() ? o.rate : control_rate;
   std::vector<std::string> common = {"--domain", std::to_string(domain), "--profiles", profiles,
                                      "--transport", o.transport, "--rate", fmt::format("{}", rate)};
+  if (o.rt_priority > 0) common.insert(common.end(), {"--rt-priority", std::to_string(o.rt_priority)});
   auto with = [&](std::vector<std::string> extra, const std::string& identity = {}) {
     auto a = common;
     security::secure_child(o.secure, identity, a);  // no-op unless --secure
@@ -430,9 +533,16 @@ void run_latency(const LatencyOptions& o) {
     hosts->network().enter("pinger");
     fmt::print(stderr, "qcar latency: {}\n", hosts->describe());
   }
+  if (o.load < 0 || o.load > 64) throw UsageError("--load must be in [0, 64] workers");
+  // The load first, at the default policy; then this process's real-time
+  // set-up, which the echoes forked next, the ping-pong's and the timer's
+  // threads and the loop's processes (with --rt-priority of their own) inherit.
+  Load load(o.load);
+  const std::string rt_line = cli::apply_realtime({o.rt_priority, ""});
+  if (!rt_line.empty()) fmt::print(stderr, "qcar latency: {}\n", rt_line);
   // Children forked before this process starts any DDS thread.
   const UdpEcho echo = start_udp_echo();
-  const pid_t dds_echo = start_dds_echo(domain, tr, bench_set, profiles, hosts.get());
+  const pid_t dds_echo = start_dds_echo(domain, tr, bench_set, profiles, hosts.get(), o.rt_priority);
   auto reap = [&] {
     kill(echo.pid, SIGTERM);
     kill(dds_echo, SIGTERM);
@@ -444,7 +554,9 @@ void run_latency(const LatencyOptions& o) {
 
   std::vector<FloorSample> floor, pingpong, pp_floor;  // pp_floor: the floor during the ping-pong (real time)
   LoopTiming loop;
+  std::vector<double> wakeups;  // the scheduling floor's wake-up latencies [ns]
   try {
+    SchedFloor sched_floor(std::chrono::milliseconds(1));
     if (!realtime) floor = udp_ping(echo, o.samples, 0, o.payload, timeout_s);
     {
       idl::load_profiles(profiles);
@@ -464,11 +576,13 @@ void run_latency(const LatencyOptions& o) {
     } else {
       loop = run_loop(o, loop_domain, profiles, dir, o.rate, hosts.get());
     }
+    wakeups = sched_floor.stop();
   } catch (...) {
     reap();
     throw;
   }
   reap();
+  load.stop();
 
   // Drop the first period (discovery) and the last (no command needed).
   auto trim = [](std::vector<double> v) {
@@ -491,6 +605,21 @@ void run_latency(const LatencyOptions& o) {
     if (loop.meas_tx[k] > 0 && loop.meas_tx[k + 1] > 0)
       steps.push_back(static_cast<double>(loop.meas_tx[k + 1] - loop.meas_tx[k]));
   const auto step = stats_us(steps);
+  const auto wake = stats_us(wakeups);
+  // A figure from no samples is no figure: say what got none, exit 1.
+  {
+    std::vector<std::string> none;
+    if (loop_rtt.n == 0) none.push_back(fmt::format("the loop's round trip ({} periods, none answered)", loop.rtt.size()));
+    if (pp.n == 0) none.push_back(fmt::format("the DDS ping-pong ({} pings, no pong)", pingpong.size()));
+    if (fl.n == 0) none.push_back(fmt::format("the UDP floor ({} datagrams, no echo)", floor.size()));
+    if (wake.n == 0) none.push_back("the scheduling floor (no timer wake-up)");
+    if (!none.empty()) {
+      std::string list;
+      for (const auto& w : none) list += (list.empty() ? "" : "; ") + w;
+      fs::remove_all(dir);
+      throw std::runtime_error("qcar latency: no samples from " + list);
+    }
+  }
   double steps_per_s = 0;
   if (loop.meas_tx.size() > 3 && loop.meas_tx[loop.meas_tx.size() - 2] > loop.meas_tx[1])
     steps_per_s = static_cast<double>(loop.meas_tx.size() - 3) * 1e9 /
@@ -499,7 +628,8 @@ void run_latency(const LatencyOptions& o) {
   nlohmann::json j;
   j["config"] = {{"transport", o.transport}, {"hosts", o.hosts}, {"timing", o.timing},
                  {"reliability", o.reliability()}, {"rate_hz", o.rate}, {"spin_s", spin},
-                 {"samples", o.samples}, {"payload_bytes", o.payload},
+                 {"samples", o.samples}, {"payload_bytes", o.payload}, {"load_workers", o.load},
+                 {"rt_priority", o.rt_priority}, {"policy", o.rt_priority > 0 ? "SCHED_FIFO" : "SCHED_OTHER"},
                  {"loop_payload_bytes", "Measurement 112 / ActuatorCommand 56 (fixed types)"}};
   j["loop"]["rtt_us"] = to_json(loop_rtt);
   j["loop"]["legs_us"] = {{"road_to_plant", to_json(stats_us(trim(loop.road_plant)))},
@@ -512,6 +642,8 @@ void run_latency(const LatencyOptions& o) {
   }
   j["ping_pong"]["rtt_us"] = to_json(pp);
   j["udp_floor"]["rtt_us"] = to_json(fl);
+  j["sched_floor"]["wakeup_us"] = to_json(wake);
+  j["sched_floor"]["interval_us"] = 1000;
   j["ratios"] = {{"loop_over_ping_pong_p50", pp.p50 > 0 ? loop_rtt.p50 / pp.p50 : 0.0},
                  {"loop_over_ping_pong_p99", pp.p99 > 0 ? loop_rtt.p99 / pp.p99 : 0.0},
                  {"loop_over_floor_p50", fl.p50 > 0 ? loop_rtt.p50 / fl.p50 : 0.0},
@@ -557,6 +689,14 @@ void run_latency(const LatencyOptions& o) {
     j["ping_pong"]["deadline_misses"] = pp_misses;
     j["udp_floor"]["deadline_misses"] = floor_miss_t.size();
     j["deadline_misses"] = misses;
+    const std::size_t periods = loop.rtt.size() > 2 ? loop.rtt.size() - 2 : 0;
+    j["loop"]["periods"] = periods;
+    j["loop"]["deadline_miss_ratio"] = periods > 0 ? static_cast<double>(misses) / static_cast<double>(periods) : 0.0;
+    j["ping_pong"]["deadline_miss_ratio"] =
+        pingpong.empty() ? 0.0 : static_cast<double>(pp_misses) / static_cast<double>(pingpong.size());
+    std::size_t late_wakeups = 0;
+    for (const double w : wakeups) late_wakeups += w > budget_ns;
+    j["sched_floor"]["deadline_misses"] = late_wakeups;
     j["floor_misses"] = floor_miss_t.size();
     j["budget_us"] = budget_ns / 1000.0;
   }
@@ -583,8 +723,9 @@ void run_latency(const LatencyOptions& o) {
     fmt::print("  {:<22} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.1f} {:>9.1f} {:>9.1f}  (n = {})\n", name, s.min, s.p50, s.p90,
                s.p99, s.p999, s.max, s.n);
   };
-  fmt::print("qcar latency: {} {}, {}, payload {} B, {} samples\n", o.transport, o.reliability(),
-             realtime ? fmt::format("{} Hz", o.rate) : "back to back (lockstep)", o.payload, o.samples);
+  fmt::print("qcar latency: {} {}, {}, payload {} B, {} samples, {}, load {} worker(s)\n", o.transport,
+             o.reliability(), realtime ? fmt::format("{} Hz", o.rate) : "back to back (lockstep)", o.payload, o.samples,
+             o.rt_priority > 0 ? fmt::format("SCHED_FIFO {}", o.rt_priority) : std::string("SCHED_OTHER"), o.load);
   fmt::print("  {:<22} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}   [us]\n", "", "min", "p50", "p90", "p99", "p99.9", "max");
   row("loop round trip", loop_rtt);
   row("  road -> plant", stats_us(trim(loop.road_plant)));
@@ -594,6 +735,7 @@ void run_latency(const LatencyOptions& o) {
   if (!realtime) row("loop step", step);
   row("DDS ping-pong", pp);
   row("UDP floor", fl);
+  row("sched floor wake-up", wake);
   fmt::print("  loop / ping-pong: p50 {:.2f}x, p99 {:.2f}x;  loop / floor: p50 {:.2f}x, p99 {:.2f}x\n",
              j["ratios"]["loop_over_ping_pong_p50"].get<double>(), j["ratios"]["loop_over_ping_pong_p99"].get<double>(),
              j["ratios"]["loop_over_floor_p50"].get<double>(), j["ratios"]["loop_over_floor_p99"].get<double>());
@@ -601,10 +743,13 @@ void run_latency(const LatencyOptions& o) {
     fmt::print("  lockstep: {:.0f} steps/s; step / ping-pong round trip: p50 {:.2f}x, p99 {:.2f}x\n", steps_per_s,
                j["ratios"]["step_over_ping_pong_p50"].get<double>(), j["ratios"]["step_over_ping_pong_p99"].get<double>());
   if (realtime)
-    fmt::print("  deadline ({:.0f} us) misses: loop {} ({} not seen by the floor), ping-pong {}, floor {}\n",
-               budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(),
+    fmt::print("  deadline ({:.0f} us) misses: loop {} of {} ({:.2f} %, {} not seen by the floor), ping-pong {}, "
+               "floor {}, sched floor {}\n",
+               budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(), j["loop"]["periods"].get<std::size_t>(),
+               100.0 * j["loop"]["deadline_miss_ratio"].get<double>(),
                j["loop"]["deadline_misses_not_in_floor"].get<std::size_t>(),
-               j["ping_pong"]["deadline_misses"].get<std::size_t>(), j["floor_misses"].get<std::size_t>());
+               j["ping_pong"]["deadline_misses"].get<std::size_t>(), j["floor_misses"].get<std::size_t>(),
+               j["sched_floor"]["deadline_misses"].get<std::size_t>());
   if (realtime)
     fmt::print("  bare ping-pong alone: {} misses, {} not seen by the floor beside it ({} floor misses)\n",
                j["ping_pong"]["deadline_misses"].get<std::size_t>(),
@@ -726,6 +871,15 @@ void add_latency_command(CLI::App& app) {
   sub->add_option("--secure", o->secure,
                   "Keystore DIR: the loop without and with DDS Security side by side, lockstep and real time "
                   "(identities road, controller-1, plant)");
+  sub->add_option("--load", o->load,
+                  "CPU-bound workers (forked, spinning at the default policy) beside the measurement, 0-64")
+      ->check(CLI::Range(0, 64))
+      ->capture_default_str();
+  sub->add_option("--rt-priority", o->rt_priority,
+                  "SCHED_FIFO priority for the loop's processes, the ping-pong, the UDP echo and the scheduling "
+                  "floor's timer, memory locked (docs/realtime.md); 0: off")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
   sub->callback([o] { o->secure.empty() ? run_latency(*o) : run_security_cost(*o); });
 }
 

@@ -75,6 +75,7 @@ struct RunOptions {
   bool quiet = false;    ///< no progress line
   std::string secure;  ///< --secure DIR (keystore)
   std::string hosts, discovery;  ///< --hosts none|netns, --discovery multicast|peers|server
+  int rt_priority = -1;  ///< --rt-priority N (< 0: run.rt_priority)
 };
 
 /// What the recorder wrote, read back from the closed file's summary and its
@@ -202,6 +203,7 @@ void run_scenario(const RunOptions& ro) {
   if (!ro.transport.empty()) sc.transport = ro.transport;
   if (!ro.hosts.empty()) sc.hosts = ro.hosts;
   if (!ro.discovery.empty()) sc.discovery = ro.discovery;
+  if (ro.rt_priority >= 0) sc.rt_priority = ro.rt_priority;
   if (sc.discovery != "multicast" && sc.hosts != "netns")
     throw UsageError(fmt::format("--discovery {} needs --hosts netns (the peers are the hosts)", sc.discovery));
   if (sc.hosts == "netns") sc.transport = "udp";  // hosts share no memory: the UDP profile
@@ -247,6 +249,13 @@ void run_scenario(const RunOptions& ro) {
   if (!sc.params_file.empty()) common.insert(common.end(), {"--params", sc.params_file});
   common.insert(common.end(), {"--preset", sc.preset});
   const std::vector<std::string> qos = {"--timing", sc.timing};
+  // The loop's processes (road, controllers, rig node, emulator) get the
+  // real-time set-up; the recorder, which writes files, stays at the default
+  // policy so that it never takes a CPU from the period.
+  auto add_realtime = [&](std::vector<std::string>& args, const std::string& cpus) {
+    if (sc.rt_priority > 0) args.insert(args.end(), {"--rt-priority", std::to_string(sc.rt_priority)});
+    if (!cpus.empty()) args.insert(args.end(), {"--cpus", cpus});
+  };
 
   // What ran (summary.json, the recording's qcar.provenance record).
   const std::string law = sc.mode == plant::Mode::Passive || sc.controllers.empty() ? std::string("passive")
@@ -262,6 +271,7 @@ void run_scenario(const RunOptions& ro) {
     road.args = common;
     road.args.insert(road.args.end(), qos.begin(), qos.end());
     road.args.insert(road.args.end(), {"--road", sc.road.to_string()});
+    add_realtime(road.args, sc.road_cpus);
     children.push_back(std::move(road));
   }
   for (std::size_t i = 0; i < sc.controllers.size(); ++i) {
@@ -274,6 +284,7 @@ void run_scenario(const RunOptions& ro) {
     c.args.insert(c.args.end(), {"--law", cs.law, "--strength", std::to_string(cs.strength), "--id",
                                  std::to_string(i + 1), "--name", c.role});
     if (!cs.law_config.empty()) c.args.insert(c.args.end(), {"--law-config", cs.law_config});
+    add_realtime(c.args, cs.cpus);
     c.start = cs.start;
     c.kill = cs.kill;
     c.stop = cs.stop;
@@ -292,6 +303,7 @@ void run_scenario(const RunOptions& ro) {
                                  "--out", signals, "--summary", plant_summary, "--timing", sc.timing});
     if (bridged && !emulated) p.args.insert(p.args.end(), {"--rig-link", sc.bridge.rig});
     if (!temp_dir) for (const auto& a : plant_timing_args(timing_csv)) p.args.push_back(a);
+    add_realtime(p.args, sc.plant_cpus);
     children.push_back(std::move(p));
   }
   for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
@@ -342,6 +354,7 @@ void run_scenario(const RunOptions& ro) {
     emu.args.insert(emu.args.end(), {"--road-start", fmt::format("{},{},{}", r0.t, r0.xr, r0.vr)});
     const std::string emu_params = !sc.bridge.params.empty() ? sc.bridge.params : sc.params_file;
     if (!emu_params.empty()) emu.args.insert(emu.args.end(), {"--params", emu_params});
+    add_realtime(emu.args, sc.bridge.cpus);
   }
   auto start_emulator = [&]() -> std::string {
     emu.proc = idl::Process(emu.binary, emu.args, emu.log);
@@ -701,6 +714,10 @@ void add_run_command(CLI::App& app) {
   sub->add_option("--discovery", opt->discovery, "multicast | peers | server (with --hosts netns; overrides run.discovery)")
       ->check(CLI::IsMember({"multicast", "peers", "server"}));
   sub->add_option("--secure", opt->secure, "DDS Security keystore DIR: each process its identity (docs/security.md)");
+  sub->add_option("--rt-priority", opt->rt_priority,
+                  "SCHED_FIFO priority of road, controllers and rig node (and emulator), memory locked; 0: off "
+                  "(overrides run.rt_priority; docs/realtime.md)")
+      ->check(CLI::Range(0, 99));
   sub->callback([opt] { run_scenario(*opt); });
 }
 

@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <toml.hpp>
 
+#include "qcar/cli/cli.h"
+#include "qcar/cli/realtime.h"
 #include "qcar/controller/law.h"
 #include "qcar/idl/dds.h"
 #include "qcar/idl/topics.h"
@@ -62,6 +64,17 @@ double non_negative(const toml::value& v, const std::string& key, const std::str
   return x;
 }
 
+/// A CPU list (`cpus` keys): checked as --cpus checks it, the error naming the key.
+std::string cpu_list(const toml::value& v, const std::string& key, const std::string& origin) {
+  const auto s = string(v, key, origin);
+  try {
+    (void)cli::parse_cpu_list(s, "cpus");
+  } catch (const cli::UsageError& e) {
+    fail(origin, key, e.what());
+  }
+  return s;
+}
+
 }  // namespace
 
 Scenario default_scenario() { return Scenario{}; }
@@ -85,13 +98,14 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
   if (root.contains("plant")) {
     const auto& plant = root.at("plant");
     if (!plant.is_table()) fail(origin, "plant", "must be a table");
-    check_keys(plant, {"backend"}, "plant.", origin);
+    check_keys(plant, {"backend", "cpus"}, "plant.", origin);
     if (plant.contains("backend")) sc.backend = one_of(plant.at("backend"), "plant.backend", origin, {"sim", "bridge"});
+    if (plant.contains("cpus")) sc.plant_cpus = cpu_list(plant.at("cpus"), "plant.cpus", origin);
   }
   if (root.contains("bridge")) {
     const auto& b = root.at("bridge");
     if (!b.is_table()) fail(origin, "bridge", "must be a table");
-    check_keys(b, {"rig", "params", "noise", "noise_seed", "watchdog"}, "bridge.", origin);
+    check_keys(b, {"rig", "params", "noise", "noise_seed", "watchdog", "cpus"}, "bridge.", origin);
     for (const auto& [k, v] : b.as_table()) {
       const std::string key = "bridge." + k;
       if (k == "rig") {
@@ -109,6 +123,8 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       } else if (k == "watchdog") {
         if (!v.is_integer() || v.as_integer() < 1 || v.as_integer() > 100000) fail(origin, key, "must be an integer in [1, 100000]");
         sc.bridge.watchdog = static_cast<std::uint32_t>(v.as_integer());
+      } else if (k == "cpus") {
+        sc.bridge.cpus = cpu_list(v, key, origin);
       }
     }
     if (sc.backend != "bridge") fail(origin, "bridge", "needs [plant] backend = \"bridge\"");
@@ -118,7 +134,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
     const auto& run = root.at("run");
     if (!run.is_table()) fail(origin, "run", "must be a table");
     check_keys(run, {"name", "mode", "timing", "duration", "rate", "transport", "params", "preset", "timeout",
-                     "security", "hosts", "discovery"}, "run.",
+                     "security", "hosts", "discovery", "rt_priority"}, "run.",
                origin);
     for (const auto& [k, v] : run.as_table()) {
       const std::string key = "run." + k;
@@ -134,12 +150,18 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
       else if (k == "security") sc.security = string(v, key, origin);  // a keystore DIR (docs/security.md)
       else if (k == "hosts") sc.hosts = one_of(v, key, origin, {"none", "netns"});
       else if (k == "discovery") sc.discovery = one_of(v, key, origin, {"multicast", "peers", "server"});
+      else if (k == "rt_priority") {
+        if (!v.is_integer() || v.as_integer() < 0 || v.as_integer() > 99)
+          fail(origin, key, "must be an integer in [0, 99] (SCHED_FIFO priority; 0: off)");
+        sc.rt_priority = static_cast<int>(v.as_integer());
+      }
     }
   }
   if (root.contains("road")) {
     const auto& road = root.at("road");
     if (!road.is_table()) fail(origin, "road", "must be a table");
-    check_keys(road, {"profile"}, "road.", origin);
+    check_keys(road, {"profile", "cpus"}, "road.", origin);
+    if (road.contains("cpus")) sc.road_cpus = cpu_list(road.at("cpus"), "road.cpus", origin);
     if (road.contains("profile")) {
       const auto s = string(road.at("profile"), "road.profile", origin);
       try {
@@ -158,7 +180,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
     for (const auto& c : list.as_array()) {
       const std::string p = fmt::format("controller[{}].", i++);
       if (!c.is_table()) fail(origin, p.substr(0, p.size() - 1), "must be a table");
-      check_keys(c, {"law", "law_config", "strength", "start", "kill", "stop"}, p, origin);
+      check_keys(c, {"law", "law_config", "strength", "start", "kill", "stop", "cpus"}, p, origin);
       ControllerSpec cs;
       for (const auto& [k, v] : c.as_table()) {
         const std::string key = p + k;
@@ -175,6 +197,7 @@ Scenario parse_scenario(const std::string& text, const std::string& origin) {
         } else if (k == "start") cs.start = non_negative(v, key, origin, false);
         else if (k == "kill") cs.kill = non_negative(v, key, origin, false);
         else if (k == "stop") cs.stop = non_negative(v, key, origin, false);
+        else if (k == "cpus") cs.cpus = cpu_list(v, key, origin);
       }
       sc.controllers.push_back(cs);
     }

@@ -53,6 +53,14 @@ void add_common_options(CLI::App& app, CommonOptions& o, unsigned which) {
   if (which & kName) app.add_option("--name", o.name, "Process name (DDS participant, qcar/status)")->capture_default_str();
   if (which & kQuiet) app.add_flag("--quiet", o.quiet, "No progress or summary lines on stderr (errors still)");
   if (which & kLaw) app.add_option("--law,--controller", o.law, kLawHelp)->capture_default_str();
+  if (which & kRealtime) {
+    app.add_option("--rt-priority", o.rt_priority,
+                   "SCHED_FIFO priority 1-99 for the process and every thread it starts (Fast DDS's too), memory "
+                   "locked and pre-faulted; 0: off (docs/realtime.md). Refused (exit 2) when it cannot be had")
+        ->check(CLI::Range(0, 99))
+        ->capture_default_str();
+    app.add_option("--cpus", o.cpus, "CPU affinity of the process, e.g. 0, 0,2 or 1-3 (default: unchanged)");
+  }
 }
 
 void JsonOutput::write(const std::string& text) const {

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "qcar/cli/params.h"
+#include "qcar/cli/realtime.h"
 
 namespace qc = qcar::cli;
 
@@ -95,4 +96,37 @@ TEST(Params, ABadFileOrPresetIsAUsageErrorNamingIt) {
   } catch (const qc::UsageError& e) {
     EXPECT_NE(std::string(e.what()).find("/no/such/params.toml"), std::string::npos) << e.what();
   }
+}
+
+// CPU lists as --cpus and the scenarios' cpus keys take them: ranges and
+// items merged, sorted, each once; bad syntax and CPUs this process may not
+// use are usage errors naming the option and the list.
+TEST(RealtimeCpuList, ParsesRangesAndRefusesWhatCannotBeHad) {
+  EXPECT_EQ(qc::parse_cpu_list("0"), (std::vector<int>{0}));
+  const long n = sysconf(_SC_NPROCESSORS_ONLN);
+  if (n >= 2) {
+    EXPECT_EQ(qc::parse_cpu_list("1,0-1,0"), (std::vector<int>{0, 1}));
+  }
+  for (const std::string bad : {"", "a", "0-", "-1", "1-0", "0,,1", "99999", "1023"}) {
+    try {
+      qc::parse_cpu_list(bad, "plant.cpus");
+      ADD_FAILURE() << "'" << bad << "' was accepted";
+    } catch (const qc::UsageError& e) {
+      EXPECT_NE(std::string(e.what()).find("plant.cpus '" + bad + "'"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(RealtimeCpuList, TheOptionsAreCommonOptions) {
+  CLI::App app;
+  qc::CommonOptions o;
+  qc::add_common_options(app, o, qc::kRealtime);
+  parse(app, {"--rt-priority", "80", "--cpus", "0"});
+  EXPECT_EQ(o.rt_priority, 80);
+  EXPECT_EQ(o.cpus, "0");
+  CLI::App app2;
+  qc::CommonOptions o2;
+  qc::add_common_options(app2, o2, qc::kRealtime);
+  EXPECT_THROW(parse(app2, {"--rt-priority", "100"}), CLI::ParseError);
+  EXPECT_EQ(qc::apply_realtime({}), "");  // nothing asked: nothing done
 }

@@ -1,6 +1,8 @@
 // The node skeleton (node.h).
 #include "qcar/idl/node.h"
 
+#include "qcar/cli/realtime.h"
+
 #include <sys/prctl.h>
 #include <unistd.h>
 
@@ -13,7 +15,7 @@
 namespace qcar::idl {
 
 Node::Node(std::string program, std::string description, unsigned which, NodeOptions defaults)
-    : program_(std::move(program)), which_(which), o_(std::move(defaults)), app_(std::move(description), program_) {
+    : program_(std::move(program)), which_(which | kRealtime), o_(std::move(defaults)), app_(std::move(description), program_) {
   cli::add_common_options(app_, o_, which_);
   app_.footer("Exit codes: 0 ok, 1 failure, 2 bad input (usage, files, configs), 130 stopped by a signal.");
 }
@@ -55,6 +57,10 @@ int Node::run(int argc, char** argv, const std::function<void()>& prepare, const
     if (which_ & kTiming) (void)o_.timing_mode();
     if (which_ & kTransport) (void)o_.transport_mode();
     if (prepare) prepare();
+    // Real-time set-up before any DDS thread exists, so that every one
+    // inherits the policy, the priority and the affinity.
+    const std::string rt = cli::apply_realtime({o_.rt_priority, o_.cpus});
+    if (!rt.empty()) note(rt);
   } catch (...) {
     const int code = report_exception(program_, std::current_exception());
     return code == kExitFailure ? kExitBadInput : code;

@@ -17,14 +17,14 @@ void SimRig::apply(std::uint64_t, const Decision& d, const road::RoadSample& r0,
 std::optional<road::RoadSample> GeneratedRoad::road(std::uint64_t j) {
   while (next_ <= j) {
     const road::RoadSample s = src_.next();
-    have_[s.index] = s;
+    have_[s.index % have_.size()] = s;
     ++next_;
   }
-  // Only the last two samples are ever asked for again.
-  while (!have_.empty() && have_.begin()->first + 2 < j) have_.erase(have_.begin());
-  const auto it = have_.find(j);
-  if (it == have_.end()) return std::nullopt;
-  return it->second;
+  // Only the last two samples are ever asked for again: a ring, so that the
+  // period allocates nothing.
+  const auto& slot = have_[j % have_.size()];
+  if (!slot || slot->index != j) return std::nullopt;
+  return *slot;
 }
 
 // ---------------------------------------------------------------- Arbiter

@@ -1,6 +1,7 @@
 // A closed-loop run's signals in the measured-data format (see signals.h).
 #include "qcar/loop/signals.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -10,6 +11,11 @@
 #include <fmt/format.h>
 
 namespace qcar::loop {
+
+namespace {
+constexpr std::size_t kBufferBytes = 64 * 1024;  ///< written out at this size (or every flush_every)
+constexpr std::size_t kRowMaxBytes = 16 * 32;    ///< 16 columns of at most 32 characters (shortest round-trip doubles)
+}  // namespace
 
 recorder::MeasuredData to_measured(const std::vector<LoopSample>& samples, plant::Mode mode, double control_rate,
                                    const std::string& controller, const std::string& source, bool road_velocity) {
@@ -60,6 +66,9 @@ SignalsStream::SignalsStream(const std::string& path, plant::Mode mode, double c
   const std::string header = recorder::format_measured_csv(d);
   f_ = std::fopen(partial_.c_str(), "w");
   if (!f_) throw std::runtime_error(fmt::format("SignalsStream: cannot create {}: {}", partial_, std::strerror(errno)));
+  // The rows go through a buffer reserved once and written out before it
+  // would grow: appending a period never allocates.
+  buf_.reserve(std::max<std::size_t>(header.size(), kBufferBytes) + kRowMaxBytes);
   buf_ = header;
   flush();
 }
@@ -105,7 +114,7 @@ void SignalsStream::append(const PeriodRecord& r) {
   }
   buf_ += '\n';
   ++rows_;
-  if (std::chrono::steady_clock::now() - last_flush_ >= every_) flush();
+  if (buf_.size() >= kBufferBytes || std::chrono::steady_clock::now() - last_flush_ >= every_) flush();
 }
 
 void SignalsStream::flush() {

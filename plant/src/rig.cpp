@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <vector>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -50,6 +51,36 @@ struct Sample {
   double t, xr, vr, xb, vb, xw, vw;
 };
 
+/// A FIFO on one vector: pop_front moves a start index, and the dead front
+/// is dropped in place (no allocation) when the storage is full. Once the
+/// capacity has grown to the window the sensors look back over, pushing and
+/// popping allocate nothing (a std::deque allocates a node every few pushes:
+/// the control period must not allocate).
+class SampleWindow {
+ public:
+  void push_back(const Sample& s) {
+    if (head_ > 0 && v_.size() == v_.capacity()) {
+      v_.erase(v_.begin(), v_.begin() + static_cast<std::ptrdiff_t>(head_));
+      head_ = 0;
+    }
+    v_.push_back(s);
+  }
+  void pop_front() { ++head_; }
+  void clear() {
+    v_.clear();
+    head_ = 0;
+  }
+  std::size_t size() const { return v_.size() - head_; }
+  const Sample& operator[](std::size_t i) const { return v_[head_ + i]; }
+  const Sample& front() const { return v_[head_]; }
+  std::vector<Sample>::const_iterator begin() const { return v_.begin() + static_cast<std::ptrdiff_t>(head_); }
+  std::vector<Sample>::const_iterator end() const { return v_.end(); }
+
+ private:
+  std::vector<Sample> v_;
+  std::size_t head_ = 0;
+};
+
 double hermite(double t, double t0, double t1, double y0, double d0, double y1, double d1) {
   return Hermite{t0, t1, y0, y1, d0, d1}.value(t);
 }
@@ -73,7 +104,7 @@ struct Rig::Impl {
   State state;
   IntegratorStats base;  ///< counters of finished integrator runs (before a restart)
   long events = 0;
-  std::deque<Sample> history;
+  SampleWindow history;
   std::string last_error;
   /// The exact discrete-time solution, for a linear rig (exact_linear.h).
   std::optional<detail::ExactLinear> exact;

@@ -3,6 +3,7 @@
 
 #include "qcar/plant/rig_model.h"
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -289,7 +290,7 @@ void RigModel::jacobian(double t, const double* y, const RigInputs& in, const Ph
 
 RigOutputs RigModel::outputs(double t, const double* y, const RigInputs& in, const Phase& ph) const {
   Aux<double> aux;
-  std::vector<double> ydot(size());
+  std::array<double, 7> ydot{};  // size() <= 7; on the stack: the control period allocates nothing
   eval(t, y, in, ph, ydot.data(), &aux);
   RigOutputs o;
   o.fhyd = aux.fhyd;

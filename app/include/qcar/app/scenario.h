@@ -4,11 +4,13 @@
 //   [run]    name, mode = "active"|"passive", timing = "lockstep"|"realtime"|"realtime_reliable",
 //            duration [s] (default: the road's), rate [Hz], transport = "shm"|"udp"|"datasharing",
 //            params (file, relative to the scenario), preset = "table"|"paper-design", timeout [s],
-//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server"
-//   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]"
-//   [[controller]]  law = "pa"|"passive"|"lqr"|"skyhook"|"groundhook"|"plugin:PATH.so", law_config, strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM)
-//   [plant]  backend = "sim" | "bridge"
-//   [bridge] rig = "emulator" | "HOST:PORT", params (the emulator's file), noise [m], noise_seed, watchdog [periods]
+//            hosts = "none"|"netns", discovery = "multicast"|"peers"|"server",
+//            rt_priority = 0..99 (SCHED_FIFO for the loop's processes; 0: off; docs/realtime.md)
+//   [road]   profile = "step" | "iso:CLASS:KMH[:SEED]", cpus
+//   [[controller]]  law = "pa"|"passive"|"lqr"|"skyhook"|"groundhook"|"plugin:PATH.so", law_config, strength, start [s], kill [s] (SIGKILL), stop [s] (SIGTERM), cpus
+//   [plant]  backend = "sim" | "bridge", cpus (the rig node's)
+//   [bridge] rig = "emulator" | "HOST:PORT", params (the emulator's file), noise [m], noise_seed, watchdog [periods], cpus (the emulator's)
+//   cpus: the process's CPU affinity ("0", "0,2", "1-3"; --cpus); default: unchanged
 //   [record] file (.mcap; relative to --out DIR, else to the working directory; default run.mcap),
 //            topics = ["qcar/measurement", ...] (default: every qcar topic), chunk_ms [ms] (default 100)
 //            The table's presence turns recording on (qcar-recorder, started before the others).
@@ -37,6 +39,7 @@ struct ControllerSpec {
   double kill = -1;   ///< [s] SIGKILL at this time (< 0: never)
   double stop = -1;   ///< [s] SIGTERM at this time (< 0: never)
   std::string law_config{};  ///< --law-config of the process ("" : the law's defaults)
+  std::string cpus{};        ///< --cpus of the process ("": unchanged)
 };
 
 /// [record]: qcar-recorder started by `qcar run` (see docs/scenario.md).
@@ -55,6 +58,7 @@ struct BridgeSpec {
   double noise = 0;              ///< the emulator's sensor noise [m] (standard deviation on xr, xb, xw)
   std::uint64_t noise_seed = 1;
   std::uint32_t watchdog = 10;   ///< the emulator's watchdog [periods]
+  std::string cpus;              ///< the emulator's --cpus ("": unchanged)
 };
 
 /// The topics qcar-recorder can record (the values [record].topics accepts).
@@ -78,6 +82,9 @@ struct Scenario {
   std::vector<ControllerSpec> controllers{ControllerSpec{}};
   RecordSpec record;
   std::string backend = "sim";  ///< [plant] backend: "sim" (qcar-plant) | "bridge" (qcar-bridge)
+  std::string plant_cpus;       ///< [plant] cpus: the rig node's --cpus
+  std::string road_cpus;        ///< [road] cpus
+  int rt_priority = 0;          ///< [run] rt_priority: --rt-priority of road, controllers, rig node, emulator
   BridgeSpec bridge;
 };
 

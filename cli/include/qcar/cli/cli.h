@@ -10,7 +10,8 @@
 //    --timing lockstep|realtime|realtime_reliable, --transport
 //    shm|udp|datasharing, --profiles FILE, --params FILE, --preset
 //    table|paper-design, --rate HZ, --rig N, --name NAME, --quiet, --law
-//    LAW (--controller as its alias), and --json [FILE];
+//    LAW (--controller as its alias), --rt-priority N and --cpus LIST
+//    (real-time set-up, qcar/cli/realtime.h), and --json [FILE];
 //  * the parameter set named by --params/--preset (qcar/cli/params.h);
 //  * atomic file output (temporary + rename: no partial output on failure).
 #include <cstdint>
@@ -48,6 +49,8 @@ struct CommonOptions {
   std::string name;             ///< process / participant name; the default is the tool's
   bool quiet = false;
   std::string law = "pa";       ///< control law (docs/laws.md)
+  int rt_priority = 0;          ///< SCHED_FIFO priority of the process; 0: off (qcar/cli/realtime.h)
+  std::string cpus;             ///< CPU affinity list ("0", "0-1,3"); empty: unchanged
 };
 
 /// Which common options a tool offers (bit set).
@@ -63,6 +66,7 @@ enum CommonOption : unsigned {
   kName = 1u << 8,
   kQuiet = 1u << 9,
   kLaw = 1u << 10,
+  kRealtime = 1u << 11,  ///< --rt-priority N and --cpus LIST (every node skeleton has them)
   kDds = kDomain | kTiming | kTransport | kProfiles,  ///< every DDS node
 };
 

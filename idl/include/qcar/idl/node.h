@@ -7,6 +7,10 @@
 //  * PR_SET_PDEATHSIG (a node never outlives the `qcar run` that started it),
 //    SIGINT/SIGTERM stop handlers (idl::g_stop), the QoS profile file loaded
 //    before the body runs;
+//  * --rt-priority N / --cpus LIST on every executable (qcar/cli/realtime.h):
+//    SCHED_FIFO, affinity, mlockall and the stack pre-faulted, applied after
+//    `prepare` and before the body (so before Fast DDS starts a thread); a
+//    process that cannot get them exits 2 naming what failed;
 //  * exit codes: 0 ok, 1 failure, 2 bad input (usage, files, configs, the
 //    profile file), 130 stopped by a signal.
 //
@@ -57,6 +61,7 @@ using cli::kPreset;
 using cli::kProfiles;
 using cli::kQuiet;
 using cli::kRate;
+using cli::kRealtime;
 using cli::kRig;
 using cli::kTiming;
 using cli::kTransport;
@@ -81,7 +86,7 @@ class Node {
 
   /// Parses argv (--help: prints, exit 0; a usage error: message, exit 2),
   /// sets PR_SET_PDEATHSIG(SIGTERM), runs `prepare` (any exception: "PROGRAM:
-  /// error: ...", exit 2), installs the stop handlers, loads the profile file
+  /// error: ...", exit 2), applies --rt-priority/--cpus (refused: exit 2), installs the stop handlers, loads the profile file
   /// (a missing or bad file: exit 2), runs `body` and returns the exit code
   /// (see the file comment).
   int run(int argc, char** argv, const std::function<void()>& prepare, const std::function<int()>& body);

@@ -21,6 +21,7 @@
 // period k (deterministic: a lockstep run over DDS equals the in-process run
 // bit for bit); real time gives the answers a budget and holds or falls back
 // (valve at null) when none arrives.
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -167,7 +168,7 @@ class GeneratedRoad final : public RoadFeed {
 
  private:
   road::RoadSource& src_;
-  std::map<std::uint64_t, road::RoadSample> have_;
+  std::array<std::optional<road::RoadSample>, 4> have_{};  ///< sample j in slot j % 4
   std::uint64_t next_ = 0;
 };
 
