@@ -266,6 +266,10 @@ struct Load {
 /// wake-up was. It runs at the policy of the thread that starts it.
 class SchedFloor {
  public:
+  struct Wakeup {
+    std::int64_t t_ns;  ///< when it woke up (CLOCK_REALTIME, as the loop's and the ping-pong's timestamps)
+    double late_ns;
+  };
   explicit SchedFloor(std::chrono::nanoseconds interval) : interval_(interval.count()) {
     late_ns_.reserve(1 << 20);
     t_ = std::thread([this] { run(); });
@@ -273,8 +277,8 @@ class SchedFloor {
   ~SchedFloor() { stop(); }
   SchedFloor(const SchedFloor&) = delete;
   SchedFloor& operator=(const SchedFloor&) = delete;
-  /// Stops the thread; the wake-up latencies [ns].
-  const std::vector<double>& stop() {
+  /// Stops the thread; the wake-ups.
+  const std::vector<Wakeup>& stop() {
     if (t_.joinable()) {
       stop_ = true;
       t_.join();
@@ -302,12 +306,12 @@ class SchedFloor {
       clock_gettime(CLOCK_MONOTONIC, &now);
       const double late = static_cast<double>(now.tv_sec - next.tv_sec) * 1e9 + static_cast<double>(now.tv_nsec - next.tv_nsec);
       // A wake-up exactly on time is a sample too (stats_us drops values <= 0).
-      late_ns_.push_back(std::max(late, 1.0));
+      late_ns_.push_back({idl::realtime_ns(), std::max(late, 1.0)});
       add(next);
     }
   }
   long interval_;
-  std::vector<double> late_ns_;
+  std::vector<Wakeup> late_ns_;
   std::atomic<bool> stop_{false};
   std::thread t_;
 };
@@ -554,7 +558,7 @@ void run_latency(const LatencyOptions& o) {
 
   std::vector<FloorSample> floor, pingpong, pp_floor;  // pp_floor: the floor during the ping-pong (real time)
   LoopTiming loop;
-  std::vector<double> wakeups;  // the scheduling floor's wake-up latencies [ns]
+  std::vector<SchedFloor::Wakeup> all_wakeups;  // the scheduling floor's, from the ping-pong's start to the loop's end
   try {
     SchedFloor sched_floor(std::chrono::milliseconds(1));
     if (!realtime) floor = udp_ping(echo, o.samples, 0, o.payload, timeout_s);
@@ -576,7 +580,7 @@ void run_latency(const LatencyOptions& o) {
     } else {
       loop = run_loop(o, loop_domain, profiles, dir, o.rate, hosts.get());
     }
-    wakeups = sched_floor.stop();
+    all_wakeups = sched_floor.stop();
   } catch (...) {
     reap();
     throw;
@@ -605,6 +609,22 @@ void run_latency(const LatencyOptions& o) {
     if (loop.meas_tx[k] > 0 && loop.meas_tx[k + 1] > 0)
       steps.push_back(static_cast<double>(loop.meas_tx[k + 1] - loop.meas_tx[k]));
   const auto step = stats_us(steps);
+  // The scheduling floor while something was measured: during the ping-pong
+  // and the loop's periods, not while the loop's processes start (each locks
+  // and faults in its memory at the same priority).
+  std::vector<double> wakeups;
+  {
+    auto window = [](std::int64_t a, std::int64_t b) { return std::pair{a, b}; };
+    std::vector<std::pair<std::int64_t, std::int64_t>> windows;
+    if (!pingpong.empty()) windows.push_back(window(pingpong.front().t_ns, pingpong.back().t_ns));
+    if (loop.meas_tx.size() > 2) windows.push_back(window(loop.meas_tx[1], loop.meas_tx[loop.meas_tx.size() - 2]));
+    for (const auto& w : all_wakeups)
+      for (const auto& [a, b] : windows)
+        if (w.t_ns >= a && w.t_ns <= b) {
+          wakeups.push_back(w.late_ns);
+          break;
+        }
+  }
   const auto wake = stats_us(wakeups);
   // A figure from no samples is no figure: say what got none, exit 1.
   {
