@@ -89,7 +89,7 @@ gtest_discover_tests(hosts_dds_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 
 # Real-time set-up of the node skeleton (--rt-priority, --cpus): policy,
 # affinity and locked memory of a real process, and the refusals.
 add_executable(realtime_test realtime_test.cpp)
-target_link_libraries(realtime_test PRIVATE qcar::idl GTest::gtest_main)
+target_link_libraries(realtime_test PRIVATE qcar::idl nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(realtime_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")

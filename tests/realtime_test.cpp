@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "qcar/idl/dds.h"
 #include "qcar/idl/launch.h"
 #include "support.h"
@@ -192,4 +194,44 @@ TEST(Realtime, QcarRunPassesThePriorityAndChecksTheScenarioKeys) {
   EXPECT_NE(slurp(out + "/road.log").find("CPUs 0"), std::string::npos);
   ASSERT_TRUE(std::filesystem::exists(out + "/recorder.log"));
   EXPECT_EQ(slurp(out + "/recorder.log").find("real-time:"), std::string::npos);
+}
+
+// `qcar latency --load N --rt-priority N --json FILE`: the workers and the
+// policy are in the figures' config, the scheduling floor measured in the
+// same run, deadline misses as a count and a ratio; statistics ordered.
+// Small sample counts: the figures are there and consistent, not how fast
+// this machine is.
+TEST(Realtime, LatencyUnderLoadReportsTheSchedulingFloorAndMisses) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root (SCHED_FIFO)";
+  TempDir dir("qcar_realtime_test_");
+  const std::string out = dir / "latency.json";
+  qi::Process p(bin("qcar"),
+                std::vector<std::string>{"latency", "--rate", "500", "--samples", "300", "--load", "1", "--rt-priority",
+                                         "10", "--profiles", QCAR_PROFILES_FILE, "--json", out},
+                dir / "latency.log");
+  ASSERT_EQ(qcar::test::wait_ok(p, std::chrono::seconds(120)), 0) << slurp(dir / "latency.log");
+  const auto j = nlohmann::json::parse(slurp(out));
+  EXPECT_EQ(j.at("config").at("load_workers").get<int>(), 1);
+  EXPECT_EQ(j.at("config").at("rt_priority").get<int>(), 10);
+  EXPECT_EQ(j.at("config").at("policy").get<std::string>(), "SCHED_FIFO");
+  EXPECT_NE(slurp(dir / "latency.log").find("real-time: SCHED_FIFO priority 10"), std::string::npos);
+  for (const auto* key : {"/loop/rtt_us", "/ping_pong/rtt_us", "/udp_floor/rtt_us", "/sched_floor/wakeup_us"}) {
+    SCOPED_TRACE(key);
+    const auto& r = j.at(nlohmann::json::json_pointer(key));
+    EXPECT_GT(r.at("n").get<int>(), 0);
+    EXPECT_LE(r.at("min").get<double>(), r.at("p50").get<double>());
+    EXPECT_LE(r.at("p50").get<double>(), r.at("p99").get<double>());
+    EXPECT_LE(r.at("p99").get<double>(), r.at("p999").get<double>());
+    EXPECT_LE(r.at("p999").get<double>(), r.at("max").get<double>());
+  }
+  const auto periods = j.at("loop").at("periods").get<std::size_t>();
+  EXPECT_GT(periods, 200u);
+  EXPECT_LE(periods + j.at("loop").at("startup_unanswered").get<std::size_t>(), 300u);
+  const double ratio = j.at("loop").at("deadline_miss_ratio").get<double>();
+  EXPECT_DOUBLE_EQ(ratio, static_cast<double>(j.at("loop").at("deadline_misses").get<std::size_t>()) / periods);
+  EXPECT_TRUE(j.at("sched_floor").contains("deadline_misses"));
+  // Bad input: exit 2, naming the option.
+  qi::Process bad(bin("qcar"), std::vector<std::string>{"latency", "--load", "65"}, dir / "bad.log");
+  EXPECT_EQ(qcar::test::wait_ok(bad, std::chrono::seconds(30)), 2);
+  EXPECT_NE(slurp(dir / "bad.log").find("--load"), std::string::npos) << slurp(dir / "bad.log");
 }

@@ -688,8 +688,13 @@ void run_latency(const LatencyOptions& o) {
       return it != floor_t.end() && *it <= t + 2 * per_ns;
     };
     const auto floor_miss_t = miss_times(floor);
+    // The plant starts its periods at once; until the controller has matched
+    // its measurement writer (tens of periods here) nothing can answer. Those
+    // start-up periods are counted apart, the misses from the first answer on.
+    std::size_t first = 1;
+    while (first + 1 < loop.rtt.size() && !(loop.rtt[first] > 0)) ++first;
     std::size_t misses = 0, explained = 0;
-    for (std::size_t k = 1; k + 1 < loop.rtt.size(); ++k) {
+    for (std::size_t k = first; k + 1 < loop.rtt.size(); ++k) {
       if (loop.rtt[k] > 0 && loop.rtt[k] <= budget_ns) continue;
       ++misses;
       if (seen_by(floor_miss_t, loop.meas_tx[k])) ++explained;
@@ -709,8 +714,9 @@ void run_latency(const LatencyOptions& o) {
     j["ping_pong"]["deadline_misses"] = pp_misses;
     j["udp_floor"]["deadline_misses"] = floor_miss_t.size();
     j["deadline_misses"] = misses;
-    const std::size_t periods = loop.rtt.size() > 2 ? loop.rtt.size() - 2 : 0;
-    j["loop"]["periods"] = periods;
+    const std::size_t periods = loop.rtt.size() > first + 1 ? loop.rtt.size() - 1 - first : 0;
+    j["loop"]["periods"] = periods;  // from the first answered period on
+    j["loop"]["startup_unanswered"] = first - 1;
     j["loop"]["deadline_miss_ratio"] = periods > 0 ? static_cast<double>(misses) / static_cast<double>(periods) : 0.0;
     j["ping_pong"]["deadline_miss_ratio"] =
         pingpong.empty() ? 0.0 : static_cast<double>(pp_misses) / static_cast<double>(pingpong.size());
@@ -763,9 +769,10 @@ void run_latency(const LatencyOptions& o) {
     fmt::print("  lockstep: {:.0f} steps/s; step / ping-pong round trip: p50 {:.2f}x, p99 {:.2f}x\n", steps_per_s,
                j["ratios"]["step_over_ping_pong_p50"].get<double>(), j["ratios"]["step_over_ping_pong_p99"].get<double>());
   if (realtime)
-    fmt::print("  deadline ({:.0f} us) misses: loop {} of {} ({:.2f} %, {} not seen by the floor), ping-pong {}, "
-               "floor {}, sched floor {}\n",
+    fmt::print("  deadline ({:.0f} us) misses: loop {} of {} after {} start-up periods before the first answer "
+               "({:.2f} %, {} not seen by the floor), ping-pong {}, floor {}, sched floor {}\n",
                budget_ns / 1000.0, j["loop"]["deadline_misses"].get<std::size_t>(), j["loop"]["periods"].get<std::size_t>(),
+               j["loop"]["startup_unanswered"].get<std::size_t>(),
                100.0 * j["loop"]["deadline_miss_ratio"].get<double>(),
                j["loop"]["deadline_misses_not_in_floor"].get<std::size_t>(),
                j["ping_pong"]["deadline_misses"].get<std::size_t>(), j["floor_misses"].get<std::size_t>(),
