@@ -6,6 +6,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -77,7 +78,32 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     road::RoadSample sample;
     std::int64_t tx_ns = 0, rx_ns = 0;
   };
-  std::map<std::uint64_t, RoadEntry> road_samples;  // seq -> sample
+  /// Road samples by seq: a ring of slots (the road publishes at most its
+  /// window, 60, ahead of the plant), so that storing and finding one in the
+  /// period allocates nothing; a sample further ahead than the ring waits in
+  /// `road_far` (empty in a normal run).
+  static constexpr std::size_t kRoadSlots = 256;
+  std::array<std::optional<RoadEntry>, kRoadSlots> road_ring{};
+  std::map<std::uint64_t, RoadEntry> road_far;
+  void put_road(const RoadEntry& e, std::uint64_t from) {
+    if (e.sample.index >= from + kRoadSlots) {
+      road_far[e.sample.index] = e;
+      return;
+    }
+    road_ring[e.sample.index % kRoadSlots] = e;
+  }
+  const RoadEntry* find_road(std::uint64_t j) {
+    if (!road_far.empty() && road_far.begin()->first <= j) {
+      // Those now within the ring's reach move into it.
+      const std::uint64_t from = lp ? lp->k() : 0;
+      while (!road_far.empty() && road_far.begin()->first < from + kRoadSlots) {
+        road_ring[road_far.begin()->first % kRoadSlots] = road_far.begin()->second;
+        road_far.erase(road_far.begin());
+      }
+    }
+    const auto& e = road_ring[j % kRoadSlots];
+    return e && e->sample.index == j ? &*e : nullptr;
+  }
   std::map<std::uint64_t, std::string> names;       // controller id -> process name (from qcar/status)
   PlantCounters extra;
   std::unique_ptr<loop::Loop> lp;
@@ -175,7 +201,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
 
   std::optional<loop::Answer> request(const loop::Sample& m) override {
     last_msg = convert::to_measurement(o.rig, m);
-    if (!o.timing_csv.empty()) meas_tx[m.seq] = idl::realtime_ns();
+    if (!o.timing_csv.empty()) note_meas_tx(m.seq, idl::realtime_ns());
     meas_w.write(last_msg);
     return std::nullopt;  // the answers come through the command reader
   }
@@ -221,13 +247,13 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
   // ---- loop::RoadFeed ---------------------------------------------------------
 
   std::optional<road::RoadSample> road(std::uint64_t j) override {
-    auto it = road_samples.find(j);
-    if (it == road_samples.end()) {
+    const RoadEntry* e = find_road(j);
+    if (!e) {
       drain_road();
-      it = road_samples.find(j);
-      if (it == road_samples.end()) return std::nullopt;
+      e = find_road(j);
+      if (!e) return std::nullopt;
     }
-    return it->second.sample;
+    return e->sample;
   }
   int live_roads() const override { return road_r.matched(); }
 
@@ -245,8 +271,8 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
         continue;
       }
       if (s.seq() < from) continue;
-      road_samples[s.seq()] = {road::RoadSample{s.seq(), s.t(), s.xr(), s.vr()}, idl::source_ns(info),
-                               idl::reception_ns(info)};
+      put_road({road::RoadSample{s.seq(), s.t(), s.xr(), s.vr()}, idl::source_ns(info), idl::reception_ns(info)},
+               from);
     }
   }
 
@@ -258,9 +284,9 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
     if (signals) signals->append(r);  // flushed every 100 ms: a killed node loses at most that
     if (!o.timing_csv.empty()) {
       PeriodTiming pt;
-      if (const auto it = road_samples.find(r.k + 1); it != road_samples.end()) {
-        pt.road_tx = it->second.tx_ns;
-        pt.road_rx = it->second.rx_ns;
+      if (const RoadEntry* e = find_road(r.k + 1)) {
+        pt.road_tx = e->tx_ns;
+        pt.road_rx = e->rx_ns;
       }
       pt.meas_tx = meas_tx_of(r.k);
       pt.meas_rx = d.on_time ? r.answer.meas_rx_ns : 0;
@@ -268,8 +294,6 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       pt.cmd_rx = r.answer.rx_ns;
       res->timing.push_back(pt);
     }
-    // Road samples before k are not asked for again.
-    road_samples.erase(road_samples.begin(), road_samples.lower_bound(r.k));
     publish_state(r);
     publish_progress(r.k + 1);
     if (d.fallback && pstate != msg::ProcessState::FALLBACK)
@@ -307,12 +331,17 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
   bool rig_null_said = false;
   bool link_dark = false;  // bridge: no measurement for fallback_after - the rig's watchdog nulls the valve
   std::uint64_t following = 0;
-  std::map<std::uint64_t, std::int64_t> meas_tx;  // k -> write time (timing CSV only)
+  /// k -> write time of measurement k (timing CSV only), a ring: only the
+  /// period being logged is asked for.
+  struct MeasTx {
+    std::uint64_t k = ~0ULL;
+    std::int64_t ns = 0;
+  };
+  std::array<MeasTx, 64> meas_tx{};
+  void note_meas_tx(std::uint64_t k, std::int64_t ns) { meas_tx[k % meas_tx.size()] = {k, ns}; }
   std::int64_t meas_tx_of(std::uint64_t k) {
-    const auto it = meas_tx.find(k);
-    const std::int64_t v = it == meas_tx.end() ? 0 : it->second;
-    meas_tx.erase(meas_tx.begin(), meas_tx.upper_bound(k));
-    return v;
+    const auto& e = meas_tx[k % meas_tx.size()];
+    return e.k == k ? e.ns : 0;
   }
 
   void publish_state(const loop::PeriodRecord& r) { state_w.write(convert::to_state(o.rig, r)); }
