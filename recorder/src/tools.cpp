@@ -1,5 +1,6 @@
 // `qcar record info|cat|export|recover`.
 #include "qcar/recorder/tools.h"
+#include "qcar/recorder/export_steps.h"
 
 #include <algorithm>
 #include <charconv>
@@ -287,78 +288,86 @@ void record_cat(const std::string& path, std::ostream& out, const std::vector<st
   out << p.text;
 }
 
-MeasuredData export_measured(const std::string& path, const ExportOptions& o, std::ostream& log) {
-  const auto bytes = mc::load_file(path);
-  const auto f = mc::read_all(bytes, path);
-  if (f.scan.truncated) log << fmt::format("record export: note: {}: {}\n", path, f.scan.truncation);
-  const auto type_of = [&](const mc::Channel& ch) {
-    const auto it = f.schemas.find(ch.schema_id);
-    return it == f.schemas.end() ? std::string() : last_component(it->second.name);
-  };
-  const auto find_by_type = [&](const std::string& t) -> const mc::Channel* {
-    const mc::Channel* hit = nullptr;
-    for (const auto& [id, ch] : f.channels)
-      if (type_of(ch) == t) {
-        if (hit)
-          throw std::runtime_error(fmt::format("record export: {}: two {} topics ('{}', '{}'): choose one with --topic",
-                                               path, t, hit->topic, ch.topic));
-        hit = &ch;
-      }
-    return hit;
-  };
-  std::vector<std::string> names;
-  for (const auto& [id, ch] : f.channels) names.push_back(fmt::format("{} ({})", ch.topic, type_of(ch)));
+namespace export_steps {
 
+std::string Recording::type_of(const mc::Channel& ch) const {
+  const auto it = file.schemas.find(ch.schema_id);
+  return it == file.schemas.end() ? std::string() : last_component(it->second.name);
+}
+
+const mc::Channel* Recording::find_by_type(const std::string& t) const {
+  const mc::Channel* hit = nullptr;
+  for (const auto& [id, ch] : file.channels)
+    if (type_of(ch) == t) {
+      if (hit)
+        throw std::runtime_error(fmt::format("record export: {}: two {} topics ('{}', '{}'): choose one with --topic",
+                                             path, t, hit->topic, ch.topic));
+      hit = &ch;
+    }
+  return hit;
+}
+
+std::vector<Row> Recording::rows_of(const mc::Channel& ch, std::set<std::uint64_t>* rigs) const {
+  auto d = make_decoder(ch, file.schemas, path);
+  if (!d.type) throw std::runtime_error(fmt::format("record export: {}: topic '{}': {}", path, ch.topic, d.why_not));
+  std::vector<Row> rows;
+  for (const auto& m : file.messages) {
+    if (m.channel_id != ch.id) continue;
+    Row r;
+    for (const auto& [k, v] : cdr::decode(*d.types, *d.type, m.data))
+      if (!std::holds_alternative<std::string>(v)) r.v[k] = cdr::as_double(v);
+    if (rigs && r.v.count("rig")) rigs->insert(static_cast<std::uint64_t>(r.v.at("rig")));
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+Recording load_recording(const std::string& path, std::ostream& log) {
+  Recording rec;
+  rec.path = path;
+  const auto bytes = mc::load_file(path);
+  rec.file = mc::read_all(bytes, path);
+  if (rec.file.scan.truncated) log << fmt::format("record export: note: {}: {}\n", path, rec.file.scan.truncation);
+  for (const auto& [id, ch] : rec.file.channels) rec.names.push_back(fmt::format("{} ({})", ch.topic, rec.type_of(ch)));
+  return rec;
+}
+
+const mc::Channel& pick_source(const Recording& rec, const ExportOptions& o) {
   const mc::Channel* src = nullptr;
   if (!o.topic.empty()) {
-    for (const auto& [id, ch] : f.channels)
+    for (const auto& [id, ch] : rec.file.channels)
       if (ch.topic == o.topic) src = &ch;
     if (!src)
-      throw std::runtime_error(fmt::format("record export: {}: no topic '{}' (topics: {})", path, o.topic,
-                                           fmt::join(names, ", ")));
+      throw std::runtime_error(fmt::format("record export: {}: no topic '{}' (topics: {})", rec.path, o.topic,
+                                           fmt::join(rec.names, ", ")));
   } else {
-    src = find_by_type("Measurement");
-    if (!src) src = find_by_type("PlantState");
+    src = rec.find_by_type("Measurement");
+    if (!src) src = rec.find_by_type("PlantState");
     if (!src)
-      throw std::runtime_error(fmt::format("record export: {}: no Measurement or PlantState topic (topics: {})", path,
-                                           fmt::join(names, ", ")));
+      throw std::runtime_error(fmt::format("record export: {}: no Measurement or PlantState topic (topics: {})",
+                                           rec.path, fmt::join(rec.names, ", ")));
   }
-  const auto decoder = [&](const mc::Channel& ch) {
-    auto d = make_decoder(ch, f.schemas, path);
-    if (!d.type) throw std::runtime_error(fmt::format("record export: {}: topic '{}': {}", path, ch.topic, d.why_not));
-    return d;
-  };
-  struct Row {
-    std::map<std::string, double> v;
-  };
-  // Decodes every message of a channel, keeping the chosen rig; returns rows keyed by "seq" (or order).
+  return *src;
+}
+
+bool SourceRows::keeps(const Row& r) const { return !rig || !r.v.count("rig") || r.v.at("rig") == *rig; }
+
+SourceRows source_rows(const Recording& rec, const mc::Channel& src, const ExportOptions& o, std::ostream& log) {
+  const std::string& path = rec.path;
+  SourceRows s;
   std::set<std::uint64_t> rigs_seen;
-  const auto rows_of = [&](const mc::Channel& ch, bool collect_rigs) {
-    const auto d = decoder(ch);
-    std::vector<Row> rows;
-    for (const auto& m : f.messages) {
-      if (m.channel_id != ch.id) continue;
-      Row r;
-      for (const auto& [k, v] : cdr::decode(*d.types, *d.type, m.data))
-        if (!std::holds_alternative<std::string>(v)) r.v[k] = cdr::as_double(v);
-      if (collect_rigs && r.v.count("rig")) rigs_seen.insert(static_cast<std::uint64_t>(r.v.at("rig")));
-      rows.push_back(std::move(r));
-    }
-    return rows;
-  };
-  auto rows = rows_of(*src, true);
-  std::optional<double> rig;
+  s.rows = rec.rows_of(src, &rigs_seen);
+  auto& rows = s.rows;
   if (o.rig) {
-    rig = static_cast<double>(*o.rig);
+    s.rig = static_cast<double>(*o.rig);
     if (!rigs_seen.count(*o.rig))
-      throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no rig {} (rigs: {})", path, src->topic,
+      throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no rig {} (rigs: {})", path, src.topic,
                                            *o.rig, fmt::join(rigs_seen, ", ")));
   } else if (rigs_seen.size() > 1) {
     throw std::runtime_error(fmt::format("record export: {}: topic '{}' carries rigs {}: choose one with --rig", path,
-                                         src->topic, fmt::join(rigs_seen, ", ")));
+                                         src.topic, fmt::join(rigs_seen, ", ")));
   }
-  const auto keep_rig = [&](const Row& r) { return !rig || !r.v.count("rig") || r.v.at("rig") == *rig; };
-  std::erase_if(rows, [&](const Row& r) { return !keep_rig(r); });
+  std::erase_if(rows, [&](const Row& r) { return !s.keeps(r); });
   // One row per period: a measurement the plant sent again (a lockstep
   // re-send, the same seq) is the same period, not a second row. The first
   // one sent is kept.
@@ -368,14 +377,28 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
     std::erase_if(rows, [&](const Row& r) { return !seen.insert(r.v.at("seq")).second; });
     if (rows.size() < before)
       log << fmt::format("record export: note: {} repeated sample(s) of '{}' (a seq sent again) left out\n",
-                         before - rows.size(), src->topic);
+                         before - rows.size(), src.topic);
   }
-  if (rows.empty()) throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no messages", path, src->topic));
+  if (rows.empty()) throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no messages", path, src.topic));
   for (const char* need : {"t", "xr", "xb", "xw"})
     if (!rows.front().v.count(need))
       throw std::runtime_error(fmt::format("record export: {}: type {} of topic '{}' has no field '{}'", path,
-                                           type_of(*src), src->topic, need));
+                                           rec.type_of(src), src.topic, need));
+  return s;
+}
 
+std::map<double, Row> rows_by_seq(const Recording& rec, const mc::Channel& ch, const SourceRows& s) {
+  std::map<double, Row> m;
+  for (auto& r : rec.rows_of(ch))
+    if (s.keeps(r) && r.v.count("seq")) m.emplace(r.v.at("seq"), std::move(r));  // the first of a seq
+  return m;
+}
+
+std::string attach_ua(const Recording& rec, const mc::Channel& src_ch, const ExportOptions& o, SourceRows& s,
+                      std::ostream& log) {
+  const std::string& path = rec.path;
+  const mc::Channel* src = &src_ch;
+  auto& rows = s.rows;
   // ua of period k: the command applied over [t_k, t_k+1].
   //  auto     PlantState k names the command it applied (cmd_seq, controller;
   //           controller 0 = the plant's fallback, ua = 0): that command's ua
@@ -388,8 +411,8 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
   std::string ua_source;
   if (o.ua_from != "auto" && o.ua_from != "state" && o.ua_from != "command" && o.ua_from != "none")
     throw std::runtime_error(fmt::format("record export: --ua-from '{}' must be auto, state, command or none", o.ua_from));
-  const mc::Channel* state_ch = find_by_type("PlantState");
-  const mc::Channel* cmd_ch = find_by_type("ActuatorCommand");
+  const mc::Channel* state_ch = rec.find_by_type("PlantState");
+  const mc::Channel* cmd_ch = rec.find_by_type("ActuatorCommand");
   const auto need_seq = [&] {
     if (!rows.front().v.count("seq"))
       throw std::runtime_error(fmt::format("record export: {}: topic '{}' has no 'seq' field to match ua by", path,
@@ -408,18 +431,12 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
       log << fmt::format("record export: note: {} of {} samples of '{}' have no {} and are left out\n",
                          before - rows.size(), before, src->topic, what);
   };
-  const auto by_seq = [&](const mc::Channel& ch) {
-    std::map<double, Row> m;
-    for (auto& r : rows_of(ch, false))
-      if (keep_rig(r) && r.v.count("seq")) m.emplace(r.v.at("seq"), std::move(r));  // the first of a seq
-    return m;
-  };
   if (o.ua_from == "auto" && state_ch && cmd_ch && src != cmd_ch) {
     need_seq();
-    const auto states = by_seq(*state_ch);
+    const auto states = rows_by_seq(rec, *state_ch, s);
     std::map<std::pair<double, double>, double> cmd_ua;  // (seq, controller) -> ua
-    for (const auto& r : rows_of(*cmd_ch, false))
-      if (keep_rig(r) && r.v.count("seq") && r.v.count("controller") && r.v.count("ua"))
+    for (const auto& r : rec.rows_of(*cmd_ch))
+      if (s.keeps(r) && r.v.count("seq") && r.v.count("controller") && r.v.count("ua"))
         cmd_ua.emplace(std::make_pair(r.v.at("seq"), r.v.at("controller")), r.v.at("ua"));
     if (!states.empty() && states.begin()->second.v.count("cmd_seq")) {
       assign_ua(
@@ -444,18 +461,18 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
       if (!src_has_ua) ua_ch = state_ch;
       if (!src_has_ua && !ua_ch)
         throw std::runtime_error(fmt::format("record export: {}: --ua-from state: no PlantState topic (topics: {})",
-                                             path, fmt::join(names, ", ")));
+                                             path, fmt::join(rec.names, ", ")));
     } else if (o.ua_from == "command") {
       ua_ch = cmd_ch;
       if (!ua_ch)
         throw std::runtime_error(fmt::format("record export: {}: --ua-from command: no ActuatorCommand topic "
-                                             "(topics: {})", path, fmt::join(names, ", ")));
+                                             "(topics: {})", path, fmt::join(rec.names, ", ")));
     } else {  // auto without the pair: the command by seq, else the state's field
       ua_ch = cmd_ch && src != cmd_ch ? cmd_ch : (src_has_ua ? nullptr : state_ch);
     }
     if (ua_ch) {
       need_seq();
-      const auto m = by_seq(*ua_ch);
+      const auto m = rows_by_seq(rec, *ua_ch, s);
       assign_ua(
           [&](const Row& r) -> std::optional<double> {
             const auto it = m.find(r.v.at("seq"));
@@ -463,20 +480,25 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
             return it->second.v.at("ua");
           },
           fmt::format("matching '{}' sample", ua_ch->topic));
-      ua_source = type_of(*ua_ch) == "PlantState"
+      ua_source = rec.type_of(*ua_ch) == "PlantState"
                       ? fmt::format("{} field ua matched by seq", ua_ch->topic)
                       : fmt::format("{} field ua (the command answering measurement seq) matched by seq", ua_ch->topic);
     } else if (src_has_ua) {
       ua_source = fmt::format("{} field ua", src->topic);
     }
   }
+  return ua_source;
+}
+
+bool attach_road_slope(const Recording& rec, SourceRows& s) {
+  auto& rows = s.rows;
   // vr (the road's exact slope Xr' at t_k) from the road topic, matched by
   // seq: `qcar simulate --inputs` then interpolates xr as the plant did
   // (a cubic Hermite on xr and vr) instead of from finite differences.
   bool with_vr = false;
-  if (const mc::Channel* road_ch = find_by_type("RoadSample"); road_ch && rows.front().v.count("seq") &&
-                                                                 !rows.front().v.count("vr")) {
-    const auto road = by_seq(*road_ch);
+  if (const mc::Channel* road_ch = rec.find_by_type("RoadSample"); road_ch && rows.front().v.count("seq") &&
+                                                                     !rows.front().v.count("vr")) {
+    const auto road = rows_by_seq(rec, *road_ch, s);
     with_vr = std::all_of(rows.begin(), rows.end(), [&](const Row& r) {
       const auto it = road.find(r.v.at("seq"));
       return it != road.end() && it->second.v.count("vr");
@@ -484,6 +506,13 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
     if (with_vr)
       for (auto& r : rows) r.v["vr"] = road.at(r.v.at("seq")).v.at("vr");
   }
+  return with_vr;
+}
+
+MeasuredData measured_table(const Recording& rec, const mc::Channel& src, std::vector<Row> rows,
+                            const std::string& ua_source, bool with_vr) {
+  const std::string& path = rec.path;
+  const auto& f = rec.file;
   std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.v.at("t") < b.v.at("t"); });
 
   MeasuredData d;
@@ -491,7 +520,7 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
   const bool active = !ua_source.empty();
   d.mode = active ? "active" : "passive";
   d.input_hold = active ? InputHold::Zoh : InputHold::Smooth;
-  d.metadata["source"] = fmt::format("qcar record export of {} topic {}", path, src->topic);
+  d.metadata["source"] = fmt::format("qcar record export of {} topic {}", path, src.topic);
   if (active) d.metadata["ua_source"] = ua_source;
   if (f.scan.truncated) d.metadata["notes"] = "recording was truncated (killed recorder); complete chunks only";
   // The run's provenance (parameter set, gains, scenario, qcar version), as
@@ -520,6 +549,18 @@ MeasuredData export_measured(const std::string& path, const ExportOptions& o, st
   // Validate exactly as a reader will (step, rows, finiteness), before anything is written.
   parse_measured_csv(format_measured_csv(d), fmt::format("{} (export of {})", "<csv>", path), d.mode);
   return d;
+}
+
+}  // namespace export_steps
+
+MeasuredData export_measured(const std::string& path, const ExportOptions& o, std::ostream& log) {
+  using namespace export_steps;
+  const Recording rec = load_recording(path, log);
+  const mc::Channel& src = pick_source(rec, o);
+  SourceRows s = source_rows(rec, src, o, log);
+  const std::string ua_source = attach_ua(rec, src, o, s, log);
+  const bool with_vr = attach_road_slope(rec, s);
+  return measured_table(rec, src, std::move(s.rows), ua_source, with_vr);
 }
 
 void record_export(const std::string& path, const std::string& out_csv, const ExportOptions& options,
