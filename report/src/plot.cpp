@@ -1,5 +1,6 @@
 // Inline SVG plots (see plot.h).
 #include "qcar/report/plot.h"
+#include "qcar/report/plot_svg.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -40,16 +42,7 @@ std::string tick_label(double v, double step, bool log) {
   return fmt::format("{:.{}f}", v, dec);
 }
 
-struct Scale {
-  double lo = 0, hi = 1;
-  double px0 = 0, px1 = 1;  // pixel of lo and of hi
-  bool log = false;
-  double operator()(double v) const {
-    const double a = log ? std::log10(lo) : lo, b = log ? std::log10(hi) : hi;
-    const double u = log ? std::log10(v) : v;
-    return px0 + (u - a) / (b - a) * (px1 - px0);
-  }
-};
+using plot_svg::Scale;
 
 /// Data range of one axis; a fixed min/max wins.
 std::pair<double, double> range_of(const Axis& a, std::vector<double> vals, bool margin, bool include_zero) {
@@ -223,78 +216,93 @@ Plot& Plot::span(Span s) { spans_.push_back(std::move(s)); return *this; }
 Plot& Plot::marker(Marker m) { markers_.push_back(std::move(m)); return *this; }
 Plot& Plot::hline(HLine h) { hlines_.push_back(std::move(h)); return *this; }
 
-std::string Plot::svg() const {
-  if (id_.empty()) throw std::invalid_argument("plot '" + title_ + "': empty id");
-  for (const auto& s : series_)
+namespace plot_svg {
+
+void check(const std::string& id, const std::string& title, const std::vector<Series>& series) {
+  if (id.empty()) throw std::invalid_argument("plot '" + title + "': empty id");
+  for (const auto& s : series)
     if (s.x.size() != s.y.size())
-      throw std::invalid_argument(fmt::format("plot '{}': series '{}' has {} x and {} y values", id_, s.name,
+      throw std::invalid_argument(fmt::format("plot '{}': series '{}' has {} x and {} y values", id, s.name,
                                               s.x.size(), s.y.size()));
-  // Colours: given, else the palette in order.
+}
+
+std::vector<std::string> series_colors(const std::vector<Series>& series) {
   std::vector<std::string> colors;
   std::size_t next = 0;
-  for (const auto& s : series_) colors.push_back(s.color.empty() ? palette()[next++ % palette().size()] : s.color);
+  for (const auto& s : series) colors.push_back(s.color.empty() ? palette()[next++ % palette().size()] : s.color);
+  return colors;
+}
 
-  // Legend entries: series, then one per span kind.
-  struct Entry {
-    std::string text, color;
-    Kind kind;
-    bool dashed, span;
-  };
-  std::vector<Entry> legend;
-  for (std::size_t i = 0; i < series_.size(); ++i)
-    if (series_[i].legend) legend.push_back({series_[i].name, colors[i], series_[i].kind, series_[i].dashed, false});
+std::vector<LegendEntry> legend_entries(const std::vector<Series>& series, const std::vector<std::string>& colors,
+                                        const std::vector<Span>& spans) {
+  std::vector<LegendEntry> legend;
+  for (std::size_t i = 0; i < series.size(); ++i)
+    if (series[i].legend) legend.push_back({series[i].name, colors[i], series[i].kind, series[i].dashed, false});
   std::set<std::string> span_kinds;
-  for (const auto& s : spans_)
+  for (const auto& s : spans)
     if (!s.label.empty() && span_kinds.insert(s.kind).second) legend.push_back({s.label, s.color, Kind::Bars, false, true});
+  return legend;
+}
 
-  const double left = 84, right = 24, title_h = 26, bottom = 50;
-  const double plot_w = width_ - left - right;
+Frame layout(int width, int height, const std::vector<LegendEntry>& legend) {
+  Frame f;
+  f.plot_w = width - f.left - f.right;
   // Legend rows (wrapped to the frame's width).
-  std::vector<std::vector<std::pair<std::size_t, double>>> rows(1);
+  auto& rows = f.legend_rows;
+  rows.resize(1);
   double xcur = 0;
   for (std::size_t i = 0; i < legend.size(); ++i) {
     const double w = 30 + text_width(legend[i].text) + 18;
-    if (xcur > 0 && xcur + w > plot_w) rows.emplace_back(), xcur = 0;
+    if (xcur > 0 && xcur + w > f.plot_w) rows.emplace_back(), xcur = 0;
     rows.back().push_back({i, xcur});
     xcur += w;
   }
-  const double legend_h = legend.empty() ? 0 : 18.0 * rows.size() + 6;
-  const double top = title_h + legend_h + 8;
-  const double total_h = height_ + legend_h;
-  const double plot_h = total_h - top - bottom;
+  f.legend_h = legend.empty() ? 0 : 18.0 * rows.size() + 6;
+  f.top = f.title_h + f.legend_h + 8;
+  f.total_h = height + f.legend_h;
+  f.plot_h = f.total_h - f.top - f.bottom;
+  return f;
+}
 
-  // Ranges.
+void fit_scales(Frame& f, const Axis& x, const Axis& y, const std::vector<Series>& series,
+                const std::vector<Span>& spans, const std::vector<Marker>& markers, const std::vector<HLine>& hlines) {
   std::vector<double> xs, ys;
   bool bars = false;
-  for (const auto& s : series_) {
+  for (const auto& s : series) {
     for (std::size_t i = 0; i < s.x.size(); ++i) {
-      if (!std::isfinite(s.y[i]) || (y_.log && s.y[i] <= 0) || !usable(s.x[i], x_.log)) continue;
+      if (!std::isfinite(s.y[i]) || (y.log && s.y[i] <= 0) || !usable(s.x[i], x.log)) continue;
       xs.push_back(s.x[i]);
       ys.push_back(s.y[i]);
       if (s.kind == Kind::Bars) xs.push_back(s.x[i] + s.bar_width);
     }
     bars |= s.kind == Kind::Bars;
   }
-  for (const auto& s : spans_) xs.push_back(s.x0), xs.push_back(s.x1);
-  for (const auto& m : markers_) xs.push_back(m.x);
-  for (const auto& h : hlines_) ys.push_back(h.y);
-  const auto [x0, x1] = range_of(x_, xs, bars, false);
-  const auto [y0, y1] = range_of(y_, ys, true, bars);
-  const Scale sx{x0, x1, left, left + plot_w, x_.log};
-  const Scale sy{y0, y1, top + plot_h, top, y_.log};
+  for (const auto& s : spans) xs.push_back(s.x0), xs.push_back(s.x1);
+  for (const auto& m : markers) xs.push_back(m.x);
+  for (const auto& h : hlines) ys.push_back(h.y);
+  std::tie(f.x0, f.x1) = range_of(x, xs, bars, false);
+  std::tie(f.y0, f.y1) = range_of(y, ys, true, bars);
+  f.sx = Scale{f.x0, f.x1, f.left, f.left + f.plot_w, x.log};
+  f.sy = Scale{f.y0, f.y1, f.top + f.plot_h, f.top, y.log};
+}
 
-  std::ostringstream o;
+void write_frame(std::ostream& o, const std::string& id, const std::string& title, int width, const Frame& f) {
+  const double left = f.left, top = f.top, plot_w = f.plot_w, plot_h = f.plot_h, total_h = f.total_h;
   o << fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"qcar-plot\" id=\"{}\" data-title=\"{}\" width=\"{}\" "
       "height=\"{:.0f}\" viewBox=\"0 0 {} {:.0f}\" font-family=\"DejaVu Sans, Arial, sans-serif\" font-size=\"12\" "
       "role=\"img\" aria-label=\"{}\">\n",
-      escape(id_), escape(title_), width_, total_h, width_, total_h, escape(title_));
+      escape(id), escape(title), width, total_h, width, total_h, escape(title));
   o << fmt::format("<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n");
   o << fmt::format("<clipPath id=\"{}-clip\"><rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\"/></clipPath>\n",
-                   escape(id_), left, top, plot_w, plot_h);
+                   escape(id), left, top, plot_w, plot_h);
   o << fmt::format("<text class=\"title\" x=\"{:.1f}\" y=\"18\" font-size=\"14.5\" font-weight=\"bold\">{}</text>\n", left,
-                   escape(title_));
-  // Legend.
+                   escape(title));
+}
+
+void write_legend(std::ostream& o, const std::vector<LegendEntry>& legend, const Frame& f) {
+  const auto& rows = f.legend_rows;
+  const double left = f.left, title_h = f.title_h;
   for (std::size_t r = 0; r < rows.size(); ++r)
     for (const auto& [i, off] : rows[r]) {
       const auto& e = legend[i];
@@ -314,17 +322,25 @@ std::string Plot::svg() const {
       o << fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"12.5\">{}</text></g>\n", lx + 30, ly + 4.5,
                        escape(e.text));
     }
+}
+
+void write_axes(std::ostream& o, const std::string& id, const Axis& x, const Axis& y, const std::vector<Span>& spans,
+                const Frame& f) {
+  const double left = f.left, top = f.top, plot_w = f.plot_w, plot_h = f.plot_h, total_h = f.total_h;
+  const double x0 = f.x0, x1 = f.x1, y0 = f.y0, y1 = f.y1;
+  const Scale& sx = f.sx;
+  const Scale& sy = f.sy;
   // Grid and ticks.
-  const auto xt = x_.log ? log_ticks(x0, x1) : linear_ticks(x0, x1, std::max(4, static_cast<int>(plot_w / 110)));
-  const auto yt = y_.log ? log_ticks(y0, y1) : linear_ticks(y0, y1, std::max(3, static_cast<int>(plot_h / 55)));
+  const auto xt = x.log ? log_ticks(x0, x1) : linear_ticks(x0, x1, std::max(4, static_cast<int>(plot_w / 110)));
+  const auto yt = y.log ? log_ticks(y0, y1) : linear_ticks(y0, y1, std::max(3, static_cast<int>(plot_h / 55)));
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : (x1 - x0), ystep = yt.size() > 1 ? yt[1] - yt[0] : (y1 - y0);
   o << "<g class=\"grid\" stroke=\"#e3e3e3\" stroke-width=\"1\">";
   for (double v : xt) o << fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\"/>", sx(v), top, top + plot_h);
   for (double v : yt) o << fmt::format("<line x1=\"{1:.1f}\" y1=\"{0:.1f}\" x2=\"{2:.1f}\" y2=\"{0:.1f}\"/>", sy(v), left, left + plot_w);
   o << "</g>\n";
   // Spans under the data.
-  o << fmt::format("<g clip-path=\"url(#{}-clip)\">", escape(id_));
-  for (const auto& s : spans_) {
+  o << fmt::format("<g clip-path=\"url(#{}-clip)\">", escape(id));
+  for (const auto& s : spans) {
     const double a = sx(std::max(s.x0, x0)), b = sx(std::min(s.x1, x1));
     o << fmt::format("<rect class=\"span\" data-span=\"{}\" data-x0=\"{:.6g}\" data-x1=\"{:.6g}\" x=\"{:.1f}\" y=\"{:.1f}\" "
                      "width=\"{:.1f}\" height=\"{:.1f}\" fill=\"{}\" fill-opacity=\"0.35\"/>",
@@ -337,39 +353,47 @@ std::string Plot::svg() const {
   for (double v : xt)
     o << fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#444\"/>"
                      "<text x=\"{0:.1f}\" y=\"{3:.1f}\" text-anchor=\"middle\">{4}</text>",
-                     sx(v), top + plot_h, top + plot_h + 5, top + plot_h + 18, escape(tick_label(v, xstep, x_.log)));
+                     sx(v), top + plot_h, top + plot_h + 5, top + plot_h + 18, escape(tick_label(v, xstep, x.log)));
   for (double v : yt)
     o << fmt::format("<line x1=\"{1:.1f}\" y1=\"{0:.1f}\" x2=\"{2:.1f}\" y2=\"{0:.1f}\" stroke=\"#444\"/>"
                      "<text x=\"{3:.1f}\" y=\"{4:.1f}\" text-anchor=\"end\">{5}</text>",
-                     sy(v), left - 5, left, left - 8, sy(v) + 4, escape(tick_label(v, ystep, y_.log)));
+                     sy(v), left - 5, left, left - 8, sy(v) + 4, escape(tick_label(v, ystep, y.log)));
   o << "</g>\n";
   o << fmt::format("<text class=\"xlabel\" x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\" font-size=\"13\">{}</text>\n",
-                   left + plot_w / 2, total_h - 10, escape(axis_title(x_)));
+                   left + plot_w / 2, total_h - 10, escape(axis_title(x)));
   o << fmt::format("<text class=\"ylabel\" transform=\"translate(16,{:.1f}) rotate(-90)\" text-anchor=\"middle\" "
                    "font-size=\"13\">{}</text>\n",
-                   top + plot_h / 2, escape(axis_title(y_)));
+                   top + plot_h / 2, escape(axis_title(y)));
+}
 
-  // Marker lines under the data (the data stays visible), their labels over it.
-  for (const auto& m : markers_) {
-    if (m.x < x0 || m.x > x1) continue;
+void write_marker_lines(std::ostream& o, const std::vector<Marker>& markers, const Frame& f) {
+  const double top = f.top, plot_h = f.plot_h;
+  for (const auto& m : markers) {
+    if (m.x < f.x0 || m.x > f.x1) continue;
     o << fmt::format("<line class=\"marker\" data-marker=\"{0}\" data-x=\"{1:.6g}\" x1=\"{2:.1f}\" y1=\"{3:.1f}\" "
                      "x2=\"{2:.1f}\" y2=\"{4:.1f}\" stroke=\"{5}\" stroke-width=\"1.6\"{6}/>\n",
-                     escape(m.kind), m.x, sx(m.x), top, top + plot_h, m.color, m.dashed ? " stroke-dasharray=\"5 3\"" : "");
+                     escape(m.kind), m.x, f.sx(m.x), top, top + plot_h, m.color, m.dashed ? " stroke-dasharray=\"5 3\"" : "");
   }
-  // Series.
-  o << fmt::format("<g clip-path=\"url(#{}-clip)\">\n", escape(id_));
+}
+
+void write_series(std::ostream& o, const std::string& id, const Axis& x, const Axis& y,
+                  const std::vector<Series>& series, const std::vector<std::string>& colors, const Frame& f) {
+  const double top = f.top, plot_w = f.plot_w, plot_h = f.plot_h, y0 = f.y0;
+  const Scale& sx = f.sx;
+  const Scale& sy = f.sy;
+  o << fmt::format("<g clip-path=\"url(#{}-clip)\">\n", escape(id));
   const std::size_t max_points = static_cast<std::size_t>(std::max(400.0, 2 * plot_w));
-  for (std::size_t si = 0; si < series_.size(); ++si) {
-    const Series& s = series_[si];
+  for (std::size_t si = 0; si < series.size(); ++si) {
+    const Series& s = series[si];
     const std::string& c = colors[si];
     std::ostringstream g;
     std::size_t drawn = 0;
-    const auto ok = [&](std::size_t i) { return usable(s.x[i], x_.log) && usable(s.y[i], y_.log); };
+    const auto ok = [&](std::size_t i) { return usable(s.x[i], x.log) && usable(s.y[i], y.log); };
     if (s.kind == Kind::Bars) {
       for (std::size_t i = 0; i < s.x.size(); ++i) {
-        if (!std::isfinite(s.y[i]) || s.y[i] <= 0 || (y_.log && s.y[i] <= 0)) continue;
+        if (!std::isfinite(s.y[i]) || s.y[i] <= 0 || (y.log && s.y[i] <= 0)) continue;
         const double a = sx(s.x[i]), b = sx(s.x[i] + s.bar_width);
-        const double base = y_.log ? top + plot_h : sy(std::max(0.0, y0));
+        const double base = y.log ? top + plot_h : sy(std::max(0.0, y0));
         g << fmt::format("<rect x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"{}\" "
                          "fill-opacity=\"0.75\" stroke=\"{}\" stroke-width=\"0.6\"/>",
                          a, sy(s.y[i]), std::max(0.5, b - a), std::max(0.0, base - sy(s.y[i])), c, c);
@@ -422,10 +446,14 @@ std::string Plot::svg() const {
       << g.str() << "</g>\n";
   }
   o << "</g>\n";
-  // Reference lines and markers over the data.
+}
+
+void write_hlines(std::ostream& o, const Axis& y, const std::vector<HLine>& hlines, const Frame& f) {
+  const double left = f.left, plot_w = f.plot_w;
+  const Scale& sy = f.sy;
   std::vector<std::pair<double, double>> placed;  // (right end, baseline) of the labels drawn
-  for (const auto& h : hlines_) {
-    if (!usable(h.y, y_.log) || h.y < y0 || h.y > y1) continue;
+  for (const auto& h : hlines) {
+    if (!usable(h.y, y.log) || h.y < f.y0 || h.y > f.y1) continue;
     // Labels of close lines side by side, not on top of each other.
     double lx = left + plot_w - 4;
     const double ly = sy(h.y) - 4, w = text_width(h.label, 11.5) + 14;
@@ -444,10 +472,14 @@ std::string Plot::svg() const {
                      "fill=\"{5}\" stroke=\"#fff\" stroke-width=\"3\" paint-order=\"stroke\">{0}</text></g>\n",
                      escape(h.label), h.y, left, sy(h.y), left + plot_w, h.color, lx, ly);
   }
-  // Marker labels: each in the first row from the top where it overlaps no other label.
+}
+
+void write_marker_labels(std::ostream& o, const std::vector<Marker>& markers, const Frame& f) {
+  const double left = f.left, top = f.top, plot_w = f.plot_w;
+  const Scale& sx = f.sx;
   std::vector<std::vector<std::pair<double, double>>> label_rows;  // per row: [x0, x1] taken
-  for (const auto& m : markers_) {
-    if (m.x < x0 || m.x > x1 || m.label.empty()) continue;
+  for (const auto& m : markers) {
+    if (m.x < f.x0 || m.x > f.x1 || m.label.empty()) continue;
     const double px = sx(m.x), w = text_width(m.label, 11.5) + 8;
     const bool flip = px + 4 + w > left + plot_w;
     const double a = flip ? px - 4 - w : px + 4, b = a + w;
@@ -464,6 +496,27 @@ std::string Plot::svg() const {
                      flip ? px - 4 : px + 4, top + 14 + 13.0 * static_cast<double>(row), flip ? "end" : "start", m.color,
                      escape(m.label));
   }
+}
+
+}  // namespace plot_svg
+
+std::string Plot::svg() const {
+  using namespace plot_svg;
+  check(id_, title_, series_);
+  const auto colors = series_colors(series_);
+  const auto legend = legend_entries(series_, colors, spans_);
+  Frame f = layout(width_, height_, legend);
+  fit_scales(f, x_, y_, series_, spans_, markers_, hlines_);
+  std::ostringstream o;
+  write_frame(o, id_, title_, width_, f);
+  write_legend(o, legend, f);
+  write_axes(o, id_, x_, y_, spans_, f);
+  // Marker lines under the data (the data stays visible), their labels over it.
+  write_marker_lines(o, markers_, f);
+  write_series(o, id_, x_, y_, series_, colors, f);
+  // Reference lines and markers over the data.
+  write_hlines(o, y_, hlines_, f);
+  write_marker_labels(o, markers_, f);
   o << "</svg>";
   return o.str();
 }
