@@ -177,172 +177,187 @@ struct Registry {
   }
 };
 
-}  // namespace
-
-ScanResult scan(ByteSpan file, Visitor& v, const std::string& origin, const ReadOptions& opt) {
+/// One streaming read: what scan() has seen so far, and one step per kind
+/// of record that needs more than a line.
+struct Scanner {
+  ByteSpan file;
+  Visitor& v;
+  const std::string& origin;
+  const ReadOptions& opt;
   ScanResult res;
-  if (file.empty()) throw McapError(origin, 0, "empty file: expected MCAP magic 89 4D 43 41 50 30 0D 0A");
-  if (file.size() < 8) {
-    if (std::memcmp(file.data(), kMagic, file.size()) != 0) check_magic(file, 0, origin, "leading");
-    res.truncated = true;
-    res.truncation = fmt::format("file ends at offset {} inside the leading magic", file.size());
-    return res;
-  }
-  check_magic(file, 0, origin, "leading");
-  res.data_end = 8;
   Registry reg;
   bool header_seen = false, in_summary = false, footer_seen = false;
   std::uint64_t summary_start = 0;
 
-  const auto end = walk(file.subspan(8), 8, origin, "", true,
-                        [&](std::uint8_t op, In& in, std::uint64_t at, std::uint64_t next) {
-    if (!header_seen) {
-      if (op != static_cast<std::uint8_t>(Op::Header))
-        throw McapError(origin, at, fmt::format("expected a Header record (op 0x01) after the magic, found {} "
-                                                "(op 0x{:02X})", op_name(op), op));
-      res.header = detail::get_header(in);
-      v.on_header(res.header);
-      header_seen = true;
-      res.data_end = next;
-      return true;
+  Scanner(ByteSpan f, Visitor& visitor, const std::string& from, const ReadOptions& options)
+      : file(f), v(visitor), origin(from), opt(options) {}
+  /// The walk's callback: false after the Footer (the last record).
+  bool record(std::uint8_t op, In& in, std::uint64_t at, std::uint64_t next);
+  void footer(In& in, std::uint64_t at);
+  void chunk(In& in, std::uint64_t at);
+  void data_end(In& in, std::uint64_t at, std::uint64_t next);
+  /// Truncation, or the trailing magic and the end of file, after the walk.
+  void finish(const WalkEnd& end);
+};
+
+bool Scanner::record(std::uint8_t op, In& in, std::uint64_t at, std::uint64_t next) {
+  if (!header_seen) {
+    if (op != static_cast<std::uint8_t>(Op::Header))
+      throw McapError(origin, at, fmt::format("expected a Header record (op 0x01) after the magic, found {} "
+                                              "(op 0x{:02X})", op_name(op), op));
+    res.header = detail::get_header(in);
+    v.on_header(res.header);
+    header_seen = true;
+    res.data_end = next;
+    return true;
+  }
+  switch (static_cast<Op>(op)) {
+    case Op::Header:
+      throw McapError(origin, at, "a second Header record");
+    case Op::Footer:
+      footer(in, at);
+      return false;  // the Footer is the last record
+    case Op::Schema: {
+      const auto s = detail::get_schema(in);
+      if (reg.schema(s, at, origin) && !in_summary) v.on_schema(s);
+      break;
     }
-    switch (static_cast<Op>(op)) {
-      case Op::Header:
-        throw McapError(origin, at, "a second Header record");
-      case Op::Footer: {
-        res.footer = detail::get_footer(in);
-        footer_seen = true;
-        const auto& f = *res.footer;
-        if (f.summary_start != 0) {
-          if (!in_summary || f.summary_start != summary_start)
-            throw McapError(origin, at, fmt::format("Footer summary_start {} does not point at the summary (which "
-                                                    "begins at {})", f.summary_start,
-                                                    in_summary ? std::to_string(summary_start) : "nowhere"));
-          if (opt.verify_crcs && f.summary_crc != 0) {
-            // CRC from the summary start through the Footer's summary_offset_start field.
-            const auto span = file.subspan(static_cast<std::size_t>(f.summary_start),
-                                           static_cast<std::size_t>(at + kRecordPrefix + 16 - f.summary_start));
-            const auto got = crc32(span);
-            if (got != f.summary_crc)
-              throw McapError(origin, at, fmt::format("summary CRC mismatch: bytes hash to {:08x}, Footer says "
-                                                      "{:08x}", got, f.summary_crc));
-          }
-        }
-        return false;  // the Footer is the last record
-      }
+    case Op::Channel: {
+      const auto c = detail::get_channel(in);
+      if (reg.channel(c, at, origin) && !in_summary) v.on_channel(c);
+      break;
+    }
+    case Op::Message: {
+      if (in_summary) throw McapError(origin, at, "Message record in the summary section");
+      const auto m = detail::get_message(in);
+      reg.message(m, at, origin);
+      v.on_message(m);
+      ++res.messages;
+      break;
+    }
+    case Op::Chunk:
+      chunk(in, at);
+      break;
+    case Op::MessageIndex:
+    case Op::Attachment:
+      if (in_summary) throw McapError(origin, at, fmt::format("{} record in the summary section", op_name(op)));
+      break;  // message indexes serve the indexed reader; qcar writes no attachments
+    case Op::Metadata:
+      if (in_summary) throw McapError(origin, at, "Metadata record in the summary section");
+      v.on_metadata(detail::get_metadata(in));
+      break;
+    case Op::DataEnd:
+      data_end(in, at, next);
+      return true;
+    case Op::Statistics:
+      if (!in_summary) throw McapError(origin, at, "Statistics record in the data section");
+      res.statistics = detail::get_statistics(in);
+      break;
+    case Op::ChunkIndex:
+      if (!in_summary) throw McapError(origin, at, "ChunkIndex record in the data section");
+      res.chunk_indexes.push_back(detail::get_chunk_index(in));
+      break;
+    case Op::MetadataIndex:
+      if (!in_summary) throw McapError(origin, at, "MetadataIndex record in the data section");
+      res.metadata_indexes.push_back(detail::get_metadata_index(in));
+      break;
+    case Op::AttachmentIndex:
+    case Op::SummaryOffset:
+      if (!in_summary) throw McapError(origin, at, fmt::format("{} record in the data section", op_name(op)));
+      break;
+    default:
+      break;  // unknown and extension records are skipped, as the spec says
+  }
+  if (!in_summary) res.data_end = next;
+  return true;
+}
+
+void Scanner::footer(In& in, std::uint64_t at) {
+  res.footer = detail::get_footer(in);
+  footer_seen = true;
+  const auto& f = *res.footer;
+  if (f.summary_start != 0) {
+    if (!in_summary || f.summary_start != summary_start)
+      throw McapError(origin, at, fmt::format("Footer summary_start {} does not point at the summary (which "
+                                              "begins at {})", f.summary_start,
+                                              in_summary ? std::to_string(summary_start) : "nowhere"));
+    if (opt.verify_crcs && f.summary_crc != 0) {
+      // CRC from the summary start through the Footer's summary_offset_start field.
+      const auto span = file.subspan(static_cast<std::size_t>(f.summary_start),
+                                     static_cast<std::size_t>(at + kRecordPrefix + 16 - f.summary_start));
+      const auto got = crc32(span);
+      if (got != f.summary_crc)
+        throw McapError(origin, at, fmt::format("summary CRC mismatch: bytes hash to {:08x}, Footer says "
+                                                "{:08x}", got, f.summary_crc));
+    }
+  }
+}
+
+void Scanner::chunk(In& in, std::uint64_t at) {
+  if (in_summary) throw McapError(origin, at, "Chunk record in the summary section");
+  const auto records = chunk_records(in, at, origin, opt);
+  const std::string where =
+      fmt::format("Chunk at offset {} (inner offsets count from the start of its uncompressed records)", at);
+  // First pass validates every inner record, so a bad chunk delivers nothing; second pass delivers.
+  Registry probe{&reg, {}, {}};
+  std::vector<std::tuple<std::uint8_t, std::uint64_t, std::uint64_t>> inner;  // op, content begin, end
+  walk(records, 0, origin, where, false, [&](std::uint8_t iop, In& r, std::uint64_t iat, std::uint64_t inext) {
+    switch (static_cast<Op>(iop)) {
+      case Op::Schema: probe.schema(detail::get_schema(r), iat, origin); break;
+      case Op::Channel: probe.channel(detail::get_channel(r), iat, origin); break;
+      case Op::Message: probe.message(detail::get_message(r), iat, origin); break;
+      default:
+        if (iop < 0x80)
+          throw McapError(origin, iat, fmt::format("{}: {} record (op 0x{:02X}) is not allowed in a Chunk",
+                                                   where, op_name(iop), iop));
+    }
+    inner.emplace_back(iop, iat + kRecordPrefix, inext);
+    return true;
+  });
+  for (const auto& [iop, begin, stop] : inner) {
+    In r(ByteSpan(records).subspan(static_cast<std::size_t>(begin), static_cast<std::size_t>(stop - begin)),
+         begin, origin, where);
+    switch (static_cast<Op>(iop)) {
       case Op::Schema: {
-        const auto s = detail::get_schema(in);
-        if (reg.schema(s, at, origin) && !in_summary) v.on_schema(s);
+        const auto s = detail::get_schema(r);
+        if (reg.schema(s, begin, origin)) v.on_schema(s);
         break;
       }
       case Op::Channel: {
-        const auto c = detail::get_channel(in);
-        if (reg.channel(c, at, origin) && !in_summary) v.on_channel(c);
+        const auto c = detail::get_channel(r);
+        if (reg.channel(c, begin, origin)) v.on_channel(c);
         break;
       }
-      case Op::Message: {
-        if (in_summary) throw McapError(origin, at, "Message record in the summary section");
-        const auto m = detail::get_message(in);
-        reg.message(m, at, origin);
-        v.on_message(m);
+      case Op::Message:
+        v.on_message(detail::get_message(r));
         ++res.messages;
         break;
-      }
-      case Op::Chunk: {
-        if (in_summary) throw McapError(origin, at, "Chunk record in the summary section");
-        const auto records = chunk_records(in, at, origin, opt);
-        const std::string where =
-            fmt::format("Chunk at offset {} (inner offsets count from the start of its uncompressed records)", at);
-        // First pass validates every inner record, so a bad chunk delivers nothing; second pass delivers.
-        Registry probe{&reg, {}, {}};
-        std::vector<std::tuple<std::uint8_t, std::uint64_t, std::uint64_t>> inner;  // op, content begin, end
-        walk(records, 0, origin, where, false, [&](std::uint8_t iop, In& r, std::uint64_t iat, std::uint64_t inext) {
-          switch (static_cast<Op>(iop)) {
-            case Op::Schema: probe.schema(detail::get_schema(r), iat, origin); break;
-            case Op::Channel: probe.channel(detail::get_channel(r), iat, origin); break;
-            case Op::Message: probe.message(detail::get_message(r), iat, origin); break;
-            default:
-              if (iop < 0x80)
-                throw McapError(origin, iat, fmt::format("{}: {} record (op 0x{:02X}) is not allowed in a Chunk",
-                                                         where, op_name(iop), iop));
-          }
-          inner.emplace_back(iop, iat + kRecordPrefix, inext);
-          return true;
-        });
-        for (const auto& [iop, begin, stop] : inner) {
-          In r(ByteSpan(records).subspan(static_cast<std::size_t>(begin), static_cast<std::size_t>(stop - begin)),
-               begin, origin, where);
-          switch (static_cast<Op>(iop)) {
-            case Op::Schema: {
-              const auto s = detail::get_schema(r);
-              if (reg.schema(s, begin, origin)) v.on_schema(s);
-              break;
-            }
-            case Op::Channel: {
-              const auto c = detail::get_channel(r);
-              if (reg.channel(c, begin, origin)) v.on_channel(c);
-              break;
-            }
-            case Op::Message:
-              v.on_message(detail::get_message(r));
-              ++res.messages;
-              break;
-            default: break;
-          }
-        }
-        ++res.chunks;
-        break;
-      }
-      case Op::MessageIndex:
-      case Op::Attachment:
-        if (in_summary) throw McapError(origin, at, fmt::format("{} record in the summary section", op_name(op)));
-        break;  // message indexes serve the indexed reader; qcar writes no attachments
-      case Op::Metadata:
-        if (in_summary) throw McapError(origin, at, "Metadata record in the summary section");
-        v.on_metadata(detail::get_metadata(in));
-        break;
-      case Op::DataEnd: {
-        if (in_summary) throw McapError(origin, at, "a second DataEnd record");
-        const auto crc = in.u32("data_section_crc");
-        if (opt.verify_crcs && crc != 0) {
-          const auto got = crc32(file.subspan(0, static_cast<std::size_t>(at)));
-          if (got != crc)
-            throw McapError(origin, at, fmt::format("data section CRC mismatch: bytes hash to {:08x}, DataEnd says "
-                                                    "{:08x}", got, crc));
-        }
-        res.has_data_end = true;
-        in_summary = true;
-        summary_start = next;
-        res.data_end = next;
-        return true;
-      }
-      case Op::Statistics:
-        if (!in_summary) throw McapError(origin, at, "Statistics record in the data section");
-        res.statistics = detail::get_statistics(in);
-        break;
-      case Op::ChunkIndex:
-        if (!in_summary) throw McapError(origin, at, "ChunkIndex record in the data section");
-        res.chunk_indexes.push_back(detail::get_chunk_index(in));
-        break;
-      case Op::MetadataIndex:
-        if (!in_summary) throw McapError(origin, at, "MetadataIndex record in the data section");
-        res.metadata_indexes.push_back(detail::get_metadata_index(in));
-        break;
-      case Op::AttachmentIndex:
-      case Op::SummaryOffset:
-        if (!in_summary) throw McapError(origin, at, fmt::format("{} record in the data section", op_name(op)));
-        break;
-      default:
-        break;  // unknown and extension records are skipped, as the spec says
+      default: break;
     }
-    if (!in_summary) res.data_end = next;
-    return true;
-  });
+  }
+  ++res.chunks;
+}
 
+void Scanner::data_end(In& in, std::uint64_t at, std::uint64_t next) {
+  if (in_summary) throw McapError(origin, at, "a second DataEnd record");
+  const auto crc = in.u32("data_section_crc");
+  if (opt.verify_crcs && crc != 0) {
+    const auto got = crc32(file.subspan(0, static_cast<std::size_t>(at)));
+    if (got != crc)
+      throw McapError(origin, at, fmt::format("data section CRC mismatch: bytes hash to {:08x}, DataEnd says "
+                                              "{:08x}", got, crc));
+  }
+  res.has_data_end = true;
+  in_summary = true;
+  summary_start = next;
+  res.data_end = next;
+}
+
+void Scanner::finish(const WalkEnd& end) {
   if (!header_seen) {
     res.truncated = true;
     res.truncation = fmt::format("file ends at offset {} inside the Header record", file.size());
-    return res;
+    return;
   }
   if (end.truncated) {
     res.truncated = true;
@@ -367,7 +382,28 @@ ScanResult scan(ByteSpan file, Visitor& v, const std::string& origin, const Read
     }
   }
   res.has_summary = footer_seen && res.footer->summary_start != 0;
-  return res;
+}
+
+}  // namespace
+
+ScanResult scan(ByteSpan file, Visitor& v, const std::string& origin, const ReadOptions& opt) {
+  if (file.empty()) throw McapError(origin, 0, "empty file: expected MCAP magic 89 4D 43 41 50 30 0D 0A");
+  if (file.size() < 8) {
+    ScanResult res;
+    if (std::memcmp(file.data(), kMagic, file.size()) != 0) check_magic(file, 0, origin, "leading");
+    res.truncated = true;
+    res.truncation = fmt::format("file ends at offset {} inside the leading magic", file.size());
+    return res;
+  }
+  check_magic(file, 0, origin, "leading");
+  Scanner s(file, v, origin, opt);
+  s.res.data_end = 8;
+  const auto end = walk(file.subspan(8), 8, origin, "", true,
+                        [&](std::uint8_t op, In& in, std::uint64_t at, std::uint64_t next) {
+                          return s.record(op, in, at, next);
+                        });
+  s.finish(end);
+  return s.res;
 }
 
 namespace {
