@@ -30,42 +30,53 @@ std::vector<double> scaled(const std::vector<double>& v, double k) {
 
 std::string ctl_name(double id) { return id == 0 ? std::string("fallback (ua = 0)") : fmt::format("controller {:.0f}", id); }
 
-struct Interval {
-  double id;
-  std::size_t k0, k1;  // first, last period
-};
-
 }  // namespace
 
-std::string render_run_page(const RunData& r) {
+namespace run_page {
+
+void check(const RunData& r) {
   const std::size_t n = r.t.size();
   if (n == 0) throw std::invalid_argument("run report: no periods");
-  auto check = [&](const std::vector<double>& v, const std::string& what) {
+  auto same_length = [&](const std::vector<double>& v, const std::string& what) {
     if (!v.empty() && v.size() != n)
       throw std::invalid_argument(fmt::format("run report: {} has {} values for {} periods", what, v.size(), n));
   };
-  for (const auto* s : {&r.xr, &r.xb, &r.xw, &r.ab, &r.ua, &r.fhyd}) check(s->v, s->name);
-  check(r.controller, "controller");
-  check(r.fallback, "fallback");
-  check(r.on_time, "on_time");
-  check(r.round_trip_ms, "round trip");
-  const double h = r.rate > 0 ? 1.0 / r.rate : (n > 1 ? r.t[1] - r.t[0] : 1e-3);
+  for (const auto* s : {&r.xr, &r.xb, &r.xw, &r.ab, &r.ua, &r.fhyd}) same_length(s->v, s->name);
+  same_length(r.controller, "controller");
+  same_length(r.fallback, "fallback");
+  same_length(r.on_time, "on_time");
+  same_length(r.round_trip_ms, "round trip");
+}
 
+double period(const RunData& r) {
+  const std::size_t n = r.t.size();
+  return r.rate > 0 ? 1.0 / r.rate : (n > 1 ? r.t[1] - r.t[0] : 1e-3);
+}
+
+void Drivers::decorate(Plot& p) const {
+  for (const auto& s : spans) p.span(s);
+  for (const auto& m : markers) p.marker(m);
+}
+
+Drivers who_drove(const RunData& r, double h) {
+  const std::size_t n = r.t.size();
+  Drivers d;
+  auto& ctl = d.ctl;
+  auto& iv = d.intervals;
+  auto& spans = d.spans;
+  auto& markers = d.markers;
   // Who drove: intervals of equal controller id; fallback = id 0 or the flag.
-  std::vector<double> ctl(n, NAN);
+  ctl.assign(n, NAN);
   for (std::size_t k = 0; k < n; ++k) {
     ctl[k] = r.controller.empty() ? NAN : r.controller[k];
     if (!r.fallback.empty() && r.fallback[k] != 0) ctl[k] = 0;
   }
-  std::vector<Interval> iv;
   if (!r.controller.empty()) {
     for (std::size_t k = 0; k < n; ++k) {
       if (iv.empty() || iv.back().id != ctl[k]) iv.push_back({ctl[k], k, k});
       else iv.back().k1 = k;
     }
   }
-  std::vector<Span> spans;
-  std::vector<Marker> markers;
   for (std::size_t i = 0; i < iv.size(); ++i) {
     const auto& v = iv[i];
     if (v.id == 0)
@@ -82,29 +93,33 @@ std::string render_run_page(const RunData& r) {
   }
   for (const auto& e : r.events)
     markers.push_back({e.t, e.kind, e.label, e.kind == "kill" ? "#b2182b" : "#762a83", true});
-  const auto decorate = [&](Plot& p) {
-    for (const auto& s : spans) p.span(s);
-    for (const auto& m : markers) p.marker(m);
-  };
-  const Axis taxis{"run time t", "s"};
+  return d;
+}
 
-  Page page(r.title);
-  page.paragraph("Source: " + r.source);
-  for (const auto& note : r.notes) page.paragraph(note);
-
-  // Counters of the command stream.
-  std::size_t late = 0, fb = 0, over = 0, have_rt = 0;
+Deadlines count_deadlines(const RunData& r, const Drivers& d, double h) {
+  const std::size_t n = r.t.size();
+  Deadlines c;
   for (std::size_t k = 0; k < n; ++k) {
-    if (!r.on_time.empty() && r.on_time[k] == 0) ++late;
-    if (ctl[k] == 0) ++fb;
+    if (!r.on_time.empty() && r.on_time[k] == 0) ++c.late;
+    if (d.ctl[k] == 0) ++c.fb;
     if (!r.round_trip_ms.empty() && std::isfinite(r.round_trip_ms[k])) {
-      ++have_rt;
-      if (r.round_trip_ms[k] > 1e3 * h) ++over;
+      ++c.have_rt;
+      if (r.round_trip_ms[k] > 1e3 * h) ++c.over;
     }
   }
-  const double med = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 0.5);
-  const double p99 = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 0.99);
-  const double mx = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 1.0);
+  c.med = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 0.5);
+  c.p99 = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 0.99);
+  c.mx = r.round_trip_ms.empty() ? NAN : quantile(r.round_trip_ms, 1.0);
+  return c;
+}
+
+void add_controllers_section(Page& page, const RunData& r, const Drivers& d, const Deadlines& c, double h) {
+  const std::size_t n = r.t.size();
+  const auto& ctl = d.ctl;
+  const auto& iv = d.intervals;
+  const auto& markers = d.markers;
+  const auto& [late, fb, over, have_rt, med, p99, mx] = c;
+  const Axis taxis{"run time t", "s"};
   page.heading("Controllers and deadlines", 2, "controllers");
   std::vector<std::vector<std::string>> rows;
   for (const auto& v : iv)
@@ -133,12 +148,17 @@ std::string render_run_page(const RunData& r) {
     s.width = 2.2;
     s.color = "#000000";
     p.add(std::move(s));
-    decorate(p);
+    d.decorate(p);
     page.figure(p, "The id of the controller whose command the plant applied over [t_k, t_k+1] (0 = the plant's fallback, "
                    "ua = 0). Shaded: fallback periods. Solid green lines: a swap (another controller's command drove the "
                    "period); dashed: the scenario's kills and stops as launched (wall clock mapped to run time, see "
                    "above).");
   }
+}
+
+void add_histories_section(Page& page, const RunData& r, const Drivers& d) {
+  const std::size_t n = r.t.size();
+  const Axis taxis{"run time t", "s"};
   page.heading("Time histories", 2, "histories");
   const auto history = [&](const std::string& id, const std::string& title, const Axis& y,
                            const std::vector<std::pair<std::string, std::vector<double>>>& ss, const std::string& cap) {
@@ -149,7 +169,7 @@ std::string render_run_page(const RunData& r) {
     p.x(taxis).y(y).size(960, 300);
     for (const auto& [name, v] : ss)
       if (!v.empty()) p.line(name, r.t, v);
-    decorate(p);
+    d.decorate(p);
     page.figure(p, cap);
   };
   history("run-ab", "Body acceleration", {"Xb''", "m/s^2"}, {{"ab body acceleration", r.ab.v}},
@@ -170,7 +190,12 @@ std::string render_run_page(const RunData& r) {
   history("run-ua", "Servovalve command", {"ua", "V"}, {{"ua applied command", r.ua.v}},
           "The command applied in each period (0 in fallback periods).");
   history("run-fhyd", "Hydraulic force", {"Fhyd", "N"}, {{"Fhyd actuator force", r.fhyd.v}}, "Actuator force Ac (P1 - P2).");
+}
 
+void add_round_trip_section(Page& page, const RunData& r, const Drivers& d, const Deadlines& c, double h) {
+  const std::size_t n = r.t.size();
+  const auto& [late, fb, over, have_rt, med, p99, mx] = c;
+  const Axis taxis{"run time t", "s"};
   page.heading("Command round trip", 2, "roundtrip");
   if (have_rt == 0) {
     page.paragraph("No round trip data: " + (r.round_trip_how.empty() ? std::string("none given") : r.round_trip_how));
@@ -198,7 +223,7 @@ std::string render_run_page(const RunData& r) {
       }
     if (!r.on_time.empty()) p.add(miss);
     p.hline({1e3 * h, fmt::format("deadline: one period, {:.3g} ms", 1e3 * h), "#b2182b"});
-    decorate(p);
+    d.decorate(p);
     page.figure(p, fmt::format("{} Log scale. {} of {} periods measured; median {:.3f} ms, 99th percentile {:.3f} ms, "
                                "max {:.3f} ms; {} above one period ({:.3g} ms); {} commands late or missing.",
                                r.round_trip_how, have_rt, n, med, p99, mx, over, 1e3 * h,
@@ -217,6 +242,22 @@ std::string render_run_page(const RunData& r) {
                                 beyond ? fmt::format("; {} round trips beyond (up to {:.3f} ms) are not drawn", beyond, mx)
                                        : std::string()));
   }
+}
+
+}  // namespace run_page
+
+std::string render_run_page(const RunData& r) {
+  using namespace run_page;
+  check(r);
+  const double h = period(r);
+  const Drivers drivers = who_drove(r, h);
+  Page page(r.title);
+  page.paragraph("Source: " + r.source);
+  for (const auto& note : r.notes) page.paragraph(note);
+  const Deadlines deadlines = count_deadlines(r, drivers, h);
+  add_controllers_section(page, r, drivers, deadlines, h);
+  add_histories_section(page, r, drivers);
+  add_round_trip_section(page, r, drivers, deadlines, h);
   page.heading("Run details", 2, "details");
   page.facts(r.facts, "run-facts");
   return page.render();

@@ -17,6 +17,9 @@
 #include <utility>
 #include <vector>
 
+#include "qcar/report/page.h"
+#include "qcar/report/plot.h"
+
 namespace qcar::report {
 
 struct RunData {
@@ -49,5 +52,43 @@ struct RunData {
 /// The page (throws std::invalid_argument when t is empty or a column's
 /// length differs from t's).
 std::string render_run_page(const RunData& run);
+
+/// The page's steps, in the order render_run_page runs them: check the
+/// columns, find who drove each period, count the deadlines, then one
+/// function per section of the page.
+namespace run_page {
+
+/// Throws std::invalid_argument for no periods or a column of another length.
+void check(const RunData& r);
+/// The control period [s]: 1 / rate, else the first step of t.
+double period(const RunData& r);
+
+/// Who drove: intervals of equal controller id; fallback = id 0 or the flag.
+struct Drivers {
+  struct Interval {
+    double id;
+    std::size_t k0, k1;  // first, last period
+  };
+  std::vector<double> ctl;          ///< per period: the driving controller id, 0 = fallback, NaN = unknown
+  std::vector<Interval> intervals;  ///< none without a controller column
+  std::vector<Span> spans;          ///< the fallback intervals
+  std::vector<Marker> markers;      ///< swaps, fallbacks and takeovers, then the run's events
+  /// Draws the spans and markers on `p`.
+  void decorate(Plot& p) const;
+};
+Drivers who_drove(const RunData& r, double h);
+
+/// Counters of the command stream.
+struct Deadlines {
+  std::size_t late = 0, fb = 0, over = 0, have_rt = 0;
+  double med = 0, p99 = 0, mx = 0;  ///< round trip quantiles [ms] (NaN without round trips)
+};
+Deadlines count_deadlines(const RunData& r, const Drivers& d, double h);
+
+void add_controllers_section(Page& page, const RunData& r, const Drivers& d, const Deadlines& c, double h);
+void add_histories_section(Page& page, const RunData& r, const Drivers& d);
+void add_round_trip_section(Page& page, const RunData& r, const Drivers& d, const Deadlines& c, double h);
+
+}  // namespace run_page
 
 }  // namespace qcar::report
