@@ -107,28 +107,33 @@ double MeasuredData::step() const {
   return median(steps_of(t));
 }
 
-MeasuredData parse_measured_csv(const std::string& text, const std::string& origin,
-                                const std::optional<std::string>& mode) {
-  MeasuredData d;
-  d.origin = origin;
+namespace {
 
-  // Split into lines (\n or \r\n), remembering 1-based line numbers.
+/// The lines of `text` (\n or \r\n), without their ends: line number = index + 1.
+std::vector<std::string_view> split_lines(const std::string& text) {
   std::vector<std::string_view> lines;
-  {
-    std::string_view all(text);
-    std::size_t start = 0;
-    while (start < all.size()) {
-      auto nl = all.find('\n', start);
-      if (nl == std::string_view::npos) nl = all.size();
-      auto l = all.substr(start, nl - start);
-      if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
-      lines.push_back(l);
-      start = nl + 1;
-    }
+  std::string_view all(text);
+  std::size_t start = 0;
+  while (start < all.size()) {
+    auto nl = all.find('\n', start);
+    if (nl == std::string_view::npos) nl = all.size();
+    auto l = all.substr(start, nl - start);
+    if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
+    lines.push_back(l);
+    start = nl + 1;
   }
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) refuse(origin, 1, "", "empty file (no header, no data)");
+  return lines;
+}
 
-  // Metadata: '#' lines (and blank lines) before the header.
+/// Where the metadata lines stopped, and the lines of the keys checked later.
+struct MetadataEnd {
+  std::size_t header = 0;     ///< index of the header line
+  std::size_t mode_line = 0;  ///< line of 'mode:' (0: none)
+  std::size_t rate_line = 0;  ///< line of 'sample_rate_hz:' (0: none)
+};
+
+/// The '#' lines (and blank lines) before the header into d.metadata, each known key checked.
+MetadataEnd read_metadata(const std::vector<std::string_view>& lines, const std::string& origin, MeasuredData& d) {
   std::size_t i = 0;
   std::size_t mode_line = 0;
   std::size_t rate_line = 0;
@@ -172,10 +177,13 @@ MeasuredData parse_measured_csv(const std::string& text, const std::string& orig
     }
   }
   if (i == lines.size()) refuse(origin, lines.size(), "", "no header line (only metadata)");
+  return {i, mode_line, rate_line};
+}
 
-  // Header.
-  const std::size_t header_line = i + 1;
-  const auto names = split_fields(lines[i]);
+/// The header into d.columns (names unique, the mode's required columns present).
+void read_header(std::string_view line, std::size_t header_line, const std::string& origin,
+                 const std::optional<std::string>& mode, std::size_t mode_line, MeasuredData& d) {
+  const auto names = split_fields(line);
   {
     std::set<std::string> seen;
     for (std::size_t k = 0; k < names.size(); ++k) {
@@ -202,8 +210,12 @@ MeasuredData parse_measured_csv(const std::string& text, const std::string& orig
       refuse(origin, header_line, r, why);
     }
   }
+}
 
-  // Rows.
+/// The data rows after the header (at index `header`) into d.data; returns the line number of each row.
+std::vector<std::size_t> read_rows(const std::vector<std::string_view>& lines, std::size_t header,
+                                   const std::string& origin, MeasuredData& d) {
+  std::size_t i = header;
   std::vector<std::vector<double>*> cols;
   for (const auto& c : d.columns) cols.push_back(&d.data[c]);
   std::vector<std::size_t> row_line;  // line number of each data row
@@ -232,7 +244,12 @@ MeasuredData parse_measured_csv(const std::string& text, const std::string& orig
     }
     row_line.push_back(lineno);
   }
+  return row_line;
+}
 
+/// At least kMinRows rows, and the time column's checks.
+void check_time(const MeasuredData& d, const std::vector<std::size_t>& row_line, std::size_t header_line,
+                std::size_t rate_line, const std::string& origin) {
   const std::size_t n = row_line.size();
   if (n < kMinRows)
     refuse(origin, n ? row_line.back() : header_line, "",
@@ -259,6 +276,23 @@ MeasuredData parse_measured_csv(const std::string& text, const std::string& orig
              fmt::format("median step {} s disagrees with 'sample_rate_hz: {}' (step {} s)",
                          format_double(h), it->second, format_double(1.0 / rate)));
   }
+}
+
+}  // namespace
+
+MeasuredData parse_measured_csv(const std::string& text, const std::string& origin,
+                                const std::optional<std::string>& mode) {
+  MeasuredData d;
+  d.origin = origin;
+
+  const auto lines = split_lines(text);
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) refuse(origin, 1, "", "empty file (no header, no data)");
+
+  const MetadataEnd meta = read_metadata(lines, origin, d);
+  const std::size_t header_line = meta.header + 1;
+  read_header(lines[meta.header], header_line, origin, mode, meta.mode_line, d);
+  const auto row_line = read_rows(lines, meta.header, origin, d);
+  check_time(d, row_line, header_line, meta.rate_line, origin);
   return d;
 }
 
