@@ -1,6 +1,7 @@
 // `qcar record info|cat|export|recover` on recordings written with qcar's
 // own IDL and payloads serialized by Fast CDR.
 #include "qcar/recorder/tools.h"
+#include "qcar/recorder/export_steps.h"
 
 #include <CLI/CLI.hpp>
 #include <fastcdr/Cdr.h>
@@ -205,6 +206,40 @@ TEST(RecordTools, ExportNeedsARigChoiceWhenSeveralWereRecorded) {
   EXPECT_EQ(m.col("xb")[40], 2.0 * xb_of(40));
   r2.rig = 5;
   EXPECT_THROW(qr::export_measured(rec, r2, log), std::runtime_error);
+}
+
+// The steps of export_measured one at a time: the source topic, the rows of
+// the chosen rig with the re-sent seq left out, then ua from the command the
+// state names as applied.
+TEST(RecordTools, ExportStepsPickTheRigDedupAndAttachTheAppliedUa) {
+  namespace es = qr::export_steps;
+  TempDir d;
+  const auto rec = d.file("steps.mcap");
+  Options o;
+  o.second_rig = true;
+  o.repeat = {7};
+  write_recording(rec, o);
+  std::ostringstream log;
+  const es::Recording r = es::load_recording(rec, log);
+  qr::ExportOptions opt;
+  const auto& src = es::pick_source(r, opt);
+  EXPECT_EQ(src.topic, "qcar/measurement");
+  EXPECT_EQ(r.type_of(src), "Measurement");
+  EXPECT_THROW(es::source_rows(r, src, opt, log), std::runtime_error);  // two rigs, none chosen
+  opt.rig = 2;
+  auto rows = es::source_rows(r, src, opt, log);
+  ASSERT_EQ(rows.rows.size(), 300u);  // 301 sent: seq 7 twice
+  EXPECT_NE(log.str().find("1 repeated sample(s)"), std::string::npos) << log.str();
+  EXPECT_EQ(rows.rows[40].v.at("xb"), 2.0 * xb_of(40));
+  EXPECT_EQ(rows.rows[40].v.count("ua"), 0u);
+  const std::string how = es::attach_ua(r, src, opt, rows, log);
+  EXPECT_NE(how.find("cmd_seq"), std::string::npos) << how;
+  // The command's ua, not the state's own field (+ua_of).
+  EXPECT_EQ(rows.rows[40].v.at("ua"), -ua_of(40));
+  EXPECT_FALSE(es::attach_road_slope(r, rows));  // no road topic
+  const auto m = es::measured_table(r, src, rows.rows, how, false);
+  EXPECT_EQ(m.mode, "active");
+  EXPECT_EQ(m.columns.front(), "t");
 }
 
 TEST(RecordTools, InfoAndCatDescribeAndDecode) {

@@ -10,6 +10,7 @@
 #include "dom.h"
 #include "qcar/report/page.h"
 #include "qcar/report/plot.h"
+#include "qcar/report/plot_svg.h"
 #include "qcar/report/run_page.h"
 
 namespace qcar::report {
@@ -150,6 +151,68 @@ TEST(RunPage, MarksSwapsFallbacksAndEvents) {
   bad.ab.v.pop_back();
   EXPECT_THROW(render_run_page(bad), std::invalid_argument);
 }
+
+// The steps of render_run_page, one at a time: who drove each period.
+TEST(RunPageSteps, WhoDroveSplitsIntervalsAndMarksSwapFallbackAndTakeover) {
+  RunData r;
+  r.rate = 10;
+  r.t = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
+  r.controller = {1, 1, 2, 2, 2, 2, 1, 1};
+  r.fallback = {0, 0, 0, 0, 1, 1, 0, 0};  // the flag wins over the controller column
+  r.events = {{0.35, "kill", "kill controller 2"}};
+  run_page::check(r);
+  const double h = run_page::period(r);
+  EXPECT_DOUBLE_EQ(h, 0.1);
+  const auto d = run_page::who_drove(r, h);
+  ASSERT_EQ(d.intervals.size(), 4u);
+  EXPECT_EQ(d.intervals[2].id, 0);
+  EXPECT_EQ(d.intervals[2].k0, 4u);
+  EXPECT_EQ(d.intervals[2].k1, 5u);
+  ASSERT_EQ(d.spans.size(), 1u);
+  EXPECT_DOUBLE_EQ(d.spans[0].x0, 0.4);
+  EXPECT_NEAR(d.spans[0].x1, 0.6, 1e-12);
+  ASSERT_EQ(d.markers.size(), 4u);  // swap 1 -> 2, fallback, takeover by 1, the kill
+  EXPECT_EQ(d.markers[0].kind, "swap");
+  EXPECT_EQ(d.markers[1].kind, "fallback");
+  EXPECT_EQ(d.markers[2].label, "takeover: controller 1 after fallback");
+  EXPECT_EQ(d.markers[3].kind, "kill");
+  r.on_time = {1, 1, 1, 0, 0, 0, 1, 1};
+  const auto c = run_page::count_deadlines(r, d, h);
+  EXPECT_EQ(c.late, 3u);
+  EXPECT_EQ(c.fb, 2u);
+  EXPECT_TRUE(std::isnan(c.med));  // no round trips
+  r.on_time.pop_back();
+  EXPECT_THROW(run_page::check(r), std::invalid_argument);
+}
+
+// The steps of Plot::svg: the legend wraps to the frame's width and the
+// frame grows by its rows; fixed axis limits win over the data.
+TEST(PlotSvgSteps, LegendWrapsAndFixedLimitsWin) {
+  std::vector<Series> series(6);
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    series[i].name = "a rather long legend entry number " + std::to_string(i);
+    series[i].x = {0, 1, 2};
+    series[i].y = {1, 2, 3};
+  }
+  const auto colors = plot_svg::series_colors(series);
+  ASSERT_EQ(colors.size(), 6u);
+  EXPECT_NE(colors[0], colors[1]);
+  const auto legend = plot_svg::legend_entries(series, colors, {});
+  ASSERT_EQ(legend.size(), 6u);
+  auto f = plot_svg::layout(600, 300, legend);
+  ASSERT_GT(f.legend_rows.size(), 1u);
+  EXPECT_DOUBLE_EQ(f.legend_h, 18.0 * static_cast<double>(f.legend_rows.size()) + 6);
+  EXPECT_DOUBLE_EQ(f.total_h, 300 + f.legend_h);
+  EXPECT_DOUBLE_EQ(f.plot_w, 600 - f.left - f.right);
+  plot_svg::fit_scales(f, {"x", "", false, -5.0, 5.0}, {"y", ""}, series, {}, {}, {});
+  EXPECT_DOUBLE_EQ(f.x0, -5.0);
+  EXPECT_DOUBLE_EQ(f.x1, 5.0);
+  EXPECT_DOUBLE_EQ(f.sx(-5.0), f.left);
+  EXPECT_DOUBLE_EQ(f.sx(5.0), f.left + f.plot_w);
+  EXPECT_LE(f.y0, 1.0);
+  EXPECT_GE(f.y1, 3.0);
+}
+
 
 }  // namespace
 }  // namespace qcar::report
