@@ -519,21 +519,23 @@ namespace {
 
 struct LockstepRun {
   qi::Process road, ctl, plant;
-  LockstepRun(int domain, const TempDir& dir, double duration)
-      : road(bin("qcar-road"), common(domain), dir / "road.log"),
-        ctl(bin("qcar-controller"), common(domain), dir / "controller.log"),
+  LockstepRun(int domain, const TempDir& dir, double duration, const std::vector<std::string>& extra = {})
+      : road(bin("qcar-road"), common(domain) + extra, dir / "road.log"),
+        ctl(bin("qcar-controller"), common(domain) + extra, dir / "controller.log"),
         plant(bin("qcar-plant"),
-              common(domain) + std::vector<std::string>{"--duration", std::to_string(duration), "--out",
-                                                        dir / "sig.csv", "--summary", dir / "sum.json"},
+              common(domain) + extra +
+                  std::vector<std::string>{"--duration", std::to_string(duration), "--out", dir / "sig.csv",
+                                           "--summary", dir / "sum.json"},
               dir / "plant.log") {}
 };
 
 /// A recorder too slow for lockstep: at most 16 samples per topic per
 /// wake-up, 50 ms pause after every wake-up (at most ~320 samples/s per
 /// topic), a small requested history (raised to the writers' 1024).
-qi::Process slow_recorder(int domain, const TempDir& dir, const std::string& file) {
+qi::Process slow_recorder(int domain, const TempDir& dir, const std::string& file,
+                          const std::vector<std::string>& extra = {}) {
   return qi::Process(bin("qcar-recorder"),
-                     common(domain) + std::vector<std::string>{"--out", file, "--history", "16", "--take-max", "16",
+                     common(domain) + extra + std::vector<std::string>{"--out", file, "--history", "16", "--take-max", "16",
                                                                "--batch-us", "50000", "--topics",
                                                                "qcar/measurement,qcar/state"},
                      dir / "recorder.log");
@@ -606,13 +608,17 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
 
 // A recorder SIGKILLed while it holds the lockstep loop back does not hang
 // the plant: its participant's lease (250 ms) expires, the writers stop
-// waiting for it, and the run completes with every period.
+// waiting for it, and the run completes with every period. Over UDP, as the
+// other SIGKILL tests: in Fast DDS 2.9 the shared-memory port a SIGKILLed
+// participant leaves behind can cut a live peer's data path (here the
+// road's samples to the plant, which then waited for its next road sample).
 TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
   TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(191);
-  auto rec = slow_recorder(domain, dir, dir / "killed.mcap");
+  const std::vector<std::string> udp{"--transport", "udp"};
+  auto rec = slow_recorder(domain, dir, dir / "killed.mcap", udp);
   ASSERT_TRUE(wait_ready(dir, rec)) << slurp(dir / "recorder.log");
-  LockstepRun run(domain, dir, 3.0);
+  LockstepRun run(domain, dir, 3.0, udp);
   std::this_thread::sleep_for(1500ms);
   ASSERT_TRUE(run.plant.running()) << "the slow recorder did not hold the plant back";
   rec.signal(SIGKILL);
