@@ -370,17 +370,26 @@ pid_t start_dds_echo(int domain, idl::Transport tr, const std::string& set, cons
 
 std::vector<FloorSample> dds_ping(idl::Participant& p, idl::Transport tr, const std::string& set, int n, double rate,
                                   int payload, double timeout_s, double spin_s) {
-  auto w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", true, tr));
-  auto r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", false, tr));
-  if (!w.wait_matched(1, std::chrono::seconds(20)) || !r.wait_matched(1, std::chrono::seconds(20)))
-    throw std::runtime_error("qcar latency: the ping-pong echo did not match within 20 s");
   msg::Ping ping, pong;
   ping.payload().assign(static_cast<std::size_t>(payload), 0x5a);
-  // Warm-up until the echo answers (both sides matched).
-  for (int i = 0; i < 200; ++i) {
-    ping.seq(~0ULL);
-    w.write(ping);
-    if (r.wait(std::chrono::milliseconds(20)) && r.take(pong)) break;
+  // Endpoints matched and an echo answered (warm-up). Matched endpoints
+  // whose echo never answers within 2 s (seen with reliable endpoints, about
+  // 1 run in 5, cause not found: the echo's side of the match) get new
+  // endpoints, up to three times; the count is reported.
+  idl::Writer<msg::Ping> w;
+  idl::Reader<msg::Ping> r;
+  bool answered = false;
+  for (int attempt = 0; attempt < 3 && !answered && !idl::g_stop; ++attempt) {
+    if (attempt > 0) std::fprintf(stderr, "qcar latency: the ping-pong echo did not answer; new endpoints (%d)\n", attempt);
+    w = p.writer<msg::Ping, msg::PingPubSubType>(idl::topic::ping, idl::endpoint_profile(set, "ping", true, tr));
+    r = p.reader<msg::Ping, msg::PingPubSubType>(idl::topic::pong, idl::endpoint_profile(set, "ping", false, tr));
+    if (!w.wait_matched(1, std::chrono::seconds(20)) || !r.wait_matched(1, std::chrono::seconds(20)))
+      throw std::runtime_error("qcar latency: the ping-pong echo did not match within 20 s");
+    for (int i = 0; i < 100 && !answered; ++i) {
+      ping.seq(~0ULL);
+      w.write(ping);
+      answered = r.wait(std::chrono::milliseconds(20)) && r.take(pong);
+    }
   }
   while (r.take(pong)) {
   }
