@@ -91,7 +91,8 @@ if(BUILD_TESTING)
   if(NOT _qcar_uid STREQUAL "0")
     message(WARNING "qcar: not root (uid ${_qcar_uid}): the tests labelled 'netns' (network namespaces, iptables, "
                     "AF_PACKET) and 'install' (a mount namespace hides the build tree) need root and will fail; "
-                    "run the tests as root, or leave them out: ctest --preset release -LE 'netns|install'")
+                    "so do the tests labelled 'realtime' (SCHED_FIFO, mlockall); "
+                    "run the tests as root, or leave them out: ctest --preset release -LE 'netns|install|realtime'")
   endif()
 endif()
 

@@ -14,7 +14,7 @@ PACKAGES=(
   libceres-dev libzstd-dev
   libssl-dev openssl
   iproute2 iptables fastdds-tools
-  python3
+  python3 util-linux
   clang ccache
   slurmctld slurmd slurm-client munge
   libboost1.81-dev

@@ -94,4 +94,4 @@ target_compile_definitions(realtime_test PRIVATE
   QCAR_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   QCAR_PROFILES_FILE="${QCAR_DATA_DIR}/qcar_profiles.xml")
 add_dependencies(realtime_test qcar qcar-road qcar-plant qcar-controller qcar-recorder)
-gtest_discover_tests(realtime_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+gtest_discover_tests(realtime_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE LABELS realtime)

@@ -70,7 +70,7 @@ std::vector<std::string> tasks(pid_t pid) {
 // at priority 10 on CPU 0 only, and its memory is locked (VmLck > 0, where an
 // unlocked process has 0).
 TEST(Realtime, FifoAffinityAndLockedMemoryReachEveryThread) {
-  if (geteuid() != 0) GTEST_SKIP() << "needs root (SCHED_FIFO, mlockall)";
+  if (geteuid() != 0) GTEST_FAIL() << "needs root (SCHED_FIFO, mlockall); CTest label realtime";
   TempDir dir("qcar_realtime_test_");
   const int domain = qi::private_domain(61);
   qi::Process road(bin("qcar-road"),
@@ -146,8 +146,8 @@ TEST(Realtime, BadCpuListOrPriorityExitsTwoNamingIt) {
 // every capability dropped) is refused SCHED_FIFO, says why and exits 2:
 // it never runs silently at the default policy.
 TEST(Realtime, WithoutPrivilegeRefusedNamingWhy) {
-  if (geteuid() != 0) GTEST_SKIP() << "needs root to drop to nobody";
-  if (!std::filesystem::exists("/usr/bin/setpriv")) GTEST_SKIP() << "setpriv (util-linux) not installed";
+  if (geteuid() != 0) GTEST_FAIL() << "needs root to drop to nobody; CTest label realtime";
+  if (!std::filesystem::exists("/usr/bin/setpriv")) GTEST_FAIL() << "setpriv (util-linux) not installed: build.sh installs it";
   TempDir dir("qcar_realtime_test_");
   std::filesystem::permissions(dir.path, std::filesystem::perms::all, std::filesystem::perm_options::add);
   const int domain = qi::private_domain(64);
@@ -180,7 +180,7 @@ TEST(Realtime, QcarRunPassesThePriorityAndChecksTheScenarioKeys) {
     EXPECT_EQ(qcar::test::wait_ok(p, std::chrono::seconds(30)), 2);
     EXPECT_NE(slurp(dir / "bad_cpus.log").find("key 'plant.cpus'"), std::string::npos) << slurp(dir / "bad_cpus.log");
   }
-  if (geteuid() != 0) GTEST_SKIP() << "the run itself needs root (SCHED_FIFO)";
+  if (geteuid() != 0) GTEST_FAIL() << "the run itself needs root (SCHED_FIFO); CTest label realtime";
   qcar::test::spit(dir / "rt.toml", "[run]\nduration = 0.5\n[road]\ncpus = \"0\"\n[[controller]]\nlaw = \"pa\"\ncpus = \"0\"\n");
   const std::string out = dir / "out";
   qi::Process run(bin("qcar"),
@@ -202,7 +202,7 @@ TEST(Realtime, QcarRunPassesThePriorityAndChecksTheScenarioKeys) {
 // Small sample counts: the figures are there and consistent, not how fast
 // this machine is.
 TEST(Realtime, LatencyUnderLoadReportsTheSchedulingFloorAndMisses) {
-  if (geteuid() != 0) GTEST_SKIP() << "needs root (SCHED_FIFO)";
+  if (geteuid() != 0) GTEST_FAIL() << "needs root (SCHED_FIFO); CTest label realtime";
   TempDir dir("qcar_realtime_test_");
   const std::string out = dir / "latency.json";
   qi::Process p(bin("qcar"),
