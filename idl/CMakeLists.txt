@@ -23,6 +23,7 @@ add_library(qcar_idl
   src/launch.cpp
   src/topics.cpp
   src/discovery.cpp
+  src/plant_end.cpp
   ${QCAR_IDL_GEN})
 add_library(qcar::idl ALIAS qcar_idl)
 target_include_directories(qcar_idl PUBLIC

@@ -165,6 +165,56 @@ TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
   EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
 }
 
+// Every process ends with the run, however it was started: the plant is
+// SIGKILLed mid-run (no last status, no goodbye announcement), and the road
+// and the controller, started by hand without --stay, exit on their own once
+// the plant's participant is gone (its 250 ms lease), with their summary;
+// with --stay a controller keeps running.
+TEST(RunEnd, RoadAndControllerExitWithin2sOfASigkilledPlant) {
+  TempDir dir("qcar_dds_test_");
+  const int domain = qi::private_domain(12);
+  qi::load_profiles(QCAR_PROFILES_FILE);
+  qi::Participant watcher(domain, qi::Transport::Shm, "end_test");
+  auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
+  qi::Process road(bin("qcar-road"), common(domain), dir / "road.log");
+  qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "1"}, dir / "ctl.log");
+  qi::Process stay(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "2", "--strength", "5",
+                                                                                   "--stay"},
+                   dir / "stay.log");
+  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "600"},
+                    dir / "plant.log");
+  // The plant has run: its status is past period 500.
+  msg::Status s;
+  const bool ran = eventually(
+      [&] {
+        status.wait(20ms);
+        while (status.take(s))
+          if (std::string(s.role()) == "plant" && s.seq() > 500) return true;
+        return false;
+      },
+      60s);
+  ASSERT_TRUE(ran) << slurp(dir / "plant.log");
+  plant.signal(SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  ASSERT_TRUE(plant.wait(5s).has_value());
+  const auto road_code = road.wait(10s);
+  const double road_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  const auto ctl_code = ctl.wait(10s);
+  const double ctl_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  std::printf("after the plant's SIGKILL: the road exited after %.2f s, the controller after %.2f s\n", road_s, ctl_s);
+  ASSERT_EQ(road_code, std::optional<int>(0)) << slurp(dir / "road.log");
+  ASSERT_EQ(ctl_code, std::optional<int>(0)) << slurp(dir / "ctl.log");
+  EXPECT_LE(road_s, 2.0) << slurp(dir / "road.log");
+  EXPECT_LE(ctl_s, 2.0) << slurp(dir / "ctl.log");
+  EXPECT_NE(slurp(dir / "road.log").find("participant of plant 'plant' is gone"), std::string::npos)
+      << slurp(dir / "road.log");
+  EXPECT_NE(slurp(dir / "ctl.log").find("answered"), std::string::npos) << "no summary: " << slurp(dir / "ctl.log");
+  // --stay: still running well after the others left.
+  EXPECT_FALSE(stay.wait(1s).has_value()) << slurp(dir / "stay.log");
+  stay.signal(SIGINT);
+  EXPECT_EQ(wait_ok(stay, 10s), 130) << slurp(dir / "stay.log");
+}
+
 // Swap and failover with real processes in real time.
 // Controller A (strength 10) runs from the start; B (strength 20) starts
 // mid-run and takes over with at most one period without a fresh command;

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "qcar/convert/convert.h"
+#include "qcar/idl/plant_end.h"
 #include "qcar/idl/topics.h"
 #include "qcar/idl/validate.h"
 
@@ -47,6 +48,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   idl::Writer<msg::ActuatorCommand> cmd_w;
   idl::Writer<msg::Status> status_w;
   idl::Reader<msg::Status> status_r;
+  idl::PlantEnd plant_end;
   std::mutex mu;  // serialises answering (main thread before the listener, then the listener)
   ControllerCounters c;  // under mu
   bool have_last = false;  // under mu
@@ -120,12 +122,14 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     if (pstate.exchange(st) != st) publish_status(true);
   }
 
-  bool plant_finished() {
+  /// Whether the plant's run is over (its status said so, or its participant
+  /// is gone); says why once.
+  bool plant_ended() {
     msg::Status s;
-    bool finished = false;
-    while (status_r.take(s))
-      if (std::string(s.role()) == "plant" && s.state() == msg::ProcessState::FINISHED) finished = true;
-    return finished;
+    while (status_r.take(s)) plant_end.see(s);
+    const auto why = plant_end.ended();
+    if (why && !o.quiet) std::fprintf(stderr, "%s: %s: exiting\n", o.name.c_str(), why->c_str());
+    return why.has_value();
   }
 
   /// Answers one measurement (under mu).
@@ -206,7 +210,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       publish_status();
       if (o.exit_when_plant_finishes && Clock::now() - last_check > std::chrono::milliseconds(50)) {
         last_check = Clock::now();
-        if (plant_finished()) break;
+        if (plant_ended()) break;
       }
     }
     stop_listening();

@@ -30,7 +30,10 @@ struct ControllerOptions {
   idl::Timing timing = idl::Timing::Lockstep;
   idl::Transport transport = idl::Transport::Shm;
   std::string name;      ///< default "controller-<id>"
+  /// End when the plant's run is over: its status says FINISHED or FAILED,
+  /// or its participant is gone (qcar/idl/plant_end.h). false: --stay.
   bool exit_when_plant_finishes = true;
+  bool quiet = false;
 };
 
 struct ControllerCounters {
@@ -43,7 +46,7 @@ class ControllerNode {
  public:
   explicit ControllerNode(ControllerOptions options);
   ~ControllerNode();
-  /// Runs until a stop request or (if asked) the plant's status says FINISHED.
+  /// Runs until a stop request or (if asked) the plant's run is over.
   ControllerCounters run();
 
  private:

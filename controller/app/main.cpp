@@ -30,7 +30,9 @@ int main(int argc, char** argv) {
   app.add_option("--strength", o.strength, "Strength carried by every command: the plant applies the strongest answer in time")
       ->capture_default_str();
   app.add_option("--id", o.id, "Controller id sent with each command (default: the pid)");
-  app.add_flag("--stay", stay, "Keep running when the plant finishes (default: exit with it)");
+  app.add_flag("--stay", stay,
+               "Keep running when the plant's run is over (default: exit with it: its status says FINISHED or FAILED, "
+               "or its participant is gone)");
   const auto& c = node.options();
   return node.run(
       argc, argv,
@@ -44,6 +46,7 @@ int main(int argc, char** argv) {
         o.rig = c.rig;
         o.name = c.name;
         o.exit_when_plant_finishes = !stay;
+        o.quiet = c.quiet;
         o.law = c.law;
         // The law is built once here so that a plugin that does not load or a
         // bad law config is bad input (exit 2), named before any DDS starts.

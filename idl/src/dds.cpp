@@ -1,5 +1,6 @@
 // The DDS helper layer: profiles, participants, checked entity creation.
 #include "qcar/idl/dds.h"
+#include "qcar/idl/plant_end.h"
 #include "qcar/idl/shm.h"
 
 #include <fcntl.h>
@@ -200,12 +201,18 @@ void disarm_teardown_deadline() { g_teardown_deadline_ns = 0; }
 void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
                                             eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
   using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
-  // Only a drop and a discovery can be logged: nothing else is looked at, on Fast DDS's discovery thread.
+  if (info.status == Status::CHANGED_QOS_PARTICIPANT) return;  // nothing else is looked at, on Fast DDS's discovery thread
+  const std::string remote = info.info.m_participantName.to_string();
+  // Who went (plant_end.h: the processes serving a plant end when it goes).
+  if (info.status == Status::DISCOVERED_PARTICIPANT)
+    note_participant_back(remote);
+  else
+    note_participant_gone(remote, info.status == Status::DROPPED_PARTICIPANT);
+  // Only a drop and a discovery after it are logged.
   if (info.status != Status::DROPPED_PARTICIPANT && info.status != Status::DISCOVERED_PARTICIPANT) return;
   static std::mutex mu;
   static std::set<std::pair<std::string, std::string>> dropped;  // (local, remote) dropped and not back yet
   const std::string local = participant ? participant->get_qos().name().to_string() : "?";
-  const std::string remote = info.info.m_participantName.to_string();
   std::lock_guard<std::mutex> lock(mu);
   if (info.status == Status::DROPPED_PARTICIPANT) {
     ++g_dropped;

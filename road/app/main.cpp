@@ -25,7 +25,9 @@ int main(int argc, char** argv) {
   app.add_option("--window", o.window, "Samples published ahead of the plant's progress")
       ->check(CLI::Range(1, 60))
       ->capture_default_str();
-  app.add_flag("--stay", stay, "Keep running when the plant finishes (default: exit with it)");
+  app.add_flag("--stay", stay,
+               "Keep running when the plant's run is over (default: exit with it: its status says FINISHED or FAILED, "
+               "or its participant is gone)");
   const auto& c = node.options();
   return node.run(
       argc, argv,
@@ -40,6 +42,7 @@ int main(int argc, char** argv) {
         o.rig = c.rig;
         o.name = c.name;
         o.exit_when_plant_finishes = !stay;
+        o.quiet = c.quiet;
       },
       [&] {
         qcar::road_app::RoadNode rn(o);

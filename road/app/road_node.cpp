@@ -1,6 +1,7 @@
 // qcar-road's DDS adapter (see road_node.h).
 #include "road_node.h"
 
+#include "qcar/idl/plant_end.h"
 #include "qcar/idl/topics.h"
 
 #include <algorithm>
@@ -31,7 +32,7 @@ struct RoadNode::Impl {
   std::deque<msg::RoadSample> window;  // published, not yet consumed by the plant
   std::uint64_t next_seq = 0;
   std::uint64_t plant_seq = 0;  ///< the plant's period from its status
-  bool plant_done = false;
+  idl::PlantEnd plant_end;
   Clock::time_point last_status{};
   msg::ProcessState pstate = msg::ProcessState::STARTING;
 
@@ -58,19 +59,22 @@ struct RoadNode::Impl {
     status_w.write(s);
   }
 
-  /// Takes the statuses that arrived: the plant's period and whether it finished.
+  /// Takes the statuses that arrived: the plant's period and whether it ended.
   void poll_status() {
     msg::Status s;
     while (status_r.take(s)) {
-      if (std::string(s.role()) != "plant") continue;
-      plant_seq = std::max(plant_seq, s.seq());
-      if (s.state() == msg::ProcessState::FINISHED) plant_done = true;
+      plant_end.see(s);
+      if (std::string(s.role()) == "plant") plant_seq = std::max(plant_seq, s.seq());
     }
   }
 
-  bool plant_finished() {
+  /// Whether the plant's run is over (its status said so, or its participant
+  /// is gone); says why once.
+  bool plant_ended() {
     poll_status();
-    return plant_done;
+    const auto why = plant_end.ended();
+    if (why && !o.quiet) std::fprintf(stderr, "%s: %s: exiting\n", o.name.c_str(), why->c_str());
+    return why.has_value();
   }
 
   void publish_up_to(std::uint64_t last) {
@@ -143,7 +147,7 @@ struct RoadNode::Impl {
       publish_status();
       if (o.exit_when_plant_finishes && Clock::now() - last_check > std::chrono::milliseconds(50)) {
         last_check = Clock::now();
-        if (plant_finished()) break;
+        if (plant_ended()) break;
       }
     }
     pstate = msg::ProcessState::FINISHED;

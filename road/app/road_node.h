@@ -29,14 +29,17 @@ struct RoadOptions {
   idl::Transport transport = idl::Transport::Shm;
   std::uint64_t window = 60;  ///< samples ahead of the plant's progress (< the road profiles' history depth, 64)
   std::string name = "road";
+  /// End when the plant's run is over: its status says FINISHED or FAILED,
+  /// or its participant is gone (qcar/idl/plant_end.h). false: --stay.
   bool exit_when_plant_finishes = true;
+  bool quiet = false;
 };
 
 class RoadNode {
  public:
   explicit RoadNode(RoadOptions options);
   ~RoadNode();
-  /// Runs until a stop request or the plant's status says FINISHED; returns samples published.
+  /// Runs until a stop request or the plant's run is over; returns samples published.
   std::uint64_t run();
 
  private:

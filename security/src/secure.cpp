@@ -22,8 +22,10 @@ namespace {
 
 std::atomic<std::uint64_t> g_refused{0}, g_authorized{0};
 
-/// Logs the outcome of every remote participant's authentication.
-class AuthLog : public eprosima::fastdds::dds::DomainParticipantListener {
+/// Logs the outcome of every remote participant's authentication; what
+/// every participant's listener does besides (a dropped peer logged, a plant
+/// that went noted: qcar/idl/plant_end.h) it inherits.
+class AuthLog : public idl::DiscoveryLog {
  public:
   explicit AuthLog(std::string program) : program_(std::move(program)) {}
   void onParticipantAuthentication(eprosima::fastdds::dds::DomainParticipant* participant,

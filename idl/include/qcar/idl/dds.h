@@ -264,7 +264,8 @@ void disarm_teardown_deadline();
 /// The participant listener every Participant has: it logs, on stderr, a
 /// remote participant whose lease expired (DROPPED: the process died or
 /// stalled, or the network lost it; a participant that leaves properly is
-/// not logged).
+/// not logged), and notes every remote participant that goes or comes back
+/// (qcar/idl/plant_end.h: the processes serving a plant end when it goes).
 class DiscoveryLog : public eprosima::fastdds::dds::DomainParticipantListener {
  public:
   void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
@@ -279,10 +280,7 @@ class DiscoveryLog : public eprosima::fastdds::dds::DomainParticipantListener {
 /// (authentication; StatusMask::none(), so no entity status is routed to it).
 struct ParticipantExtras {
   std::vector<std::pair<std::string, std::string>> properties;
-  /// nullptr: a DiscoveryLog. Security's authentication log is not one: with
-  /// the discovery callback overridden, secured runs failed to match their
-  /// endpoints after authentication in 4 of 8 grouped test runs at -j2, and
-  /// in 0 of 3 without it (the log of a secured run names no dropped peer).
+  /// nullptr: a DiscoveryLog (security's authentication log is one too).
   eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr;
 };
 void set_participant_extras(ParticipantExtras extras);

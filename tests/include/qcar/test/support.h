@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
+#include <thread>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -60,6 +62,16 @@ inline std::vector<std::string> operator+(std::vector<std::string> a, const std:
 
 /// The child's exit code; a child still running after `timeout` is a test
 /// failure, and is stopped (SIGTERM, then SIGKILL).
+/// Polls `pred` every 20 ms for up to `timeout`: a test waits for a condition, never for a fixed time.
+inline bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return pred();
+}
+
 inline int wait_ok(idl::Process& p, std::chrono::milliseconds timeout) {
   auto c = p.wait(timeout);
   if (!c) {

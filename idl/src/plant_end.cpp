@@ -1,0 +1,49 @@
+// When the run's plant has ended (plant_end.h).
+#include "qcar/idl/plant_end.h"
+
+#include <map>
+#include <mutex>
+
+namespace qcar::idl {
+
+namespace {
+std::mutex g_mu;
+std::map<std::string, bool> g_gone;  // name -> lease expired (else: left)
+}  // namespace
+
+void note_participant_gone(const std::string& name, bool lease_expired) {
+  std::lock_guard<std::mutex> lock(g_mu);
+  g_gone[name] = lease_expired;
+}
+
+void note_participant_back(const std::string& name) {
+  std::lock_guard<std::mutex> lock(g_mu);
+  g_gone.erase(name);
+}
+
+std::string participant_gone(const std::string& name) {
+  std::lock_guard<std::mutex> lock(g_mu);
+  const auto it = g_gone.find(name);
+  if (it == g_gone.end()) return {};
+  return it->second ? "lease expired" : "left";
+}
+
+void PlantEnd::see(const msg::Status& s) {
+  if (std::string(s.role()) != "plant") return;
+  const std::string name(s.name());
+  plants_.insert(name);
+  if (!why_ && (s.state() == msg::ProcessState::FINISHED || s.state() == msg::ProcessState::FAILED))
+    why_ = "the plant '" + name + "' said " + (s.state() == msg::ProcessState::FINISHED ? "FINISHED" : "FAILED");
+}
+
+std::optional<std::string> PlantEnd::ended() {
+  if (why_) return why_;
+  for (const auto& name : plants_)
+    if (const std::string how = participant_gone(name); !how.empty()) {
+      why_ = "the participant of plant '" + name + "' " + (how == "left" ? "left" : "is gone (its lease expired)");
+      break;
+    }
+  return why_;
+}
+
+}  // namespace qcar::idl
