@@ -122,9 +122,11 @@ TEST(PluginLockstep, ABrokenPluginIsRefusedByEveryEntryPointNamingTheFile) {
 // exact). PA (strength 10, id 1) from the start; the example plugin
 // (strength 20, id 2) once the plant is past period 200: it takes over; it is
 // SIGKILLed once it has driven 300 periods: PA takes back over after the
-// plugin's liveliness lease. The test triggers on the plant's status, not on
-// the wall clock, so the hand-overs happen whatever the machine's speed (20 s
-// simulated: at 12000 periods/s the plugin's ~0.5 s start-up falls inside the run).
+// plugin's liveliness lease; the plant is stopped (SIGINT) once PA has driven
+// 300 periods again. Every step waits for the plant's status, not for the
+// wall clock: the run is long (600 s simulated) and ends when the test has seen
+// what it needs, so the plugin's start-up (about 0.5 s quiet, seconds on a
+// loaded machine) always falls inside it.
 TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) {
   TempDir dir("qcar_plugin_test_");
   const int domain = qi::private_domain(17);
@@ -136,15 +138,15 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
   qi::Process a(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--law", "pa", "--strength", "10",
                                                                                   "--id", "1"},
                 dir / "a.log");
-  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "20", "--out",
+  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "600", "--out",
                                                                                  dir / "sig.csv", "--summary",
                                                                                  dir / "sum.json"},
                     dir / "plant.log");
   qi::Process b;
   bool b_started = false;
   enum { Pa, Plugin, Killed } phase = Pa;
-  std::uint64_t takeover_seq = 0;
-  bool status_said_plugin = false, status_said_pa_again = false;
+  std::uint64_t takeover_seq = 0, pa_again_seq = 0;
+  bool status_said_plugin = false, status_said_pa_again = false, stopped = false;
   const auto end = std::chrono::steady_clock::now() + 90s;
   msg::Status s;
   while (plant.running() && std::chrono::steady_clock::now() < end) {
@@ -167,20 +169,29 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
         b.signal(SIGKILL);
         phase = Killed;
       }
-      if (phase == Killed && s.active_controller() == 1) status_said_pa_again = true;
+      if (phase == Killed && s.active_controller() == 1 && !status_said_pa_again) {
+        status_said_pa_again = true;
+        pa_again_seq = s.seq();
+      }
+      if (status_said_pa_again && !stopped && s.seq() >= pa_again_seq + 300) {
+        plant.signal(SIGINT);  // the run has shown every hand-over: end it (the signals file is completed)
+        stopped = true;
+      }
     }
   }
-  ASSERT_EQ(wait_ok(plant, 10s), 0) << slurp(dir / "plant.log");
+  ASSERT_TRUE(stopped) << "the plant ran out of its 600 s or the test's 90 s before PA drove again (phase " << phase
+                       << ")\n" << slurp(dir / "plant.log") << "\n--- plugin:\n" << slurp(dir / "b.log");
+  ASSERT_EQ(wait_ok(plant, 10s), 130) << slurp(dir / "plant.log");
+  // The plant's status said FAILED (stopped early): the others end with it.
   EXPECT_EQ(wait_ok(a, 10s), 0) << slurp(dir / "a.log");
-  wait_ok(road, 10s);
-  ASSERT_EQ(phase, Killed) << "the plugin never took over (or was never killed)\n" << slurp(dir / "b.log");
+  EXPECT_EQ(wait_ok(road, 10s), 0) << slurp(dir / "road.log");
   EXPECT_TRUE(status_said_plugin && status_said_pa_again) << "the plant's status did not name each law in turn";
 
   const auto d = qcar::recorder::read_measured_csv(dir / "sig.csv");
   const auto& ctl = d.col("controller");
   const auto& cmd_seq = d.col("cmd_seq");
   const auto& fb = d.col("fallback");
-  ASSERT_EQ(d.rows(), 20001u);
+  ASSERT_GT(d.rows(), pa_again_seq);
   // Runs of the controller column: exactly PA, plugin, PA.
   std::vector<std::pair<double, std::size_t>> runs;
   for (std::size_t k = 0; k < ctl.size(); ++k)
