@@ -160,7 +160,8 @@ struct LockstepResult {
 /// each on a host; `faults` is called once every process runs.
 LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<void(qh::Network&, Net&)>& faults,
                             const std::function<void(qh::Network&, qi::Process&)>& during = {},
-                            const std::vector<std::string>& plant_extra = {}) {
+                            const std::vector<std::string>& plant_extra = {},
+                            const std::vector<std::string>& serving_extra = {}) {
   LockstepResult r;
   Net n(dir, {"road", "controller", "plant", "recorder"});
   const auto rec_log = dir / "recorder.log";
@@ -168,8 +169,9 @@ LockstepResult lockstep_run(TempDir& dir, double duration, const std::function<v
                             n.common() + std::vector<std::string>{"--timing", "lockstep", "--out", dir / "run.mcap"});
   EXPECT_TRUE(wait_ready(rec_log, rec)) << slurp(rec_log);
   faults(*n.net, n);
-  qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"});
-  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + std::vector<std::string>{"--law", "pa"});
+  qi::Process road = n.spawn("road", "qcar-road", n.common() + std::vector<std::string>{"--road", "step"} + serving_extra);
+  qi::Process ctl = n.spawn("controller", "qcar-controller",
+                            n.common() + std::vector<std::string>{"--law", "pa"} + serving_extra);
   qi::Process plant = n.spawn("plant", "qcar-plant",
                               n.common() +
                                   std::vector<std::string>{"--duration", fmt::format("{}", duration), "--out",
@@ -299,7 +301,8 @@ void link_down_one_second(qh::Network& net, qi::Process& plant, const std::strin
 
 // The controller's own link down for 1 s mid-run and back, with the plant
 // told to ride out up to 4 s without a live controller (--dead-after 4; the
-// default, 1 s, names the controller dead instead - item 5): the plant
+// default, 1 s, names the controller dead instead - item 5), and the road and
+// the controller told the same of the plant (their --dead-after): the plant
 // waits, asks again, and when the link is back the controller is found
 // again and answers; the run still equals the in-process one bit for bit.
 TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
@@ -309,7 +312,7 @@ TEST(HostsLockstep, ControllerLinkDownOneSecondRiddenOutWithDeadAfter) {
   const auto r = lockstep_run(
       dir, 2.0, slowed_by_loss(f),
       [&](qh::Network& net, qi::Process& plant) { link_down_one_second(net, plant, "controller", running_at_down); },
-      {"--dead-after", "4"});
+      {"--dead-after", "4"}, {"--dead-after", "4"});
   EXPECT_TRUE(running_at_down) << "the run ended before the link went down";
   std::cout << fmt::format("[ figure ] lockstep across hosts, controller link down 1 s: {:.0f} steps/s\n",
                            r.steps_per_s);
@@ -362,7 +365,10 @@ TEST(HostsRealtime, PartitionFallsBackAndHandsBackRecorderCountsLosses) {
                               n.common() + std::vector<std::string>{"--timing", "realtime", "--duration", fmt::format("{}", duration),
                                                                     "--fallback-after", "0.1", "--out", dir / "sig.csv",
                                                                     "--summary", dir / "sum.json"});
-  qi::Process ctl = n.spawn("controller", "qcar-controller", n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1"});
+  // The controller rides out the 1 s partition (the plant's lease expires
+  // there after 250 ms): --dead-after 3, as a lab that expects such outages sets it.
+  qi::Process ctl = n.spawn("controller", "qcar-controller",
+                            n.common() + rt + std::vector<std::string>{"--law", "pa", "--id", "1", "--dead-after", "3"});
   // The recorder does not read qcar/road here: a real-time road starts
   // publishing once ONE reader has matched (road_node.cpp: wait_matched(1));
   // when that is the recorder's, its first window (reliable, volatile) is gone

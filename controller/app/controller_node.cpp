@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <mutex>
@@ -91,6 +92,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
       : o(std::move(opt)),
         law(controller::make_law(o.law, o.params)),
         part(o.domain, o.transport, o.name) {
+    plant_end = idl::PlantEnd(std::chrono::milliseconds(std::llround(o.dead_after * 1000)));
     if (writer_may_wait(cmd_profile())) cmd_part = std::make_unique<idl::Participant>(o.domain, o.transport, o.name + "-cmd");
     // Deadline and lifespan follow the control period (the file states them for 1 kHz).
     const std::optional<double> time_scale = idl::kProfileControlRate / o.params.simulation.control_rate;

@@ -7,13 +7,17 @@
 namespace qcar::idl {
 
 namespace {
+struct Gone {
+  bool lease_expired = false;
+  std::chrono::steady_clock::time_point at;
+};
 std::mutex g_mu;
-std::map<std::string, bool> g_gone;  // name -> lease expired (else: left)
+std::map<std::string, Gone> g_gone;  // by participant name
 }  // namespace
 
 void note_participant_gone(const std::string& name, bool lease_expired) {
   std::lock_guard<std::mutex> lock(g_mu);
-  g_gone[name] = lease_expired;
+  g_gone[name] = Gone{lease_expired, std::chrono::steady_clock::now()};
 }
 
 void note_participant_back(const std::string& name) {
@@ -21,11 +25,12 @@ void note_participant_back(const std::string& name) {
   g_gone.erase(name);
 }
 
-std::string participant_gone(const std::string& name) {
+std::string participant_gone(const std::string& name, std::chrono::milliseconds grace) {
   std::lock_guard<std::mutex> lock(g_mu);
   const auto it = g_gone.find(name);
   if (it == g_gone.end()) return {};
-  return it->second ? "lease expired" : "left";
+  if (!it->second.lease_expired) return "left";
+  return std::chrono::steady_clock::now() - it->second.at >= grace ? "lease expired" : "";
 }
 
 void PlantEnd::see(const msg::Status& s) {
@@ -39,7 +44,7 @@ void PlantEnd::see(const msg::Status& s) {
 std::optional<std::string> PlantEnd::ended() {
   if (why_) return why_;
   for (const auto& name : plants_)
-    if (const std::string how = participant_gone(name); !how.empty()) {
+    if (const std::string how = participant_gone(name, grace_); !how.empty()) {
       why_ = "the participant of plant '" + name + "' " + (how == "left" ? "left" : "is gone (its lease expired)");
       break;
     }

@@ -25,6 +25,11 @@ int main(int argc, char** argv) {
   app.add_option("--window", o.window, "Samples published ahead of the plant's progress")
       ->check(CLI::Range(1, 60))
       ->capture_default_str();
+  app.add_option("--dead-after", o.dead_after,
+                 "[s] the plant may be gone (its lease expired: a link down, a partition) before this process ends "
+                 "with its run (as the plant's own --dead-after)")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
   app.add_flag("--stay", stay,
                "Keep running when the plant's run is over (default: exit with it: its status says FINISHED or FAILED, "
                "or its participant is gone)");

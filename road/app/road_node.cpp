@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 
@@ -39,7 +40,8 @@ struct RoadNode::Impl {
   explicit Impl(RoadOptions opt)
       : o(std::move(opt)),
         source(road::make_road(o.spec, o.params, o.params.simulation.control_rate)),
-        part(o.domain, o.transport, o.name) {
+        part(o.domain, o.transport, o.name),
+        plant_end(std::chrono::milliseconds(std::llround(o.dead_after * 1000))) {
     using idl::TopicId;
     road_w = idl::open_writer<TopicId::Road>(part, o.timing);
     progress_r = idl::open_reader<TopicId::Progress>(part, o.timing);

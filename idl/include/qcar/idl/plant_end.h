@@ -9,8 +9,12 @@
 //      participant goes, so it is repaired like any reliable sample;
 //   2. the plant's participant is gone: removed (it left; its last
 //      announcement says so) or dropped (its lease expired: killed, stalled,
-//      or a network that lost it) - after its status had been seen, so a
-//      plant that has not come yet is not mistaken for one that went.
+//      or a network that lost it) and not back within kLeaseGrace - after its
+//      status had been seen, so a plant that has not come yet is not mistaken
+//      for one that went. The grace is each process's --dead-after (1 s, as
+//      the plant's own): a link down for less is ridden out (the lease,
+//      250 ms, expires, the link comes back, the plant is discovered again);
+//      a killed plant ends the others about 1.3 s after its death.
 #include <chrono>
 #include <optional>
 #include <set>
@@ -25,11 +29,15 @@ namespace qcar::idl {
 /// discovered again. Thread-safe (Fast DDS's discovery threads write it).
 void note_participant_gone(const std::string& name, bool lease_expired);
 void note_participant_back(const std::string& name);
-/// "left" or "lease expired" if the named participant is gone; empty otherwise.
-std::string participant_gone(const std::string& name);
+/// "left" if the named participant left, "lease expired" if it was dropped
+/// at least `grace` ago and not discovered again; empty otherwise.
+std::string participant_gone(const std::string& name, std::chrono::milliseconds grace);
 
 class PlantEnd {
  public:
+  /// `lease_grace`: how long a plant dropped on its lease may take to come
+  /// back before its run counts as over.
+  explicit PlantEnd(std::chrono::milliseconds lease_grace = std::chrono::milliseconds(1000)) : grace_(lease_grace) {}
   /// Feeds one status sample of any process (only a plant's count).
   void see(const msg::Status& s);
   /// Why the plant's run is over (e.g. "the plant 'plant' said FINISHED",
@@ -37,6 +45,7 @@ class PlantEnd {
   std::optional<std::string> ended();
 
  private:
+  std::chrono::milliseconds grace_;
   std::set<std::string> plants_;  ///< names of the plants whose status was seen
   std::optional<std::string> why_;
 };
