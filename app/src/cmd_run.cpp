@@ -325,7 +325,8 @@ void run_scenario(const RunOptions& ro) {
     rec.binary = idl::find_binary("qcar-recorder");
     rec.log = (dir / "recorder.log").string();
     rec.args = {"--domain", std::to_string(domain), "--profiles", profiles, "--transport", sc.transport,
-                "--timing", sc.timing, "--out", record_file, "--name", "recorder"};
+                "--timing", sc.timing, "--out", record_file, "--name", "recorder",
+                "--stay"};  // qcar run stops it, last (below)
     if (!sc.record.topics.empty()) {
       std::string list;
       for (const auto& t : sc.record.topics) list += (list.empty() ? "" : ",") + t;

@@ -29,7 +29,17 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out, "Output FILE.mcap")->required();
   app.add_option("--topics", o.topics, "Topics to record, comma-separated (default: all: " + qi::topic_list() + ")")
       ->delimiter(',');
-  app.add_option("--duration", o.duration, "Record for S seconds (default: until SIGINT/SIGTERM)");
+  app.add_option("--duration", o.duration,
+                 "Record for at most S seconds (default: until the plant's run is over, or SIGINT/SIGTERM)");
+  bool stay = false;
+  app.add_option("--dead-after", o.dead_after,
+                 "[s] the plant may be gone (its lease expired: a link down, a partition) before this process ends "
+                 "with its run (as the plant's own --dead-after)")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  app.add_flag("--stay", stay,
+               "Keep recording when the plant's run is over (default: stop 0.5 s after its status says FINISHED or "
+               "FAILED, or its participant is gone)");
   app.add_option("--chunk-ms", chunk_ms, "Close a chunk after this much log time [ms] (what a crash can lose)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -60,6 +70,7 @@ int main(int argc, char** argv) {
         o.timing = c.timing_mode();
         o.domain = c.domain;
         o.name = c.name;
+        o.exit_when_plant_ends = !stay;
         o.writer.chunk_duration_ns = static_cast<std::uint64_t>(chunk_ms * 1e6);
         o.writer.sync = sync;
         if (uncompressed) o.writer.compression = "";
@@ -86,6 +97,7 @@ int main(int argc, char** argv) {
           node.note(fmt::format("{:<18} {:>10} messages, lost: {} by seq gaps, {} by DDS sample-lost; lag mean {:.3f} "
                                 "ms max {:.3f} ms",
                                 t.topic, t.messages, t.seq_gaps, t.dds_lost, t.mean_lag_s * 1e3, t.max_lag_s * 1e3));
+        if (!r.plant_end.empty()) node.note(r.plant_end + ": recording ended with the run");
         node.note(fmt::format("{}: {} messages, {} bytes in {:.3f} s", r.interrupted ? "stopped" : "finished",
                               r.messages, r.bytes, r.wall_s));
         return 0;

@@ -1,5 +1,6 @@
 #include "recorder_node.h"
 
+#include "qcar/idl/plant_end.h"
 #include "qcar/idl/topics.h"
 
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
@@ -14,9 +15,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <memory>
+#include <optional>
 #include <thread>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -51,6 +55,7 @@ struct TapBase {
   virtual dds::DataReader* reader() = 0;
   TopicCounters c;
   double lag_sum = 0;
+  idl::PlantEnd* plant_end = nullptr;  ///< fed the status samples (qcar/status's tap only)
 };
 
 template <class T, class PS>
@@ -145,6 +150,8 @@ struct Tap : TapBase {
       w.write(mc::MessageView{channel, seq32, log_ns, pub_ns, mc::ByteSpan(payload.data, payload.length)});
       ++c.messages;
       ++n;
+      if constexpr (std::is_same_v<T, msg::Status>)
+        if (plant_end) plant_end->see(sample);
       // Losses: a jump in the writer's own RTPS sequence numbers (every
       // write() gets the next one) is a sample this reader never got,
       // whatever the payload means.
@@ -184,6 +191,7 @@ struct RecorderNode::Impl {
   dds::Publisher* pub = nullptr;   // only to read the writer profiles (durability, reliability)
   std::vector<std::unique_ptr<TapBase>> taps;
   dds::WaitSet waitset;
+  idl::PlantEnd plant_end;
 
   ~Impl() { release(); }
   /// Deletes the readers, the subscriber and the publisher (before the
@@ -204,6 +212,7 @@ struct RecorderNode::Impl {
       : o(std::move(opt)), writer(o.out, o.writer), participant(o.domain, o.transport, o.name),
         sub(participant.get()->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)),
         pub(participant.get()->create_publisher(dds::PUBLISHER_QOS_DEFAULT)) {
+    plant_end = idl::PlantEnd(std::chrono::milliseconds(std::llround(o.dead_after * 1000)));
     try {
       create_readers();
     } catch (...) {
@@ -236,6 +245,7 @@ struct RecorderNode::Impl {
       idl::visit_topic_type(spec, [&]<class T, class PS>() {
         taps.push_back(std::make_unique<Tap<T, PS>>(participant, sub, pub, spec.name, profile, wprofile, depth, writer,
                                                     schema(spec.type)));
+        if constexpr (std::is_same_v<T, msg::Status>) taps.back()->plant_end = &plant_end;
       });
     }
     for (auto& t : taps) {
@@ -256,8 +266,18 @@ RecorderResult RecorderNode::run() {
   RecorderResult res;
   const auto t0 = std::chrono::steady_clock::now();
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  // The plant's run over: what the other writers sent up to its end is
+  // still on its way (a controller's last command, a late status); 0.5 s
+  // more takes it, as many heartbeat periods of a reliable writer.
+  std::optional<double> end_at;
   while (!idl::g_stop.load()) {
     if (im.o.duration >= 0 && elapsed() >= im.o.duration) break;
+    if (end_at && elapsed() >= *end_at) break;
+    if (!end_at && im.o.exit_when_plant_ends)
+      if (const auto why = im.plant_end.ended()) {
+        res.plant_end = *why;
+        end_at = elapsed() + 0.5;
+      }
     dds::ConditionSeq active;
     const auto rc = im.waitset.wait(active, eprosima::fastrtps::Duration_t(0, 20'000'000));
     if (rc != ReturnCode_t::RETCODE_OK && rc != ReturnCode_t::RETCODE_TIMEOUT)

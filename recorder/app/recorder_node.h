@@ -38,6 +38,11 @@ struct RecorderOptions {
   int batch_us = 0;                     ///< after a wake-up, wait this long before draining (fewer wake-ups)
   int take_max = 0;                     ///< samples taken per topic per wake-up (0: all it holds)
   std::map<std::string, std::string> provenance;  ///< written as the "qcar.provenance" metadata record (if any)
+  /// End 0.5 s after the plant's run is over (its status says FINISHED or
+  /// FAILED, or its participant is gone: qcar/idl/plant_end.h; needs
+  /// qcar/status among the topics). false: --stay (until --duration or a signal).
+  bool exit_when_plant_ends = true;
+  double dead_after = 1.0;  ///< [s] a plant dropped on its lease may take to come back
 };
 
 struct TopicCounters {
@@ -57,6 +62,7 @@ struct RecorderResult {
   std::uint64_t bytes = 0;
   double wall_s = 0;
   bool interrupted = false;
+  std::string plant_end;  ///< why the recording ended with the plant's run (empty: it did not)
 };
 
 class RecorderNode {
