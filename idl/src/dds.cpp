@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <mutex>
@@ -16,6 +17,7 @@
 #include <thread>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
 #include <fastdds/dds/core/status/DeadlineMissedStatus.hpp>
@@ -139,10 +141,26 @@ std::string find_profiles_file(const std::string& flag) {
   throw DdsError(msg);
 }
 
+namespace {
+/// QCAR_DDS_LOG=error|warning|info: Fast DDS's own log on stdout at that
+/// verbosity (default error; Debian's build has the info level compiled out).
+void apply_dds_log_env() {
+  const char* v = std::getenv("QCAR_DDS_LOG");
+  if (!v || !*v) return;
+  using eprosima::fastdds::dds::Log;
+  const std::string s(v);
+  if (s == "error") Log::SetVerbosity(Log::Error);
+  else if (s == "warning") Log::SetVerbosity(Log::Warning);
+  else if (s == "info") Log::SetVerbosity(Log::Info);
+  else throw DdsError("QCAR_DDS_LOG='" + s + "': expected error, warning or info");
+}
+}  // namespace
+
 void load_profiles(const std::string& path) {
   static std::mutex m;
   static std::set<std::string> loaded;
   std::lock_guard<std::mutex> lock(m);
+  if (loaded.empty()) apply_dds_log_env();
   if (loaded.count(path)) return;
   check(dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path),
         "load_profiles(): loading QoS profiles file '" + path + "'");
