@@ -309,6 +309,14 @@ void run_scenario(const RunOptions& ro) {
   }
   for (auto& c : children) c.log = (dir / (c.role + ".log")).string();
   Child& plant = children.back();
+  if (sc.record.enabled || !ro.record.empty()) {
+    // The recording starts at period 0: the plant waits for the recorder's
+    // reader of qcar/measurement besides its controllers' (a secured recorder
+    // authenticates after the others: docs/security.md).
+    std::size_t readers = 1;
+    for (const auto& c : children) readers += c.role.rfind("controller", 0) == 0 ? 1 : 0;
+    plant.args.insert(plant.args.end(), {"--wait-readers", std::to_string(readers)});
+  }
 
   // The recorder: not in `children` (started first, stopped last).
   const bool recording = sc.record.enabled || !ro.record.empty();

@@ -165,6 +165,7 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
     last = cmd;
     have_last = true;
     ++c.answered;
+    idl::note_run_started();
     st_seq = cmd.seq();
     set_state(msg::ProcessState::RUNNING);
   }

@@ -216,6 +216,12 @@ void arm_teardown_deadline(std::chrono::milliseconds after, int exit_code) {
 
 void disarm_teardown_deadline() { g_teardown_deadline_ns = 0; }
 
+namespace {
+std::atomic<bool> g_run_started{false};
+}  // namespace
+void note_run_started() { g_run_started.store(true); }
+bool run_started() { return g_run_started.load(); }
+
 void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
                                             eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) {
   using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;

@@ -36,6 +36,11 @@ std::string participant_gone(const std::string& name, std::chrono::milliseconds 
 void PlantEnd::see(const msg::Status& s) {
   if (std::string(s.role()) != "plant") return;
   const std::string name(s.name());
+  // Only a plant whose run began (past period 0) can end it: one that went
+  // before (stopped while it waited, or restarting: qcar::security restarts a
+  // plant that has not decided period 0) is a plant still to come.
+  const bool ended = s.state() == msg::ProcessState::FINISHED || s.state() == msg::ProcessState::FAILED;
+  if (!ended && !(s.state() == msg::ProcessState::RUNNING && s.seq() > 0)) return;
   plants_.insert(name);
   if (!why_ && (s.state() == msg::ProcessState::FINISHED || s.state() == msg::ProcessState::FAILED))
     why_ = "the plant '" + name + "' said " + (s.state() == msg::ProcessState::FINISHED ? "FINISHED" : "FAILED");

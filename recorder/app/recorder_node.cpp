@@ -150,6 +150,7 @@ struct Tap : TapBase {
       w.write(mc::MessageView{channel, seq32, log_ns, pub_ns, mc::ByteSpan(payload.data, payload.length)});
       ++c.messages;
       ++n;
+      idl::note_run_started();
       if constexpr (std::is_same_v<T, msg::Status>)
         if (plant_end) plant_end->see(sample);
       // Losses: a jump in the writer's own RTPS sequence numbers (every

@@ -369,9 +369,20 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
 
   // ---- drivers ---------------------------------------------------------------
 
-  /// Waits for road sample 0 and starts the loop (measurement 0 out in lockstep).
+  /// Waits for road sample 0 (and --wait-readers) and starts the loop (measurement 0 out in lockstep).
   bool start() {
     auto last_msg_time = Clock::now();
+    while (o.wait_readers > 0 && meas_w.matched() < static_cast<int>(o.wait_readers)) {
+      if (idl::g_stop) return false;
+      if (Clock::now() - last_msg_time > std::chrono::seconds(5)) {
+        std::fprintf(stderr, "%s: waiting for %u readers of qcar/measurement (%d matched) on domain %d\n",
+                     o.name.c_str(), o.wait_readers, meas_w.matched(), o.domain);
+        last_msg_time = Clock::now();
+      }
+      set_state(msg::ProcessState::WAITING);
+      publish_status();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     for (;;) {
       {
         std::lock_guard<std::mutex> lock(mu);
@@ -407,6 +418,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
         break;
       }
       if (lp->done()) break;
+      if (lp->k() > 0) idl::note_run_started();  // period 0 decided: nothing restarts this process now
       const auto now = Clock::now();
       if (lp->k() != waiting_k) {
         waiting_k = lp->k();
@@ -467,6 +479,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
       std::fprintf(stderr, "%s: warning: prctl(PR_SET_TIMERSLACK) failed; ticks may wake up to 50 us late\n",
                    o.name.c_str());
     if (!start()) return;
+    idl::note_run_started();  // the rig's clock runs: nothing restarts this process now
     set_state(msg::ProcessState::RUNNING);
     const auto tick0 = Clock::now() + std::chrono::milliseconds(20);
     const auto period = std::chrono::duration<double>(h);
@@ -488,6 +501,7 @@ struct RigNode::Impl : eprosima::fastdds::dds::DataReaderListener, loop::Control
 
   void run_pushed() {
     if (!start()) return;
+    idl::note_run_started();  // the rig's clock runs: nothing restarts this process now
     set_state(msg::ProcessState::RUNNING);
     auto last_sample = Clock::now();
     auto last_msg_time = Clock::now();

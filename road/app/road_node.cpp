@@ -130,6 +130,7 @@ struct RoadNode::Impl {
       if (take_progress(heard)) {
         if (heard >= consumed) {
           consumed = heard;
+          if (consumed > 0) idl::note_run_started();  // the plant consumes: nothing restarts this process now
           slide_window(consumed);
         }
         last_progress = Clock::now();
@@ -142,7 +143,10 @@ struct RoadNode::Impl {
           consumed = plant_seq;
           slide_window(consumed);
         } else {
-          for (const auto& s : window) road_w.write(s);
+          // Best effort: a plant that holds the window already (it waits
+          // for something else) leaves no room in the history - not an error.
+          for (const auto& s : window)
+            if (!road_w.try_write(s)) break;
         }
         last_progress = Clock::now();
       }

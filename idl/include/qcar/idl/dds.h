@@ -126,9 +126,11 @@ class Writer {
 
   /// Throws DdsError if Fast DDS refuses the sample (write() == false).
   void write(const T& sample) {
-    if (!w_->write(const_cast<T*>(&sample)))
-      throw DdsError("DataWriter::write() failed on topic " + topic_);
+    if (!try_write(sample)) throw DdsError("DataWriter::write() failed on topic " + topic_);
   }
+  /// write(), false if Fast DDS refuses the sample (a reliable history full
+  /// for max_blocking_time).
+  bool try_write(const T& sample) { return w_->write(const_cast<T*>(&sample)); }
   /// Number of matched readers.
   int matched() const;
   /// Waits until at least n readers are matched; false on timeout.
@@ -260,6 +262,13 @@ std::string participant_profile(Transport t);
 /// are complete and closed by then). Disarmed when a deletion returns.
 void arm_teardown_deadline(std::chrono::milliseconds after, int exit_code);
 void disarm_teardown_deadline();
+
+/// The process has begun its work (a plant past its first period, a road
+/// whose samples the plant consumes, a controller that answered, a recorder
+/// that recorded): from then on nothing may restart it (qcar::security's
+/// stalled-handshake watchdog restarts only a process that has not).
+void note_run_started();
+bool run_started();
 
 /// The participant listener every Participant has: it logs, on stderr, a
 /// remote participant whose lease expired (DROPPED: the process died or

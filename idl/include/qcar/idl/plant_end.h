@@ -11,7 +11,9 @@
 //      announcement says so) or dropped (its lease expired: killed, stalled,
 //      or a network that lost it) and not back within kLeaseGrace - after its
 //      status had been seen, so a plant that has not come yet is not mistaken
-//      for one that went. The grace is each process's --dead-after (1 s, as
+//      for one that went (its status must have said RUNNING past period 0: a
+//      plant that went before is one still to come).
+//      The grace is each process's --dead-after (1 s, as
 //      the plant's own): a link down for less is ridden out (the lease,
 //      250 ms, expires, the link comes back, the plant is discovered again);
 //      a killed plant ends the others about 1.3 s after its death.

@@ -26,6 +26,10 @@ inline void add_rig_options(CLI::App& app, PlantOptions& o, std::string& mode, d
                  "(a link down or a partition shorter than this is ridden out)")
       ->check(CLI::Range(0.1, 3600.0))
       ->capture_default_str();
+  app.add_option("--wait-readers", o.wait_readers,
+                 "Before period 0, wait until N readers have matched qcar/measurement (qcar run --record: its "
+                 "controllers and the recorder, so that a secured recording starts at period 0)")
+      ->check(CLI::Range(0, 64));
   app.add_option("--progress-every", o.progress_every,
                  "Periods between two qcar/progress samples (the road's flow control); default 30 in lockstep, 1 in "
                  "real time")

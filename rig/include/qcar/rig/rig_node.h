@@ -54,6 +54,11 @@ struct PlantOptions {
   /// 30 in lockstep (fewer, larger bursts of road samples), 1 in real time (a
   /// burst of road samples is work the receive thread does inside a period).
   std::uint64_t progress_every = 0;
+  /// Before period 0, wait until this many readers have matched
+  /// qcar/measurement (`qcar run --record` passes its controllers and the
+  /// recorder: a secured recorder authenticates after the others, and its
+  /// recording then starts at period 0). 0: no wait.
+  std::uint32_t wait_readers = 0;
   std::string out_csv;          ///< signals in the measured-data format (written as the run goes: loop::SignalsStream)
   std::string summary_json;     ///< counters and timing (written at the end, atomically)
   std::string timing_csv;       ///< raw per-period timestamps (qcar latency)
