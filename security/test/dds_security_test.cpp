@@ -398,34 +398,85 @@ TEST_F(Secured, SecuredDefaultScenarioEqualsSimulateBitForBit) {
   EXPECT_GT(*std::max_element(ua.begin(), ua.end()), 0.5) << "the controller must have acted (the comparison means something)";
 }
 
+// A secured `qcar run --record` records from period 0: the plant waits for
+// the recorder's reader (--wait-readers, passed by qcar run), which
+// authenticates after the others (before: the first ~1 s of 15 s missing,
+// 1226 measurements). The export, which refuses a recording with a gap, gives
+// every period, equal bit for bit to the run's own signals.
+TEST_F(Secured, SecuredRecordingHoldsEveryPeriodFromZero) {
+  qi::Process run(bin("qcar"), {"run", "--secure", a_, "--duration", "2", "--record", file("run.mcap"), "--out",
+                                file("run"), "--profiles", QCAR_PROFILES_FILE},
+                  file("run.log"));
+  ASSERT_EQ(wait_ok(run, 100s), 0) << slurp(file("run.log"));
+  EXPECT_NE(slurp(file("run/recorder.log")).find("authenticated by recorder"), std::string::npos)
+      << slurp(file("run/recorder.log"));
+  qi::Process exp(bin("qcar"), {"record", "export", file("run.mcap"), "--out", file("rec.csv")}, file("exp.log"));
+  ASSERT_EQ(wait_ok(exp, 60s), 0) << slurp(file("exp.log"));
+  const auto rec = qcar::recorder::read_measured_csv(file("rec.csv"));
+  const auto sig = qcar::recorder::read_measured_csv(file("run/signals.csv"));
+  ASSERT_EQ(sig.rows(), 2001u);
+  ASSERT_EQ(rec.rows(), sig.rows()) << "the recording does not hold every period";
+  EXPECT_EQ(rec.col("t").front(), 0.0);
+  for (const char* c : {"xb", "xw", "ab", "ua"}) {
+    ASSERT_TRUE(rec.has(c) && sig.has(c)) << c;
+    std::size_t differ = 0;
+    for (std::size_t k = 0; k < sig.rows(); ++k)
+      differ += std::memcmp(&rec.col(c)[k], &sig.col(c)[k], sizeof(double)) != 0;
+    EXPECT_EQ(differ, 0u) << "column " << c;
+  }
+}
+
 // The failover, secured: controller A (strength 10), B (20)
 // takes over, B is SIGKILLed and A takes back within the lease, with the same
 // bounds as the unsecured test (tests/dds_integration_test.cpp).
 TEST_F(Secured, SecuredRunSurvivesControllerSigkillAndFailsOver) {
   const int domain = qi::private_domain(61);
   const double rate = 250;
-  const auto rt = std::vector<std::string>{"--timing", "realtime", "--rate", "250"};
+  // As root (CI) every process runs SCHED_FIFO: the checks below are about
+  // ownership, and a secured participant's handshakes on a loaded machine
+  // otherwise delay its periods (rows held) and its announcements (a 250 ms
+  // lease dropped, a period fallen back) - measured 4 of 12 runs with a second
+  // secured run beside it, 0 of 12 at FIFO.
+  const auto fifo = geteuid() == 0 ? std::vector<std::string>{"--rt-priority", "40"} : std::vector<std::string>{};
+  const auto rt = std::vector<std::string>{"--timing", "realtime", "--rate", "250"} + fifo;
   qi::Process road(bin("qcar-road"), common(domain, "road") + rt, file("road.log"));
   qi::Process a(bin("qcar-controller"),
                 common(domain, "controller-1") + rt + std::vector<std::string>{"--strength", "10", "--id", "1"},
                 file("a.log"));
   qi::Process plant(bin("qcar-plant"),
-                    common(domain, "plant") + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "14",
+                    common(domain, "plant") + std::vector<std::string>{"--timing", "realtime", "--rate", "250", "--duration", "120",
                                                                        "--out", file("sig.csv"), "--fallback-after",
-                                                                       "0.5"},
+                                                                       "0.5"} +
+                        fifo,
                     file("plant.log"));
-  std::this_thread::sleep_for(2000ms);
+  // B joins a running loop: once A drives.
+  ASSERT_TRUE(eventually([&] { return slurp(file("plant.log")).find("following controller 1") != std::string::npos; },
+                         30s))
+      << slurp(file("plant.log"));
   qi::Process b(bin("qcar-controller"),
                 common(domain, "controller-2") + rt + std::vector<std::string>{"--strength", "20", "--id", "2"},
                 file("b.log"));
   // B's secured discovery (authentication handshakes with every participant)
-  // takes longer than an unsecured one on a loaded machine: kill it once it drives.
+  // takes longer than an unsecured one on a loaded machine, and a stalled
+  // handshake restarts B after 6 s (docs/security.md): kill it once it drives.
   EXPECT_TRUE(eventually([&] { return slurp(file("plant.log")).find("following controller 2") != std::string::npos; },
-                         10s))
+                         25s))
       << slurp(file("plant.log")) << "\n--- controller B:\n" << slurp(file("b.log"));
   std::this_thread::sleep_for(500ms);
   b.signal(SIGKILL);
-  ASSERT_EQ(wait_ok(plant, 30s), 0) << slurp(file("plant.log"));
+  // A takes back (the plant's log names it after B), and the plant runs on
+  // for a progress line more; then the run is stopped (the signals file is
+  // completed): the run is as long as the failover needs, not a fixed 14 s.
+  const auto took_back = [&] {
+    const std::string log = slurp(file("plant.log"));
+    const auto b_at = log.find("following controller 2");
+    if (b_at == std::string::npos) return false;
+    const auto a_at = log.find("following controller 1", b_at);
+    return a_at != std::string::npos && log.find("progress:", a_at) != std::string::npos;
+  };
+  EXPECT_TRUE(eventually(took_back, 20s)) << slurp(file("plant.log"));
+  plant.signal(SIGINT);
+  ASSERT_EQ(wait_ok(plant, 30s), 130) << slurp(file("plant.log"));
   wait_ok(a, 10s);
   wait_ok(road, 10s);
   EXPECT_NE(slurp(file("plant.log")).find("authenticated by plant"), std::string::npos);
