@@ -128,7 +128,8 @@ struct ControllerNode::Impl : eprosima::fastdds::dds::DataReaderListener {
   /// is gone); says why once.
   bool plant_ended() {
     msg::Status s;
-    while (status_r.take(s)) plant_end.see(s);
+    eprosima::fastdds::dds::SampleInfo info;
+    while (status_r.take(s, &info)) plant_end.see(s, info);
     const auto why = plant_end.ended();
     if (why && !o.quiet) std::fprintf(stderr, "%s: %s: exiting\n", o.name.c_str(), why->c_str());
     return why.has_value();

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <mutex>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -228,10 +229,12 @@ void DiscoveryLog::on_participant_discovery(dds::DomainParticipant* participant,
   if (info.status == Status::CHANGED_QOS_PARTICIPANT) return;  // nothing else is looked at, on Fast DDS's discovery thread
   const std::string remote = info.info.m_participantName.to_string();
   // Who went (plant_end.h: the processes serving a plant end when it goes).
+  std::ostringstream prefix;
+  prefix << info.info.m_guid.guidPrefix;
   if (info.status == Status::DISCOVERED_PARTICIPANT)
-    note_participant_back(remote);
+    note_participant_back(prefix.str());
   else
-    note_participant_gone(remote, info.status == Status::DROPPED_PARTICIPANT);
+    note_participant_gone(prefix.str(), info.status == Status::DROPPED_PARTICIPANT);
   // Only a drop and a discovery after it are logged.
   if (info.status != Status::DROPPED_PARTICIPANT && info.status != Status::DISCOVERED_PARTICIPANT) return;
   static std::mutex mu;

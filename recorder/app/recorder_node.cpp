@@ -152,7 +152,7 @@ struct Tap : TapBase {
       ++n;
       idl::note_run_started();
       if constexpr (std::is_same_v<T, msg::Status>)
-        if (plant_end) plant_end->see(sample);
+        if (plant_end) plant_end->see(sample, info);
       // Losses: a jump in the writer's own RTPS sequence numbers (every
       // write() gets the next one) is a sample this reader never got,
       // whatever the payload means.

@@ -64,8 +64,9 @@ struct RoadNode::Impl {
   /// Takes the statuses that arrived: the plant's period and whether it ended.
   void poll_status() {
     msg::Status s;
-    while (status_r.take(s)) {
-      plant_end.see(s);
+    eprosima::fastdds::dds::SampleInfo info;
+    while (status_r.take(s, &info)) {
+      plant_end.see(s, info);
       if (std::string(s.role()) == "plant") plant_seq = std::max(plant_seq, s.seq());
     }
   }

@@ -18,37 +18,43 @@
 //      250 ms, expires, the link comes back, the plant is discovered again);
 //      a killed plant ends the others about 1.3 s after its death.
 #include <chrono>
+#include <map>
 #include <optional>
-#include <set>
 #include <string>
+
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "qcar.h"
 
 namespace qcar::idl {
 
-/// Remote participants this process saw go, by participant name: recorded by
-/// every Participant's listener (DiscoveryLog), cleared when one is
-/// discovered again. Thread-safe (Fast DDS's discovery threads write it).
-void note_participant_gone(const std::string& name, bool lease_expired);
-void note_participant_back(const std::string& name);
-/// "left" if the named participant left, "lease expired" if it was dropped
-/// at least `grace` ago and not discovered again; empty otherwise.
-std::string participant_gone(const std::string& name, std::chrono::milliseconds grace);
+/// Remote participants this process saw go, by GUID prefix (a participant's
+/// identity: a restarted process has a new one, so its old incarnation's
+/// lease expiring is not the new one gone): recorded by every Participant's
+/// listener (DiscoveryLog), cleared when one is discovered again.
+/// Thread-safe (Fast DDS's discovery threads write it).
+void note_participant_gone(const std::string& guid_prefix, bool lease_expired);
+void note_participant_back(const std::string& guid_prefix);
+/// "left" if the participant left, "lease expired" if it was dropped at
+/// least `grace` ago and not discovered again; empty otherwise.
+std::string participant_gone(const std::string& guid_prefix, std::chrono::milliseconds grace);
+/// The GUID prefix (text) of the participant that wrote a sample.
+std::string writer_participant(const eprosima::fastdds::dds::SampleInfo& info);
 
 class PlantEnd {
  public:
   /// `lease_grace`: how long a plant dropped on its lease may take to come
   /// back before its run counts as over.
   explicit PlantEnd(std::chrono::milliseconds lease_grace = std::chrono::milliseconds(1000)) : grace_(lease_grace) {}
-  /// Feeds one status sample of any process (only a plant's count).
-  void see(const msg::Status& s);
+  /// Feeds one status sample of any process (only a plant's count), with its SampleInfo.
+  void see(const msg::Status& s, const eprosima::fastdds::dds::SampleInfo& info);
   /// Why the plant's run is over (e.g. "the plant 'plant' said FINISHED",
   /// "the participant of plant 'plant' left"); nullopt while it is not.
   std::optional<std::string> ended();
 
  private:
   std::chrono::milliseconds grace_;
-  std::set<std::string> plants_;  ///< names of the plants whose status was seen
+  std::map<std::string, std::string> plants_;  ///< GUID prefix -> name of each plant whose run was seen
   std::optional<std::string> why_;
 };
 
