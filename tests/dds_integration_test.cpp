@@ -662,6 +662,59 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
 // other SIGKILL tests: in Fast DDS 2.9 the shared-memory port a SIGKILLed
 // participant leaves behind can cut a live peer's data path (here the
 // road's samples to the plant, which then waited for its next road sample).
+// A recorder started by hand into a running lockstep run (past period 3000)
+// names exactly what it did not record: the periods before its first one
+// (written before it joined, no longer held) and every period missing after
+// it (its count equals the periods missing in the file); and it ends with the run by itself (the plant's status
+// FINISHED). How much a late recorder misses is printed: Fast DDS 2.9 loses
+// part of the history replayed to it (issue 21 item 4, open).
+TEST(Record, LateRecorderNamesExactlyWhatItMissedAndEndsWithTheRun) {
+  TempDir dir("qcar_dds_test_");
+  const int domain = qi::private_domain(177);
+  qi::load_profiles(QCAR_PROFILES_FILE);
+  qi::Participant watcher(domain, qi::Transport::Shm, "late_test");
+  auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
+  LockstepRun run(domain, dir, 20.0);
+  std::uint64_t joined_at = 0;
+  msg::Status s;
+  ASSERT_TRUE(eventually(
+      [&] {
+        status.wait(20ms);
+        while (status.take(s))
+          if (std::string(s.role()) == "plant" && s.seq() > 3000) joined_at = s.seq();
+        return joined_at > 0;
+      },
+      60s))
+      << slurp(dir / "plant.log");
+  const std::string file = dir / "late.mcap";
+  qi::Process rec(bin("qcar-recorder"), common(domain) + std::vector<std::string>{"--out", file}, dir / "recorder.log");
+  ASSERT_EQ(wait_ok(run.plant, 90s), 0) << slurp(dir / "plant.log");
+  EXPECT_EQ(wait_ok(rec, 10s), 0) << "the recorder did not end with the run\n" << slurp(dir / "recorder.log");
+  wait_ok(run.ctl, 10s);
+  wait_ok(run.road, 10s);
+  const auto meas = recorded<msg::Measurement, msg::MeasurementPubSubType>(file, qi::topic::measurement);
+  ASSERT_FALSE(meas.empty()) << slurp(dir / "recorder.log");
+  std::set<std::uint64_t> seqs;
+  for (const auto& m : meas) seqs.insert(m.seq());
+  const std::uint64_t first = *seqs.begin(), last = *seqs.rbegin();
+  const std::uint64_t missing = last - first + 1 - seqs.size();
+  EXPECT_GT(first, 0u) << "the recorder joined late: period 0 cannot be in it";
+  EXPECT_EQ(last, 20000u);
+  const std::string log = slurp(dir / "recorder.log");
+  EXPECT_NE(log.find("periods 0-" + std::to_string(first - 1) + " not recorded"), std::string::npos) << log;
+  // Its accounting in the file: the periods it jumped over after its first
+  // (a plant never skips a measurement in lockstep: each jump is a loss; a
+  // re-sent measurement is counted apart, as seq_backwards).
+  const auto md = recorder_metadata(file);
+  EXPECT_EQ(md.at("qcar/measurement.seq_skips"), std::to_string(missing)) << log;
+  EXPECT_EQ(md.at("qcar/measurement.first_period"), std::to_string(first)) << log;
+  EXPECT_NE(log.find("said FINISHED: recording ended with the run"), std::string::npos) << log;
+  std::printf("late recorder: joined near period %llu, recorded periods %llu-%llu, %llu missing in between (%zu "
+              "measurements)\n",
+              static_cast<unsigned long long>(joined_at), static_cast<unsigned long long>(first),
+              static_cast<unsigned long long>(last), static_cast<unsigned long long>(missing), meas.size());
+}
+
 TEST(Record, SigkilledRecorderDoesNotHangTheLockstepPlant) {
   TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(191);

@@ -93,10 +93,18 @@ int main(int argc, char** argv) {
           std::fflush(stderr);
           r = rn.run();
         }
-        for (const auto& t : r.topics)
+        for (const auto& t : r.topics) {
+          // Joined late: what it could not have seen, exactly.
+          std::string late;
+          if (t.before_join > 0)
+            late = fmt::format("; joined late: {} samples written before were no longer held", t.before_join);
+          if (t.first_period && *t.first_period > 0)
+            late += fmt::format("{} periods 0-{} not recorded", late.empty() ? "; " : ", ", *t.first_period - 1);
           node.note(fmt::format("{:<18} {:>10} messages, lost: {} by seq gaps, {} by DDS sample-lost; lag mean {:.3f} "
-                                "ms max {:.3f} ms",
-                                t.topic, t.messages, t.seq_gaps, t.dds_lost, t.mean_lag_s * 1e3, t.max_lag_s * 1e3));
+                                "ms max {:.3f} ms{}",
+                                t.topic, t.messages, t.seq_gaps, t.dds_lost, t.mean_lag_s * 1e3, t.max_lag_s * 1e3,
+                                late));
+        }
         if (!r.plant_end.empty()) node.note(r.plant_end + ": recording ended with the run");
         node.note(fmt::format("{}: {} messages, {} bytes in {:.3f} s", r.interrupted ? "stopped" : "finished",
                               r.messages, r.bytes, r.wall_s));

@@ -158,7 +158,9 @@ struct Tap : TapBase {
       // whatever the payload means.
       const auto& id = info.sample_identity;
       const std::int64_t sn = id.sequence_number().to64long();
-      if (const auto it = last_sn.find(id.writer_guid()); it != last_sn.end() && sn > it->second + 1)
+      if (const auto it = last_sn.find(id.writer_guid()); it == last_sn.end())
+        c.before_join += static_cast<std::uint64_t>(std::max<std::int64_t>(0, sn - 1));  // its first sample here
+      else if (sn > it->second + 1)
         c.seq_gaps += static_cast<std::uint64_t>(sn - it->second - 1);
       last_sn[id.writer_guid()] = sn;
       const double lag = log_ns >= pub_ns ? static_cast<double>(log_ns - pub_ns) * 1e-9 : 0.0;
@@ -166,6 +168,7 @@ struct Tap : TapBase {
       lag_sum += lag;
       if constexpr (requires(const T& s) { s.rig(); s.seq(); }) {
         const std::uint64_t key = sample.rig(), seq = sample.seq();
+        if (!c.first_period || seq < *c.first_period) c.first_period = seq;
         const auto it = last_seq.find(key);
         if (it != last_seq.end()) {
           // The payload's seq jumping is the writer's doing (a controller that
@@ -302,6 +305,8 @@ RecorderResult RecorderNode::run() {
     losses[t->c.topic + ".seq_gaps"] = std::to_string(t->c.seq_gaps);
     losses[t->c.topic + ".seq_backwards"] = std::to_string(t->c.seq_backwards);
     losses[t->c.topic + ".seq_skips"] = std::to_string(t->c.seq_skips);
+    losses[t->c.topic + ".before_join"] = std::to_string(t->c.before_join);
+    if (t->c.first_period) losses[t->c.topic + ".first_period"] = std::to_string(*t->c.first_period);
     losses[t->c.topic + ".dds_sample_lost"] = std::to_string(t->c.dds_lost);
     losses[t->c.topic + ".max_lag_s"] = fmt::format("{:.6f}", t->c.max_lag_s);
     losses[t->c.topic + ".mean_lag_s"] = fmt::format("{:.6f}", t->c.mean_lag_s);

@@ -52,6 +52,13 @@ struct TopicCounters {
   std::uint64_t seq_backwards = 0;  ///< payload seq not after the previous one of its rig (sent again)
   std::uint64_t seq_skips = 0;      ///< payload seq jumping ahead (the writer skipped, e.g. an unanswered period)
   std::uint64_t dds_lost = 0;       ///< DDS sample-lost status total
+  /// Joined late: samples each writer wrote before the first one this
+  /// recorder got (RTPS sequence numbers 1.. below it), which the writer no
+  /// longer held when the recorder matched it - not a loss on the way.
+  std::uint64_t before_join = 0;
+  /// The first period (payload seq) recorded of any rig; periods before it
+  /// were not recorded (none: the recorder saw period 0 or the topic has no periods).
+  std::optional<std::uint64_t> first_period;
   double max_lag_s = 0;             ///< log_time - publish_time
   double mean_lag_s = 0;
 };
