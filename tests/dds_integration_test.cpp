@@ -168,20 +168,25 @@ TEST(Road, FollowsThePlantStatusWhenNoProgressComes) {
 // Every process ends with the run, however it was started: the plant is
 // SIGKILLed mid-run (no last status, no goodbye announcement), and the road
 // and the controller, started by hand without --stay, exit on their own once
-// the plant's participant is gone (its 250 ms lease), with their summary;
+// the plant's participant is gone (its 250 ms lease, then their --dead-after,
+// 0.5 s), with their summary;
 // with --stay a controller keeps running.
 TEST(RunEnd, RoadAndControllerExitWithin2sOfASigkilledPlant) {
   TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(12);
   qi::load_profiles(QCAR_PROFILES_FILE);
-  qi::Participant watcher(domain, qi::Transport::Shm, "end_test");
+  // Over UDP, as every SIGKILL test ("SIGKILL and shared memory", docs/dds.md):
+  // over shared memory a survivor's last writes to the dead plant's port
+  // waited: in 2 of 8 runs the exits took 1.7 and 2.2 s instead of 0.9 s.
+  const auto udp = std::vector<std::string>{"--transport", "udp"};
+  qi::Participant watcher(domain, qi::Transport::Udp, "end_test");
   auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
-  qi::Process road(bin("qcar-road"), common(domain), dir / "road.log");
-  qi::Process ctl(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "1"}, dir / "ctl.log");
-  qi::Process stay(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--id", "2", "--strength", "5",
-                                                                                   "--stay"},
+  qi::Process road(bin("qcar-road"), common(domain) + udp, dir / "road.log");
+  qi::Process ctl(bin("qcar-controller"), common(domain) + udp + std::vector<std::string>{"--id", "1"}, dir / "ctl.log");
+  qi::Process stay(bin("qcar-controller"),
+                   common(domain) + udp + std::vector<std::string>{"--id", "2", "--strength", "5", "--stay"},
                    dir / "stay.log");
-  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "600"},
+  qi::Process plant(bin("qcar-plant"), common(domain) + udp + std::vector<std::string>{"--duration", "600"},
                     dir / "plant.log");
   // The plant has run: its status is past period 500.
   msg::Status s;

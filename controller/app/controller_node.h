@@ -33,7 +33,7 @@ struct ControllerOptions {
   /// End when the plant's run is over: its status says FINISHED or FAILED,
   /// or its participant is gone (qcar/idl/plant_end.h). false: --stay.
   bool exit_when_plant_finishes = true;
-  double dead_after = 1.0;  ///< [s] a plant dropped on its lease may take to come back
+  double dead_after = 0.5;  ///< [s] a plant dropped on its lease may take to come back
   bool quiet = false;
 };
 

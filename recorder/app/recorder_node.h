@@ -42,7 +42,7 @@ struct RecorderOptions {
   /// FAILED, or its participant is gone: qcar/idl/plant_end.h; needs
   /// qcar/status among the topics). false: --stay (until --duration or a signal).
   bool exit_when_plant_ends = true;
-  double dead_after = 1.0;  ///< [s] a plant dropped on its lease may take to come back
+  double dead_after = 0.5;  ///< [s] a plant dropped on its lease may take to come back
 };
 
 struct TopicCounters {

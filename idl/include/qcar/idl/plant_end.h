@@ -13,10 +13,11 @@
 //      status had been seen, so a plant that has not come yet is not mistaken
 //      for one that went (its status must have said RUNNING past period 0: a
 //      plant that went before is one still to come).
-//      The grace is each process's --dead-after (1 s, as
-//      the plant's own): a link down for less is ridden out (the lease,
-//      250 ms, expires, the link comes back, the plant is discovered again);
-//      a killed plant ends the others about 1.3 s after its death.
+//      The grace is each process's --dead-after (0.5 s): a link down for
+//      less is ridden out (the lease, 250 ms, expires, the link comes back,
+//      the plant is discovered again); a killed plant ends the others about
+//      0.9 s after its death. A lab that rides out longer outages sets it
+//      longer, as it sets the plant's own --dead-after (1 s).
 #include <chrono>
 #include <map>
 #include <optional>
@@ -45,7 +46,7 @@ class PlantEnd {
  public:
   /// `lease_grace`: how long a plant dropped on its lease may take to come
   /// back before its run counts as over.
-  explicit PlantEnd(std::chrono::milliseconds lease_grace = std::chrono::milliseconds(1000)) : grace_(lease_grace) {}
+  explicit PlantEnd(std::chrono::milliseconds lease_grace = std::chrono::milliseconds(500)) : grace_(lease_grace) {}
   /// Feeds one status sample of any process (only a plant's count), with its SampleInfo.
   void see(const msg::Status& s, const eprosima::fastdds::dds::SampleInfo& info);
   /// Why the plant's run is over (e.g. "the plant 'plant' said FINISHED",
