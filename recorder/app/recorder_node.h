@@ -42,7 +42,11 @@ struct RecorderOptions {
   /// FAILED, or its participant is gone: qcar/idl/plant_end.h; needs
   /// qcar/status among the topics). false: --stay (until --duration or a signal).
   bool exit_when_plant_ends = true;
-  double dead_after = 0.5;  ///< [s] a plant dropped on its lease may take to come back
+  /// [s] a plant dropped on its lease may take to come back. Longer than the
+  /// road's and the controllers' (0.5 s): what a recorder that ends too soon
+  /// loses is the rest of the recording (its own link down for 1 s ended it,
+  /// 1248 of 2001 periods lost, in HostsLockstep.LinkDownOneSecond...).
+  double dead_after = 5.0;
 };
 
 struct TopicCounters {
