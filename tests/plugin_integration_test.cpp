@@ -132,13 +132,18 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
   const int domain = qi::private_domain(17);
   std::ofstream(dir / "hook.toml") << "c_sky = 3000.0\nc_gnd = 0.0\n";
   qi::load_profiles(QCAR_PROFILES_FILE);
-  qi::Participant watcher(domain, qi::Transport::Shm, "swap_test");
+  // Over UDP, as every test that SIGKILLs a lockstep controller ("SIGKILL and
+  // shared memory", docs/dds.md): over shared memory the plugin's SIGKILL
+  // also cut PA's command path once in a soak run (PA's command participant
+  // dropped, the plant stopped: "none is left to answer").
+  const auto udp = std::vector<std::string>{"--transport", "udp"};
+  qi::Participant watcher(domain, qi::Transport::Udp, "swap_test");
   auto status = watcher.reader<msg::Status, msg::StatusPubSubType>(qi::topic::status, "qcar.status.r");
-  qi::Process road(bin("qcar-road"), common(domain) + std::vector<std::string>{"--road", "step"}, dir / "road.log");
-  qi::Process a(bin("qcar-controller"), common(domain) + std::vector<std::string>{"--law", "pa", "--strength", "10",
+  qi::Process road(bin("qcar-road"), common(domain) + udp + std::vector<std::string>{"--road", "step"}, dir / "road.log");
+  qi::Process a(bin("qcar-controller"), common(domain) + udp + std::vector<std::string>{"--law", "pa", "--strength", "10",
                                                                                   "--id", "1"},
                 dir / "a.log");
-  qi::Process plant(bin("qcar-plant"), common(domain) + std::vector<std::string>{"--duration", "600", "--out",
+  qi::Process plant(bin("qcar-plant"), common(domain) + udp + std::vector<std::string>{"--duration", "600", "--out",
                                                                                  dir / "sig.csv", "--summary",
                                                                                  dir / "sum.json"},
                     dir / "plant.log");
@@ -156,7 +161,7 @@ TEST(PluginSwap, PaThenAStrongerPluginThenPaAgainEachPeriodDrivenByTheNamedLaw) 
       if (phase == Pa && s.seq() >= 200 && !b_started) {
         b_started = true;
         b = qi::Process(bin("qcar-controller"),
-                        common(domain) + std::vector<std::string>{"--law", "plugin:" + kHook, "--law-config",
+                        common(domain) + udp + std::vector<std::string>{"--law", "plugin:" + kHook, "--law-config",
                                                                   dir / "hook.toml", "--strength", "20", "--id", "2"},
                         dir / "b.log");
       }
