@@ -89,7 +89,14 @@ struct RoadNode::Impl {
       s.t(r.t);
       s.xr(r.xr);
       s.vr(r.vr);
-      road_w.write(s);
+      // A reliable history full for max_blocking_time (2 s) is a plant that
+      // does not consume yet (restarting, or its reader still holding the
+      // window sent again): wait on, until it does or its run is over. A
+      // secured plant that restarted before period 0 left the road's history
+      // full, and a throwing write ended the road (exit 1) in a soak run.
+      while (!road_w.try_write(s)) {
+        if (idl::g_stop || (o.exit_when_plant_finishes && plant_ended())) return;
+      }
       window.push_back(s);
       ++next_seq;
     }
