@@ -671,8 +671,9 @@ TEST(Record, SlowRecorderBackPressuresLockstepWithoutLoss) {
 // names exactly what it did not record: the periods before its first one
 // (written before it joined, no longer held) and every period missing after
 // it (its count equals the periods missing in the file); and it ends with the run by itself (the plant's status
-// FINISHED). How much a late recorder misses is printed: Fast DDS 2.9 loses
-// part of the history replayed to it (issue 21 item 4, open).
+// FINISHED). How much a late recorder misses is printed, not bounded: Fast
+// DDS 2.9 loses part of the history replayed to a reader that matches late,
+// so completeness is not what this test can require yet.
 TEST(Record, LateRecorderNamesExactlyWhatItMissedAndEndsWithTheRun) {
   TempDir dir("qcar_dds_test_");
   const int domain = qi::private_domain(177);

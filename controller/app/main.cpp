@@ -30,14 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("--strength", o.strength, "Strength carried by every command: the plant applies the strongest answer in time")
       ->capture_default_str();
   app.add_option("--id", o.id, "Controller id sent with each command (default: the pid)");
-  app.add_option("--dead-after", o.dead_after,
-                 "[s] the plant may be gone (its lease expired: a link down, a partition) before this process ends "
-                 "with its run (a link down for less is ridden out, as the plant's own --dead-after does)")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  app.add_flag("--stay", stay,
-               "Keep running when the plant's run is over (default: exit with it: its status says FINISHED or FAILED, "
-               "or its participant is gone)");
+  qi::add_run_end_options(app, o.dead_after, stay);
   const auto& c = node.options();
   return node.run(
       argc, argv,

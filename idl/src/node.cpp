@@ -24,6 +24,17 @@ void Node::note(const std::string& line) const {
   if (!o_.quiet) std::fprintf(stderr, "%s: %s\n", program_.c_str(), line.c_str());
 }
 
+void add_run_end_options(CLI::App& app, double& dead_after, bool& stay) {
+  app.add_option("--dead-after", dead_after,
+                 "[s] the plant may be gone (its lease expired: a link down, a partition) before this process ends "
+                 "with its run (a link down for less is ridden out, as the plant's own --dead-after does)")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  app.add_flag("--stay", stay,
+               "Keep running when the plant's run is over (default: end with it: its status says FINISHED or FAILED, "
+               "or its participant is gone)");
+}
+
 int report_exception(const std::string& program, std::exception_ptr e) {
   try {
     std::rethrow_exception(e);

@@ -32,14 +32,7 @@ int main(int argc, char** argv) {
   app.add_option("--duration", o.duration,
                  "Record for at most S seconds (default: until the plant's run is over, or SIGINT/SIGTERM)");
   bool stay = false;
-  app.add_option("--dead-after", o.dead_after,
-                 "[s] the plant may be gone (its lease expired: a link down, a partition) before this process ends "
-                 "with its run (a link down for less is ridden out, as the plant's own --dead-after does)")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  app.add_flag("--stay", stay,
-               "Keep recording when the plant's run is over (default: stop 0.5 s after its status says FINISHED or "
-               "FAILED, or its participant is gone)");
+  qi::add_run_end_options(app, o.dead_after, stay);
   app.add_option("--chunk-ms", chunk_ms, "Close a chunk after this much log time [ms] (what a crash can lose)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();

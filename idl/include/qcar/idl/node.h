@@ -105,4 +105,9 @@ class Node {
 /// stderr: BadInput, std::invalid_argument and CLI errors are 2, the rest 1.
 int report_exception(const std::string& program, std::exception_ptr e);
 
+/// --dead-after S and --stay of the processes that serve a plant (road,
+/// controllers, recorder): how long a plant dropped on its lease may take to
+/// come back, and whether to keep running once its run is over (plant_end.h).
+void add_run_end_options(CLI::App& app, double& dead_after, bool& stay);
+
 }  // namespace qcar::idl
